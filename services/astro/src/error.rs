@@ -1,0 +1,33 @@
+//! The one error type of the astro crate.
+
+use core::fmt;
+
+/// Why a model refused its input.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AstroError {
+    /// An input was NaN or infinite; names the argument.
+    NonFinite(&'static str),
+    /// An input was outside the model's validity range; names the argument and the range.
+    OutOfRange { what: &'static str, value: f64, min: f64, max: f64 },
+    /// A requested spherical-harmonic degree/order exceeds the table.
+    DegreeTooHigh { requested: usize, max: usize },
+    /// A date/time string could not be parsed.
+    BadTimeString(String),
+}
+
+impl fmt::Display for AstroError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NonFinite(what) => write!(f, "{what}: not a finite number"),
+            Self::OutOfRange { what, value, min, max } => {
+                write!(f, "{what}: {value} is outside [{min}, {max}]")
+            }
+            Self::DegreeTooHigh { requested, max } => {
+                write!(f, "degree {requested} exceeds the table's maximum {max}")
+            }
+            Self::BadTimeString(s) => write!(f, "malformed UTC time: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for AstroError {}
