@@ -1,1 +1,601 @@
-//! TODO(owner).
+//! The bus contract of AODS: every payload exchanged between the services over iceoryx2,
+//! the one sample header they all carry, the service (topic) names and their quality of
+//! service. Nothing else in the workspace defines a payload or a service name.
+//!
+//! Rules (DESIGN.md "One contract crate", REFERENCE.md section 7):
+//! - every payload is `#[repr(C)]`, self-contained (no pointers), derives `ZeroCopySend` and has
+//!   a versioned `type_name` (`aods::<Name>V<n>`): iceoryx2 identifies a type by that name, so a
+//!   layout change must bump the version, which makes old and new processes refuse to connect
+//!   instead of misreading each other's memory;
+//! - fields are plain arrays and scalars with units in their names (SI unless the name says
+//!   `_nT`, `_deg`, ...); quaternions are scalar-first `[w, x, y, z]` arrays of
+//!   `q_body_from_eci` (`v_body = q * v_eci`, CONTRACTS.md);
+//! - time is TAI nanoseconds since J2000.0 (`astro::time::Epoch::tai_ns`), `i64`;
+//! - boolean flags are `u8` (0 or 1), so every bit pattern of a payload is a valid value.
+//!
+//! QoS is defined once, here, per topic ([`Topic`]): iceoryx2 treats QoS given when opening as a
+//! minimum, except `enable_safe_overflow`, which must match between all openers.
+#![allow(non_snake_case)] // unit suffixes such as `_nT` are part of the field names (CONTRACTS.md)
+#![allow(unsafe_code)] // only the `unsafe impl ZeroCopySend` that `#[derive(ZeroCopySend)]` emits
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// The user header every sample on every AODS service carries (DESIGN.md "Every sample carries
+/// a header"). Staleness, restarts and latency are read from it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("aods::SampleHeaderV1")]
+#[repr(C)]
+pub struct SampleHeader {
+    /// Per-publisher sequence number, starting at 0 for a new producer instance and
+    /// incremented by one for every sample sent on this service.
+    pub sequence: u64,
+    /// Time the data is valid for (measurement or estimate epoch), TAI ns since J2000.0
+    /// (= `astro::time::Epoch::tai_ns`).
+    pub t_valid_ns: i64,
+    /// Time the sample was published. In real-time mode: the producer's clock (TAI ns since
+    /// J2000.0 of the run's timeline); in lockstep mode: equal to the simulated time of the
+    /// step, so a run is reproducible.
+    pub t_published_ns: i64,
+    /// Random id of the producing process instance, drawn at start-up: a restarted producer
+    /// has a new id, which tells consumers to restart their sequence tracking.
+    pub producer_instance_id: u64,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Raw hardware frames (published by `aods-sim` as the hardware would, read by acquisition)
+// ---------------------------------------------------------------------------------------------
+
+/// Number of coarse sun sensors (photodiodes on the panels, thesis Figure 3.1).
+pub const SUN_SENSOR_COUNT: usize = 9;
+/// Number of star trackers (one on the frame, one on the boom).
+pub const STAR_TRACKER_COUNT: usize = 2;
+
+/// Raw coarse-sun-sensor output: one photocurrent per sensor, as read by the ADC.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("aods::RawSunSensorsV1")]
+#[repr(C)]
+pub struct RawSunSensors {
+    /// Photocurrent of each of the 9 sun sensors, A (index order = the sim's mounting table).
+    pub currents_a: [f64; SUN_SENSOR_COUNT],
+}
+
+/// Raw fluxgate magnetometer sample, in the magnetometer's (= body) axes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("aods::RawMagnetometerV1")]
+#[repr(C)]
+pub struct RawMagnetometer {
+    /// Measured magnetic flux density, body axes, nT (bias and noise included).
+    pub b_body_nT: [f64; 3],
+}
+
+/// Raw output of one star tracker: its attitude solution expressed for the body.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("aods::RawStarTrackerV1")]
+#[repr(C)]
+pub struct RawStarTracker {
+    /// Which tracker: 0 = frame-mounted, 1 = boom-mounted.
+    pub tracker_index: u8,
+    /// 1 when the tracker reports a valid solution, 0 otherwise (rate too high, Sun or Earth in
+    /// the exclusion cone, not yet acquired).
+    pub valid: u8,
+    /// Measured `q_body_from_eci`, scalar first `[w, x, y, z]`, unit norm when valid.
+    pub q_body_from_eci_wxyz: [f64; 4],
+}
+
+/// Raw GPS receiver fix, as the receiver gives it (ECEF = ITRF).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("aods::RawGpsFixV1")]
+#[repr(C)]
+pub struct RawGpsFix {
+    /// 1 when the receiver is powered, locked and reports a fix; 0 otherwise.
+    pub valid: u8,
+    /// Position, ECEF (ITRF), m.
+    pub r_ecef_m: [f64; 3],
+    /// Velocity relative to the rotating Earth, ECEF (ITRF), m/s.
+    pub v_ecef_m_s: [f64; 3],
+    /// Receiver time tag, GPS seconds since 1980-01-06T00:00:00 GPS.
+    pub gps_time_s: f64,
+}
+
+/// The GPS receiver's power-rail state as commanded to the hardware (acquisition -> sim).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("aods::GpsPowerRailV1")]
+#[repr(C)]
+pub struct GpsPowerRail {
+    /// 1 = rail on, 0 = rail off.
+    pub power_on: u8,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Flight data (acquisition -> prefilter -> filters)
+// ---------------------------------------------------------------------------------------------
+
+/// One acquisition cycle of the attitude sensors, range-checked and time-tagged by
+/// `aods-sensor-acquisition`. Sensors run at different rates: a `*_fresh` flag of 0 means the
+/// sensor produced nothing new in this cycle and its field must be ignored.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("aods::SensorFrameV1")]
+#[repr(C)]
+pub struct SensorFrame {
+    /// 1 when `sun_currents_a` holds a new in-range reading.
+    pub sun_fresh: u8,
+    /// 1 when `mag_body_nT` holds a new in-range reading.
+    pub mag_fresh: u8,
+    /// Per tracker: 1 when `star_tracker_q_wxyz[i]` is a new valid solution.
+    pub star_tracker_fresh: [u8; STAR_TRACKER_COUNT],
+    /// Sun-sensor photocurrents, A.
+    pub sun_currents_a: [f64; SUN_SENSOR_COUNT],
+    /// Magnetometer reading, body axes, nT.
+    pub mag_body_nT: [f64; 3],
+    /// Star-tracker solutions `q_body_from_eci`, scalar first.
+    pub star_tracker_q_wxyz: [[f64; 4]; STAR_TRACKER_COUNT],
+}
+
+/// A GPS fix accepted by acquisition (range-checked, time-tagged), for the orbit UKF.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("aods::GpsFixV1")]
+#[repr(C)]
+pub struct GpsFix {
+    /// Position, ECEF (ITRF), m.
+    pub r_ecef_m: [f64; 3],
+    /// Velocity relative to the rotating Earth, ECEF (ITRF), m/s.
+    pub v_ecef_m_s: [f64; 3],
+    /// Receiver time tag, GPS seconds since 1980-01-06T00:00:00 GPS.
+    pub gps_time_s: f64,
+}
+
+/// The orbit UKF's GPS power-duty scheduler's decision (orbit-ukf -> acquisition).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("aods::GpsPowerCommandV1")]
+#[repr(C)]
+pub struct GpsPowerCommand {
+    /// 1 = power the receiver, 0 = switch it off.
+    pub power_on: u8,
+}
+
+/// Prefiltered body sun direction (Max Current over the 9 sensors, normalised).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("aods::SunVectorV1")]
+#[repr(C)]
+pub struct SunVector {
+    /// 1 when the vector may be used (sunlit, enough current, good geometry).
+    pub valid: u8,
+    /// Unit sun direction in body axes (dimensionless); zero when invalid.
+    pub s_body_unit: [f64; 3],
+}
+
+/// Prefiltered magnetometer vector.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("aods::MagVectorV1")]
+#[repr(C)]
+pub struct MagVector {
+    /// Magnetic flux density, body axes, nT (magnitude kept, not normalised).
+    pub b_body_nT: [f64; 3],
+}
+
+/// Prefiltered star-tracker quaternion (sign-continuous, renormalised).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("aods::StarTrackerQuatV1")]
+#[repr(C)]
+pub struct StarTrackerQuat {
+    /// Which tracker: 0 = frame-mounted, 1 = boom-mounted.
+    pub tracker_index: u8,
+    /// Measured `q_body_from_eci`, scalar first, unit norm.
+    pub q_body_from_eci_wxyz: [f64; 4],
+}
+
+/// Size of the orbit state [r (3), v (3)].
+pub const ORBIT_STATE_DIM: usize = 6;
+/// Size of the attitude error state [dtheta (3), omega (3), mag bias (3)].
+pub const ATTITUDE_STATE_DIM: usize = 9;
+
+/// The orbit UKF's estimate (GCRF).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("aods::OrbitEstimateV1")]
+#[repr(C)]
+pub struct OrbitEstimate {
+    /// 1 when no GPS fix was used for longer than the configured staleness limit (the estimate
+    /// is a pure prediction).
+    pub stale: u8,
+    /// 1 when the scheduler currently keeps the receiver powered.
+    pub gps_power_on: u8,
+    /// Position, GCRF, m.
+    pub r_eci_m: [f64; 3],
+    /// Velocity, GCRF, m/s.
+    pub v_eci_m_s: [f64; 3],
+    /// Covariance of [r, v], row-major 6x6; units m^2, m^2/s, m^2/s^2 by block.
+    pub covariance_rv: [f64; ORBIT_STATE_DIM * ORBIT_STATE_DIM],
+}
+
+impl Default for OrbitEstimate {
+    fn default() -> Self {
+        Self {
+            stale: 1,
+            gps_power_on: 0,
+            r_eci_m: [0.0; 3],
+            v_eci_m_s: [0.0; 3],
+            covariance_rv: [0.0; ORBIT_STATE_DIM * ORBIT_STATE_DIM],
+        }
+    }
+}
+
+/// The attitude UKF's estimate.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("aods::AttitudeEstimateV1")]
+#[repr(C)]
+pub struct AttitudeEstimate {
+    /// 1 when no measurement update happened for longer than the staleness limit (pure
+    /// propagation), or when a needed input (orbit estimate) is stale.
+    pub stale: u8,
+    /// Bit set of the measurements used in this step: 1 = sun, 2 = magnetometer,
+    /// 4 = star tracker 0, 8 = star tracker 1.
+    pub measurements_used: u8,
+    /// Estimated `q_body_from_eci`, scalar first `[w, x, y, z]`.
+    pub q_body_from_eci_wxyz: [f64; 4],
+    /// Body rate w.r.t. ECI in body axes, rad/s.
+    pub omega_body_rad_s: [f64; 3],
+    /// Magnetometer bias, body axes, nT.
+    pub mag_bias_body_nT: [f64; 3],
+    /// Covariance of the error state [dtheta (rad), omega (rad/s), bias (nT)], row-major 9x9.
+    pub covariance: [f64; ATTITUDE_STATE_DIM * ATTITUDE_STATE_DIM],
+}
+
+impl Default for AttitudeEstimate {
+    fn default() -> Self {
+        Self {
+            stale: 1,
+            measurements_used: 0,
+            q_body_from_eci_wxyz: [1.0, 0.0, 0.0, 0.0],
+            omega_body_rad_s: [0.0; 3],
+            mag_bias_body_nT: [0.0; 3],
+            covariance: [0.0; ATTITUDE_STATE_DIM * ATTITUDE_STATE_DIM],
+        }
+    }
+}
+
+/// The simulator's truth, for evaluation only: no flight service subscribes to it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("aods::TruthV1")]
+#[repr(C)]
+pub struct Truth {
+    /// Fraction of the solar disc visible (1 = full sun, 0 = umbra).
+    pub lit_fraction: f64,
+    /// GPS receiver power rail state, 1 = on.
+    pub gps_power_on: u8,
+    /// Position, GCRF, m.
+    pub r_eci_m: [f64; 3],
+    /// Velocity, GCRF, m/s.
+    pub v_eci_m_s: [f64; 3],
+    /// True `q_body_from_eci`, scalar first.
+    pub q_body_from_eci_wxyz: [f64; 4],
+    /// True body rate w.r.t. ECI in body axes, rad/s.
+    pub omega_body_rad_s: [f64; 3],
+    /// True magnetometer bias, body axes, nT.
+    pub mag_bias_body_nT: [f64; 3],
+}
+
+impl Default for Truth {
+    fn default() -> Self {
+        Self {
+            lit_fraction: 1.0,
+            gps_power_on: 0,
+            r_eci_m: [0.0; 3],
+            v_eci_m_s: [0.0; 3],
+            q_body_from_eci_wxyz: [1.0, 0.0, 0.0, 0.0],
+            omega_body_rad_s: [0.0; 3],
+            mag_bias_body_nT: [0.0; 3],
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Lockstep handshake and health
+// ---------------------------------------------------------------------------------------------
+
+/// The stages of the pipeline, used in [`StepDone`] and health reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[repr(u8)]
+pub enum Stage {
+    /// `aods-sim`: world and hardware stand-in.
+    Sim = 0,
+    /// `aods-sensor-acquisition`.
+    Acquisition = 1,
+    /// `aods-prefilter`.
+    Prefilter = 2,
+    /// `aods-attitude-ukf`.
+    AttitudeUkf = 3,
+    /// `aods-orbit-ukf`.
+    OrbitUkf = 4,
+}
+
+impl Stage {
+    /// Every stage, in pipeline order.
+    pub const ALL: [Stage; 5] = [
+        Stage::Sim,
+        Stage::Acquisition,
+        Stage::Prefilter,
+        Stage::AttitudeUkf,
+        Stage::OrbitUkf,
+    ];
+
+    /// The stage's code as carried in [`StepDone::stage`].
+    pub const fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// The stage for a code read from the bus; `None` for an unknown code.
+    pub fn from_code(code: u8) -> Option<Stage> {
+        Stage::ALL.into_iter().find(|s| s.code() == code)
+    }
+
+    /// The executable name of the stage's process.
+    pub const fn binary_name(self) -> &'static str {
+        match self {
+            Stage::Sim => "aods-sim",
+            Stage::Acquisition => "aods-sensor-acquisition",
+            Stage::Prefilter => "aods-prefilter",
+            Stage::AttitudeUkf => "aods-attitude-ukf",
+            Stage::OrbitUkf => "aods-orbit-ukf",
+        }
+    }
+}
+
+/// Lockstep marker: "stage `stage` has published everything it will publish for step `step`".
+/// The simulator's marker starts a step; every other stage sends its marker after its outputs
+/// for that step. A stage processes step k once it holds step k's marker from each of its
+/// upstream stages; the simulator starts step k + 1 once every consumer has marked step k.
+/// In real-time mode the markers are still sent (they mark cycle boundaries) but nobody waits.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("aods::StepDoneV1")]
+#[repr(C)]
+pub struct StepDone {
+    /// [`Stage::code`] of the sender.
+    pub stage: u8,
+    /// 1 on the simulator's last step: consumers finish that step and exit.
+    pub final_step: u8,
+    /// Step index, 0 at the scenario epoch.
+    pub step: u64,
+    /// Simulated time of the step, TAI ns since J2000.0.
+    pub t_ns: i64,
+}
+
+/// Periodic health counters of one service (for the orchestrator and the tests).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("aods::HealthV1")]
+#[repr(C)]
+pub struct Health {
+    /// [`Stage::code`] of the sender.
+    pub stage: u8,
+    /// Samples accepted from the bus since start.
+    pub accepted: u64,
+    /// Samples rejected because a value was NaN, infinite or out of range.
+    pub rejected_non_finite: u64,
+    /// Samples rejected because their sequence number repeated or went backwards.
+    pub rejected_duplicate: u64,
+    /// Samples rejected because their valid time went backwards.
+    pub rejected_time_backwards: u64,
+    /// Upstream producer restarts seen (new instance id on an input).
+    pub upstream_restarts: u64,
+    /// Steps processed with a needed input missing or stale.
+    pub stale_steps: u64,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Topics (service names) and their QoS
+// ---------------------------------------------------------------------------------------------
+
+/// Quality of service of a publish-subscribe topic, defined once for every opener.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    /// Samples a late-joining subscriber receives on connection (iceoryx2 history).
+    pub history_size: usize,
+    /// Samples queued per subscriber before the oldest is overwritten.
+    pub subscriber_max_buffer_size: usize,
+    /// Publishers allowed at once; at least 2 so a restarted producer can open the service
+    /// while its dead predecessor is still registered (REFERENCE.md section 7).
+    pub max_publishers: usize,
+    /// Subscribers allowed at once.
+    pub max_subscribers: usize,
+    /// Nodes allowed to hold the service at once.
+    pub max_nodes: usize,
+    /// Overwrite the oldest sample when a subscriber's queue is full, so a stalled consumer
+    /// never blocks its producer. Always on in AODS; must match between openers.
+    pub safe_overflow: bool,
+    /// Longest expected silence of the topic's wake-up event in real-time mode, ns; the
+    /// WaitSet reports a missed deadline after it (hang detection). 0 = no deadline.
+    pub deadline_ns: u64,
+}
+
+/// One publish-subscribe topic: payload type (by the generic of [`TopicPayload`]), service
+/// name and QoS. Each topic also has an event service (`event_name`) used to wake subscribers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Topic {
+    /// iceoryx2 service name of the publish-subscribe service.
+    pub name: &'static str,
+    /// iceoryx2 service name of the companion event service.
+    pub event_name: &'static str,
+    /// Quality of service, identical for every opener.
+    pub qos: Qos,
+}
+
+/// Binds a payload type to its one topic, so typed ports cannot open the wrong service.
+pub trait TopicPayload: ZeroCopySend + Copy + core::fmt::Debug + 'static {
+    /// The topic this payload travels on.
+    const TOPIC: Topic;
+}
+
+const fn qos(subscriber_max_buffer_size: usize, max_publishers: usize, deadline_ns: u64) -> Qos {
+    Qos {
+        history_size: 1,
+        subscriber_max_buffer_size,
+        max_publishers,
+        max_subscribers: 8,
+        max_nodes: 16,
+        safe_overflow: true,
+        deadline_ns,
+    }
+}
+
+/// Queue depth for data topics: enough for the samples of several steps in real time.
+const DATA_QUEUE: usize = 32;
+/// 2 s without a sample on a 1 Hz-or-faster topic means its producer hung.
+const DATA_DEADLINE_NS: u64 = 2_000_000_000;
+
+macro_rules! topic {
+    ($ty:ty, $name:literal, $qos:expr) => {
+        impl TopicPayload for $ty {
+            const TOPIC: Topic = Topic {
+                name: concat!("aods/v1/", $name),
+                event_name: concat!("aods/v1/", $name, "/event"),
+                qos: $qos,
+            };
+        }
+    };
+}
+
+topic!(
+    RawSunSensors,
+    "raw/sun_sensors",
+    qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
+);
+topic!(
+    RawMagnetometer,
+    "raw/magnetometer",
+    qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
+);
+topic!(
+    RawStarTracker,
+    "raw/star_tracker",
+    qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
+);
+topic!(RawGpsFix, "raw/gps", qos(DATA_QUEUE, 2, 0));
+topic!(GpsPowerRail, "raw/gps_power_rail", qos(DATA_QUEUE, 2, 0));
+topic!(
+    SensorFrame,
+    "sensor_frame",
+    qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
+);
+topic!(GpsFix, "gps_fix", qos(DATA_QUEUE, 2, 0));
+topic!(GpsPowerCommand, "gps_power_command", qos(DATA_QUEUE, 2, 0));
+topic!(
+    SunVector,
+    "sun_vector",
+    qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
+);
+topic!(
+    MagVector,
+    "mag_vector",
+    qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
+);
+topic!(StarTrackerQuat, "star_tracker_quat", qos(DATA_QUEUE, 2, 0));
+topic!(
+    OrbitEstimate,
+    "orbit_estimate",
+    qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
+);
+topic!(
+    AttitudeEstimate,
+    "attitude_estimate",
+    qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
+);
+topic!(Truth, "eval/truth", qos(DATA_QUEUE, 2, 0));
+// Every stage publishes markers and health: 5 stages, each possibly restarted once.
+topic!(StepDone, "lockstep/step_done", qos(64, 10, 0));
+topic!(Health, "health", qos(64, 10, 0));
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn type_name_of<T: ZeroCopySend>() -> &'static str {
+        // SAFETY: `ZeroCopySend::type_name` has no precondition for the caller; it is `unsafe`
+        // because implementors must keep the name unique for the layout.
+        unsafe { <T as ZeroCopySend>::type_name() }
+    }
+
+    fn all_topics() -> [Topic; 16] {
+        [
+            RawSunSensors::TOPIC,
+            RawMagnetometer::TOPIC,
+            RawStarTracker::TOPIC,
+            RawGpsFix::TOPIC,
+            GpsPowerRail::TOPIC,
+            SensorFrame::TOPIC,
+            GpsFix::TOPIC,
+            GpsPowerCommand::TOPIC,
+            SunVector::TOPIC,
+            MagVector::TOPIC,
+            StarTrackerQuat::TOPIC,
+            OrbitEstimate::TOPIC,
+            AttitudeEstimate::TOPIC,
+            Truth::TOPIC,
+            StepDone::TOPIC,
+            Health::TOPIC,
+        ]
+    }
+
+    #[test]
+    fn type_names_are_versioned_and_unique() {
+        let names = [
+            type_name_of::<SampleHeader>(),
+            type_name_of::<RawSunSensors>(),
+            type_name_of::<RawMagnetometer>(),
+            type_name_of::<RawStarTracker>(),
+            type_name_of::<RawGpsFix>(),
+            type_name_of::<GpsPowerRail>(),
+            type_name_of::<SensorFrame>(),
+            type_name_of::<GpsFix>(),
+            type_name_of::<GpsPowerCommand>(),
+            type_name_of::<SunVector>(),
+            type_name_of::<MagVector>(),
+            type_name_of::<StarTrackerQuat>(),
+            type_name_of::<OrbitEstimate>(),
+            type_name_of::<AttitudeEstimate>(),
+            type_name_of::<Truth>(),
+            type_name_of::<StepDone>(),
+            type_name_of::<Health>(),
+        ];
+        for (i, a) in names.iter().enumerate() {
+            assert!(a.starts_with("aods::"), "{a}");
+            let version = a.rsplit_once('V').map(|(_, v)| v);
+            assert!(
+                version.is_some_and(|v| !v.is_empty() && v.bytes().all(|b| b.is_ascii_digit())),
+                "{a} lacks a version suffix"
+            );
+            for b in &names[i + 1..] {
+                assert_ne!(a, b);
+            }
+        }
+    }
+
+    #[test]
+    fn topics_are_unique_and_restart_safe() {
+        let topics = all_topics();
+        for (i, a) in topics.iter().enumerate() {
+            assert!(
+                a.qos.safe_overflow,
+                "{}: a stalled consumer must not block",
+                a.name
+            );
+            assert!(
+                a.qos.max_publishers >= 2,
+                "{}: a restarted producer must fit",
+                a.name
+            );
+            assert!(a.qos.subscriber_max_buffer_size >= a.qos.history_size);
+            for b in &topics[i + 1..] {
+                assert_ne!(a.name, b.name);
+                assert_ne!(a.event_name, b.event_name);
+                assert_ne!(a.name, b.event_name);
+            }
+        }
+    }
+
+    #[test]
+    fn stage_codes_round_trip() {
+        for stage in Stage::ALL {
+            assert_eq!(Stage::from_code(stage.code()), Some(stage));
+        }
+        assert_eq!(Stage::from_code(200), None);
+    }
+}
