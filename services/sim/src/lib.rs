@@ -1,1 +1,12 @@
-//! TODO(owner).
+//! The simulated world of the AODS: truth orbit and attitude dynamics, and the SEAM sensor
+//! models (9 coarse sun sensors, fluxgate magnetometer, two star trackers, GPS receiver).
+//!
+//! Pure library: time is passed in (no clock), every random stream is seeded from the scenario
+//! seed and a per-sensor stream id, so a run is reproducible and adding a sensor does not change
+//! another sensor's noise. The process wrapper lives in `main.rs` (the bus shell).
+
+pub mod error;
+pub mod scenario;
+
+pub use error::SimError;
+pub use scenario::Scenario;
