@@ -45,9 +45,10 @@ fn cube() -> [SunSensorMount; 6] {
     ]
 }
 
-/// Nine sensors: one on each face of the 3U body plus a second diode on three long faces that
-/// carry two panels (+Y, -Y, +Z). Our reading of thesis Fig. 3.1 (its image is lost in the text
-/// copy); what matters for Max Current is that every diode lies on one of the six faces.
+/// The nine sensors of the default scenario (deploy/scenarios/seam.toml, `[sensors.sun]`): one
+/// photodiode on each of the six body faces and three on deployed panels facing +Y, -Y and +X
+/// (thesis Fig. 3.1 is lost in the text copy; this is the scenario's stated choice). What matters
+/// for Max Current is that every diode lies on one of the six faces.
 fn seam_nine() -> [SunSensorMount; 9] {
     [
         mount(1.0, 0.0, 0.0),
@@ -58,7 +59,7 @@ fn seam_nine() -> [SunSensorMount; 9] {
         mount(0.0, 0.0, -1.0),
         mount(0.0, 1.0, 0.0),
         mount(0.0, -1.0, 0.0),
-        mount(0.0, 0.0, 1.0),
+        mount(1.0, 0.0, 0.0),
     ]
 }
 
@@ -282,9 +283,10 @@ fn nan_sensor_is_rejected_with_its_reason_and_counted() {
     assert_eq!(prefilter.counters().sun_no_valid_sensor, 1);
     assert_eq!(prefilter.counters().sun_accepted, 1);
 
-    // Infinity and an out-of-range current on the single +X diode.
+    // Infinity and NaN on both +X diodes, an out-of-range current on the -X diode.
     currents[6] = currents[2];
     currents[0] = f64::INFINITY;
+    currents[8] = f64::NAN;
     currents[1] = -1.0;
     let result = prefilter.sun_vector(&currents);
     // Both X faces lost: the X axis is unobserved.
@@ -292,7 +294,7 @@ fn nan_sensor_is_rejected_with_its_reason_and_counted() {
         matches!(result, Err(PrefilterError::DegenerateGeometry { .. })),
         "{result:?}"
     );
-    assert_eq!(prefilter.counters().sun_sensor_non_finite, 11);
+    assert_eq!(prefilter.counters().sun_sensor_non_finite, 12);
     assert_eq!(prefilter.counters().sun_sensor_out_of_range, 1);
     assert_eq!(prefilter.counters().sun_degenerate_geometry, 1);
 }
