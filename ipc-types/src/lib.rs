@@ -306,16 +306,19 @@ pub enum Stage {
     AttitudeUkf = 3,
     /// `aods-orbit-ukf`.
     OrbitUkf = 4,
+    /// The recorder inside `aods run` (truth and estimates, for evaluation only).
+    Recorder = 5,
 }
 
 impl Stage {
     /// Every stage, in pipeline order.
-    pub const ALL: [Stage; 5] = [
+    pub const ALL: [Stage; 6] = [
         Stage::Sim,
         Stage::Acquisition,
         Stage::Prefilter,
         Stage::AttitudeUkf,
         Stage::OrbitUkf,
+        Stage::Recorder,
     ];
 
     /// The stage's code as carried in [`StepDone::stage`].
@@ -328,9 +331,10 @@ impl Stage {
         Stage::ALL.into_iter().find(|s| s.code() == code)
     }
 
-    /// The executable name of the stage's process.
+    /// The executable name of the stage's process (the recorder runs inside `aods`).
     pub const fn binary_name(self) -> &'static str {
         match self {
+            Stage::Recorder => "aods",
             Stage::Sim => "aods-sim",
             Stage::Acquisition => "aods-sensor-acquisition",
             Stage::Prefilter => "aods-prefilter",
@@ -381,6 +385,81 @@ pub struct Health {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Finite-value check (used by the receivers' input guards)
+// ---------------------------------------------------------------------------------------------
+
+/// Whether every floating-point field of a payload is finite (no NaN, no infinity): a
+/// receiver rejects a sample that fails this before any value reaches its state.
+pub trait AllFinite {
+    /// `true` when no floating-point field is NaN or infinite.
+    fn all_finite(&self) -> bool;
+}
+
+fn finite(values: &[f64]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+macro_rules! all_finite {
+    ($ty:ty $(, $field:ident)*) => {
+        impl AllFinite for $ty {
+            fn all_finite(&self) -> bool {
+                true $(&& finite(self.$field.as_ref()))*
+            }
+        }
+    };
+}
+
+all_finite!(RawSunSensors, currents_a);
+all_finite!(RawMagnetometer, b_body_nT);
+all_finite!(RawStarTracker, q_body_from_eci_wxyz);
+all_finite!(GpsPowerRail);
+all_finite!(GpsPowerCommand);
+all_finite!(SunVector, s_body_unit);
+all_finite!(MagVector, b_body_nT);
+all_finite!(StarTrackerQuat, q_body_from_eci_wxyz);
+all_finite!(OrbitEstimate, r_eci_m, v_eci_m_s, covariance_rv);
+all_finite!(
+    AttitudeEstimate,
+    q_body_from_eci_wxyz,
+    omega_body_rad_s,
+    mag_bias_body_nT,
+    covariance
+);
+all_finite!(StepDone);
+all_finite!(Health);
+
+impl AllFinite for SensorFrame {
+    fn all_finite(&self) -> bool {
+        finite(&self.sun_currents_a)
+            && finite(&self.mag_body_nT)
+            && self.star_tracker_q_wxyz.iter().all(|q| finite(q))
+    }
+}
+
+impl AllFinite for GpsFix {
+    fn all_finite(&self) -> bool {
+        finite(&self.r_ecef_m) && finite(&self.v_ecef_m_s) && self.gps_time_s.is_finite()
+    }
+}
+
+impl AllFinite for Truth {
+    fn all_finite(&self) -> bool {
+        self.lit_fraction.is_finite()
+            && finite(&self.r_eci_m)
+            && finite(&self.v_eci_m_s)
+            && finite(&self.q_body_from_eci_wxyz)
+            && finite(&self.omega_body_rad_s)
+            && finite(&self.mag_bias_body_nT)
+    }
+}
+
+impl AllFinite for RawGpsFix {
+    fn all_finite(&self) -> bool {
+        finite(&self.r_ecef_m) && finite(&self.v_ecef_m_s) && self.gps_time_s.is_finite()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // Topics (service names) and their QoS
 // ---------------------------------------------------------------------------------------------
 
@@ -419,7 +498,7 @@ pub struct Topic {
 }
 
 /// Binds a payload type to its one topic, so typed ports cannot open the wrong service.
-pub trait TopicPayload: ZeroCopySend + Copy + core::fmt::Debug + 'static {
+pub trait TopicPayload: ZeroCopySend + AllFinite + Copy + core::fmt::Debug + 'static {
     /// The topic this payload travels on.
     const TOPIC: Topic;
 }
@@ -499,9 +578,9 @@ topic!(
     qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
 );
 topic!(Truth, "eval/truth", qos(DATA_QUEUE, 2, 0));
-// Every stage publishes markers and health: 5 stages, each possibly restarted once.
-topic!(StepDone, "lockstep/step_done", qos(64, 10, 0));
-topic!(Health, "health", qos(64, 10, 0));
+// Every stage publishes markers and health: 6 stages, the 5 services possibly restarted once.
+topic!(StepDone, "lockstep/step_done", qos(64, 12, 0));
+topic!(Health, "health", qos(64, 12, 0));
 
 #[cfg(test)]
 mod tests {
@@ -589,6 +668,23 @@ mod tests {
                 assert_ne!(a.name, b.event_name);
             }
         }
+    }
+
+    #[test]
+    fn non_finite_values_are_detected_in_every_float_field() {
+        let mut frame = SensorFrame::default();
+        assert!(frame.all_finite());
+        frame.star_tracker_q_wxyz[1][3] = f64::NAN;
+        assert!(!frame.all_finite());
+        let mut fix = GpsFix::default();
+        fix.gps_time_s = f64::INFINITY;
+        assert!(!fix.all_finite());
+        let mut raw = RawSunSensors::default();
+        raw.currents_a[8] = f64::NEG_INFINITY;
+        assert!(!raw.all_finite());
+        let mut estimate = AttitudeEstimate::default();
+        estimate.covariance[80] = f64::NAN;
+        assert!(!estimate.all_finite());
     }
 
     #[test]
