@@ -40,6 +40,9 @@
 
 use nalgebra::{Matrix3, SymmetricEigen, Unit, UnitQuaternion, Vector3};
 
+mod samples;
+pub use samples::{AttitudeSamples, PrefilteredSamples, STAR_TRACKER_COUNT};
+
 /// Two sensor normals closer than this cosine (1 deg) count as one face, and as opposite faces
 /// when their cosine is below its negative. Mounting tolerances of CubeSat panels are far
 /// smaller than 1 deg; distinct faces of a satellite differ by tens of degrees.

@@ -454,3 +454,31 @@ fn star_tracker_quaternion_is_checked_and_canonical() {
         (1, 1, 1)
     );
 }
+
+#[test]
+fn one_cycle_checks_only_the_fresh_samples() {
+    use prefilter::AttitudeSamples;
+    let mounts = seam_nine();
+    let mut prefilter = Prefilter::new(config(mounts)).expect("valid config");
+    let sun = Vector3::new(-0.4, 0.1, 0.9).normalize();
+    let samples = AttitudeSamples {
+        sun_currents_a: Some(cosine_currents(&mounts, &sun)),
+        mag_body_nt: None,
+        star_tracker_q_wxyz: [None, Some([0.5, 0.5, f64::NAN, 0.5])],
+    };
+    let out = prefilter.process(&samples);
+    let s = out.sun.expect("fresh").expect("sunlit");
+    assert!(angle(&s.direction_body, &sun) < 1.0e-12);
+    assert!(out.mag.is_none() && out.star_trackers[0].is_none());
+    assert_eq!(
+        out.star_trackers[1],
+        Some(Err(PrefilterError::NonFinite {
+            input: Input::StarTrackerComponent(2)
+        }))
+    );
+    let c = prefilter.counters();
+    assert_eq!(
+        (c.sun_accepted, c.mag_accepted, c.star_tracker_non_finite),
+        (1, 0, 1)
+    );
+}
