@@ -1,0 +1,158 @@
+//! Configuration of the attitude filter: plain fields (arrays and scalars with units in their
+//! names, so a TOML loader can map them one to one), checked by [`AttitudeConfig::validate`]
+//! with an error naming the field.
+
+use astro::integrators::Tableau;
+
+use crate::error::AttitudeError;
+
+/// Everything the attitude filter needs to know about the spacecraft, its sensors and the
+/// filter tuning. Angles in radians unless the name says `_deg`; sigmas are 1-sigma.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AttitudeConfig {
+    /// Inertia tensor in body axes, kg m^2 (rows).
+    pub inertia_kg_m2: [[f64; 3]; 3],
+    /// RK7(8) tableau used to propagate every sigma point (thesis: RK7(8)).
+    pub integrator: Tableau,
+    /// Largest integrator step, s (the last step of an interval is shortened to land exactly).
+    pub integrator_max_step_s: f64,
+    /// White torque noise density per body axis, N m / sqrt(Hz): unmodelled disturbance
+    /// torques (gravity gradient, drag, residual dipole). Sets the process noise; see
+    /// [`crate::filter`] for the discrete model.
+    pub torque_noise_nm_per_sqrt_hz: f64,
+    /// Magnetometer bias random walk, nT / sqrt(s) (0 for a constant bias).
+    pub mag_bias_random_walk_nt_per_sqrt_s: f64,
+    /// Sun-vector noise, rad (per axis of the unit vector).
+    pub sun_sigma_rad: f64,
+    /// Magnetometer noise per axis, nT, including the reference-field model error.
+    pub mag_sigma_nt: f64,
+    /// Star-tracker noise about body x, y, z, rad (roll about the boresight is typically
+    /// 5-10 times worse, REFERENCE.md section 4).
+    pub star_tracker_sigma_rad: [f64; 3],
+    /// Probability of the chi-square NIS gate (e.g. 0.9999): innovations beyond its quantile
+    /// for the measurement's dimension are rejected.
+    pub gate_probability: f64,
+    /// Centre weight W0 of the spherical simplex sigma points, in [0, 1).
+    pub simplex_w0: f64,
+    /// Initial attitude sigma per axis, rad (after TRIAD/QUEST or the star tracker).
+    pub initial_attitude_sigma_rad: f64,
+    /// Initial body-rate sigma per axis, rad/s (the rate starts at zero: no gyro).
+    pub initial_rate_sigma_rad_s: f64,
+    /// Initial magnetometer-bias sigma per axis, nT (the bias starts at zero).
+    pub initial_mag_bias_sigma_nt: f64,
+    /// Largest accepted prediction interval, s; a longer jump is rejected with
+    /// [`AttitudeError::TimeJump`].
+    pub max_predict_interval_s: f64,
+    /// Smallest lit fraction (1 = full Sun, 0 = umbra) at which a sun vector is used.
+    pub min_lit_fraction_for_sun: f64,
+    /// Magnetometer range per axis, nT (+/-64 000 nT for SEAM's fluxgate, thesis 3.1.2.2).
+    pub mag_axis_range_nt: f64,
+    /// Smallest angle between the sun and field directions for TRIAD/QUEST, deg.
+    pub min_vector_separation_deg: f64,
+}
+
+impl AttitudeConfig {
+    /// SEAM-like defaults: 3U inertia (0.03, 0.03, 0.01 kg m^2 order, booms ignored), sensor
+    /// numbers from REFERENCE.md section 4 (coarse sun sensors 1 deg, magnetometer 100 nT
+    /// noise + model error, star tracker 10/10/60 arcsec), a 99.99 % gate.
+    pub fn seam() -> Self {
+        let arcsec = std::f64::consts::PI / (180.0 * 3600.0);
+        Self {
+            inertia_kg_m2: [[0.035, 0.0, 0.0], [0.0, 0.033, 0.0], [0.0, 0.0, 0.008]],
+            integrator: Tableau::Dp87,
+            integrator_max_step_s: 1.0,
+            torque_noise_nm_per_sqrt_hz: 1e-7,
+            mag_bias_random_walk_nt_per_sqrt_s: 0.0,
+            sun_sigma_rad: 1f64.to_radians(),
+            mag_sigma_nt: 150.0,
+            star_tracker_sigma_rad: [10.0 * arcsec, 10.0 * arcsec, 60.0 * arcsec],
+            gate_probability: 0.9999,
+            simplex_w0: 0.5,
+            initial_attitude_sigma_rad: 5f64.to_radians(),
+            initial_rate_sigma_rad_s: 0.01,
+            initial_mag_bias_sigma_nt: 500.0,
+            max_predict_interval_s: 60.0,
+            min_lit_fraction_for_sun: 0.99,
+            mag_axis_range_nt: 64_000.0,
+            min_vector_separation_deg: 5.0,
+        }
+    }
+
+    /// Checks every field; the error names the first bad one. Inertia checks (symmetric,
+    /// positive definite, triangle inequality) are done by [`crate::dynamics::RigidBody::new`].
+    pub fn validate(&self) -> Result<(), AttitudeError> {
+        let positive = |field: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(AttitudeError::InvalidConfig {
+                    field,
+                    reason: "must be finite and > 0",
+                })
+            }
+        };
+        let non_negative = |field: &'static str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(AttitudeError::InvalidConfig {
+                    field,
+                    reason: "must be finite and >= 0",
+                })
+            }
+        };
+        let in_unit_open = |field: &'static str, v: f64, reason: &'static str| {
+            if v > 0.0 && v < 1.0 {
+                Ok(())
+            } else {
+                Err(AttitudeError::InvalidConfig { field, reason })
+            }
+        };
+        positive("integrator_max_step_s", self.integrator_max_step_s)?;
+        positive(
+            "torque_noise_nm_per_sqrt_hz",
+            self.torque_noise_nm_per_sqrt_hz,
+        )?;
+        non_negative(
+            "mag_bias_random_walk_nt_per_sqrt_s",
+            self.mag_bias_random_walk_nt_per_sqrt_s,
+        )?;
+        positive("sun_sigma_rad", self.sun_sigma_rad)?;
+        positive("mag_sigma_nt", self.mag_sigma_nt)?;
+        for &s in &self.star_tracker_sigma_rad {
+            positive("star_tracker_sigma_rad", s)?;
+        }
+        in_unit_open(
+            "gate_probability",
+            self.gate_probability,
+            "must be in (0, 1)",
+        )?;
+        if !(self.simplex_w0 >= 0.0 && self.simplex_w0 < 1.0) {
+            return Err(AttitudeError::InvalidConfig {
+                field: "simplex_w0",
+                reason: "must be in [0, 1)",
+            });
+        }
+        positive(
+            "initial_attitude_sigma_rad",
+            self.initial_attitude_sigma_rad,
+        )?;
+        positive("initial_rate_sigma_rad_s", self.initial_rate_sigma_rad_s)?;
+        positive("initial_mag_bias_sigma_nt", self.initial_mag_bias_sigma_nt)?;
+        positive("max_predict_interval_s", self.max_predict_interval_s)?;
+        if !(0.0..=1.0).contains(&self.min_lit_fraction_for_sun) {
+            return Err(AttitudeError::InvalidConfig {
+                field: "min_lit_fraction_for_sun",
+                reason: "must be in [0, 1]",
+            });
+        }
+        positive("mag_axis_range_nt", self.mag_axis_range_nt)?;
+        if !(self.min_vector_separation_deg > 0.0 && self.min_vector_separation_deg < 90.0) {
+            return Err(AttitudeError::InvalidConfig {
+                field: "min_vector_separation_deg",
+                reason: "must be in (0, 90)",
+            });
+        }
+        Ok(())
+    }
+}

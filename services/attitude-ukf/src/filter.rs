@@ -1,0 +1,608 @@
+//! The 9-state attitude UKF (thesis chapter 3.1 with the errata of REFERENCE.md section 2),
+//! in the USQUE form of Crassidis and Markley, "Unscented Filtering for Spacecraft Attitude
+//! Estimation", JGCD 26(4), 2003.
+//!
+//! # State
+//! Error state `x = [dp (3), w (3), b_mag (3)]`: `dp` the generalised Rodrigues parameters
+//! (`a = 1`, `f = 4`, so `dp` ~ rotation angle in rad) of the attitude error
+//! `q_true = dq(dp) (x) q_ref` in body axes, `w` the body rate w.r.t. ECI in body axes (rad/s),
+//! `b_mag` the magnetometer bias in body axes (nT, erratum 4). The reference quaternion
+//! `q_ref` (`q_body_from_eci`) is kept outside the state. 11 spherical simplex sigma points
+//! (the engine's `SigmaPoints::spherical_simplex`), additive noise, points redrawn after the
+//! prediction (thesis 2.3).
+//!
+//! # Prediction
+//! Each sigma point becomes a full quaternion `q_i = dq(dp_i) (x) q_ref` with rate `w_i`, and
+//! is propagated with Euler's equations and the quaternion kinematics
+//! ([`crate::dynamics::RigidBody::propagate`], fixed-step RK7(8) from the astro crate, the
+//! known torque held constant over the interval). The propagated centre point (point 0 of the
+//! simplex set, which sits at the mean) becomes the new `q_ref`, and every point's attitude is
+//! re-expressed as GRP relative to it (Crassidis and Markley 2003, eqs. 38-40). The bias is a
+//! random constant.
+//!
+//! # Process noise (additive, on the error state)
+//! White torque noise of density `sigma_L` (N m/sqrt(Hz)) per body axis gives an angular
+//! acceleration noise of spectral density `S_a = I^-1 sigma_L^2 I^-1` (rad^2/s^3). With the
+//! error kinematics `d(dtheta)/dt = -dw - w x dtheta` (left error, `dA/dt = -[w x] A`) and the
+//! `w x dtheta` coupling neglected over a step (`|w| dt << 1`), the discrete covariance over
+//! `dt` is the double integrator's (e.g. Bar-Shalom, Li and Kirubarajan 2001, eq. 6.2.3-9, with
+//! the sign of the kinematics):
+//! `Q_pp = S_a dt^3/3`, `Q_pw = -S_a dt^2/2`, `Q_ww = S_a dt`, and `Q_bb = sigma_b^2 dt I` for
+//! a bias random walk `sigma_b` (nT/sqrt(s)).
+//!
+//! # Updates
+//! Sensors arrive at different rates; [`AttitudeUkf::step`] predicts to the sample time and then
+//! applies, **sequentially**, one 3-dimensional update per sensor that arrived (star tracker,
+//! then magnetometer, then Sun): the sensors' noises are independent, so sequential updates
+//! equal the stacked one for a linear model, each gets its own 3-dof NIS gate (a bad sensor is
+//! rejected alone), and the update code stays one fixed size. After every accepted update the
+//! attitude part is folded into the reference, `q_ref <- dq(dp) (x) q_ref`, and `dp` is reset
+//! to zero (USQUE; the covariance is kept, a first-order reset). No sun update in eclipse (lit
+//! fraction below the configured minimum). Measurements with NaN/Inf or absurd values are
+//! rejected before they reach the engine, with the state unchanged and a counter incremented.
+
+use astro::time::Epoch;
+use nalgebra::{Matrix3, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3};
+use ukf::{Gate, SigmaPoints, Ukf, UkfError};
+
+use crate::config::AttitudeConfig;
+use crate::determination::{VectorObservation, quest};
+use crate::dynamics::{BodyState, RigidBody, pack_body_state, unpack_body_state};
+use crate::error::AttitudeError;
+use crate::measurement::{
+    check_magnetometer, check_star_tracker, check_sun, predict_magnetometer, predict_sun,
+};
+use crate::quaternion::{attitude_residual, grp_from_quaternion, quaternion_from_grp};
+use crate::reference::ReferenceVectors;
+
+/// Error-state dimension `L = 9`: `[dp (3), w (3), b_mag (3)]`.
+pub const STATE_DIM: usize = 9;
+/// Number of spherical simplex sigma points, `L + 2`.
+pub const SIGMA_POINTS: usize = STATE_DIM + 2;
+
+/// Error-state vector.
+pub type ErrorState = SVector<f64, STATE_DIM>;
+/// Error-state covariance (rad^2, (rad/s)^2, nT^2 blocks).
+pub type StateCovariance = SMatrix<f64, STATE_DIM, STATE_DIM>;
+
+/// Which sensor an update came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sensor {
+    /// Body sun unit vector.
+    Sun,
+    /// Magnetometer field vector, nT.
+    Magnetometer,
+    /// Star-tracker quaternion.
+    StarTracker,
+}
+
+/// What happened to one measurement that passed the plausibility checks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum UpdateOutcome {
+    /// Applied; NIS of the innovation (dimensionless, chi-square with 3 dof if consistent).
+    Accepted {
+        /// Normalised innovation squared.
+        nis: f64,
+    },
+    /// Rejected by the NIS gate; state unchanged.
+    Gated {
+        /// Normalised innovation squared.
+        nis: f64,
+        /// Gate threshold (chi-square quantile, 3 dof).
+        threshold: f64,
+    },
+    /// Sun sample not used because the spacecraft is in (partial) eclipse.
+    SkippedEclipse,
+}
+
+/// Per-sensor counters for health telemetry.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SensorCounters {
+    /// Updates applied.
+    pub accepted: u64,
+    /// Updates rejected by the NIS gate.
+    pub gated: u64,
+    /// Samples rejected as NaN/Inf/absurd, or refused by the engine; state unchanged.
+    pub invalid: u64,
+    /// Sun samples skipped in eclipse.
+    pub skipped_eclipse: u64,
+}
+
+/// All counters of the attitude filter.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FilterCounters {
+    /// Completed predictions.
+    pub predictions: u64,
+    /// Predictions refused (time backwards, time jump, bad torque, propagation failure).
+    pub rejected_predictions: u64,
+    /// Sun sensor.
+    pub sun: SensorCounters,
+    /// Magnetometer.
+    pub magnetometer: SensorCounters,
+    /// Star tracker.
+    pub star_tracker: SensorCounters,
+}
+
+impl FilterCounters {
+    fn sensor_mut(&mut self, sensor: Sensor) -> &mut SensorCounters {
+        match sensor {
+            Sensor::Sun => &mut self.sun,
+            Sensor::Magnetometer => &mut self.magnetometer,
+            Sensor::StarTracker => &mut self.star_tracker,
+        }
+    }
+}
+
+/// The samples that arrived for one step; `None` for a sensor that gave nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Measurements {
+    /// Body sun unit vector from the prefilter.
+    pub sun_body_unit: Option<Vector3<f64>>,
+    /// Magnetometer field in body axes, nT (unit vector times the kept magnitude).
+    pub mag_body_nt: Option<Vector3<f64>>,
+    /// Star-tracker `q_body_from_eci`, any sign, norm 1 within 1e-3.
+    pub star_tracker: Option<Quaternion<f64>>,
+}
+
+/// What [`AttitudeUkf::step`] did with each sensor; `None` where no sample arrived.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepReport {
+    /// Sun update.
+    pub sun: Option<Result<UpdateOutcome, AttitudeError>>,
+    /// Magnetometer update.
+    pub magnetometer: Option<Result<UpdateOutcome, AttitudeError>>,
+    /// Star-tracker update.
+    pub star_tracker: Option<Result<UpdateOutcome, AttitudeError>>,
+}
+
+/// How the filter was initialised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InitSource {
+    /// From the first star-tracker quaternion.
+    StarTracker,
+    /// From QUEST on the sun and magnetometer vectors.
+    Quest,
+}
+
+/// The estimate at the filter time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AttitudeEstimate {
+    /// Time of the estimate.
+    pub t: Epoch,
+    /// `q_body_from_eci`.
+    pub q_body_from_eci: UnitQuaternion<f64>,
+    /// Body rate w.r.t. ECI in body axes, rad/s.
+    pub omega_body_rad_s: Vector3<f64>,
+    /// Magnetometer bias, body axes, nT.
+    pub mag_bias_nt: Vector3<f64>,
+    /// Error-state covariance: attitude (rad^2, body axes), rate ((rad/s)^2), bias (nT^2).
+    pub covariance: StateCovariance,
+}
+
+#[derive(Clone, Debug)]
+struct Running {
+    engine: Ukf<STATE_DIM, SIGMA_POINTS>,
+    q_ref: UnitQuaternion<f64>,
+    t: Epoch,
+}
+
+/// The attitude UKF. Construct with [`AttitudeUkf::new`], initialise once with
+/// [`AttitudeUkf::initialise`] (or one of its two explicit forms), then call
+/// [`AttitudeUkf::step`] for every batch of samples.
+#[derive(Clone, Debug)]
+pub struct AttitudeUkf {
+    config: AttitudeConfig,
+    body: RigidBody,
+    points: SigmaPoints<STATE_DIM, SIGMA_POINTS>,
+    gate: Gate<3>,
+    r_sun: Matrix3<f64>,
+    r_mag: Matrix3<f64>,
+    r_star: Matrix3<f64>,
+    accel_noise_psd: Matrix3<f64>,
+    running: Option<Running>,
+    counters: FilterCounters,
+}
+
+impl AttitudeUkf {
+    /// Validates the configuration and builds an uninitialised filter.
+    pub fn new(config: &AttitudeConfig) -> Result<Self, AttitudeError> {
+        config.validate()?;
+        let body = RigidBody::new(
+            Matrix3::from_fn(|i, j| config.inertia_kg_m2[i][j]),
+            config.integrator,
+            config.integrator_max_step_s,
+        )?;
+        let points: SigmaPoints<STATE_DIM, SIGMA_POINTS> =
+            SigmaPoints::spherical_simplex(config.simplex_w0)?;
+        // The prediction takes point 0 as the new reference: it must be the centre point.
+        if points.unit_points().column(0).amax() != 0.0 {
+            return Err(AttitudeError::InvalidConfig {
+                field: "simplex_w0",
+                reason: "engine's simplex point 0 is not the centre",
+            });
+        }
+        let gate = Gate::chi_square(config.gate_probability)?;
+        let s = config.star_tracker_sigma_rad;
+        let inv = body.inertia_inv();
+        let sigma_l2 = config.torque_noise_nm_per_sqrt_hz.powi(2);
+        Ok(Self {
+            config: *config,
+            body,
+            points,
+            gate,
+            r_sun: Matrix3::identity() * config.sun_sigma_rad.powi(2),
+            r_mag: Matrix3::identity() * config.mag_sigma_nt.powi(2),
+            r_star: Matrix3::from_diagonal(&Vector3::new(s[0] * s[0], s[1] * s[1], s[2] * s[2])),
+            accel_noise_psd: inv * inv.transpose() * sigma_l2,
+            running: None,
+            counters: FilterCounters::default(),
+        })
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &AttitudeConfig {
+        &self.config
+    }
+
+    /// Whether the filter has been initialised.
+    pub fn is_initialised(&self) -> bool {
+        self.running.is_some()
+    }
+
+    /// Counters of accepted and rejected work.
+    pub fn counters(&self) -> &FilterCounters {
+        &self.counters
+    }
+
+    /// The engine's own counters (repairs, rollbacks), `None` before initialisation.
+    pub fn engine_stats(&self) -> Option<&ukf::UkfStats> {
+        self.running.as_ref().map(|r| r.engine.stats())
+    }
+
+    /// The current estimate, `None` before initialisation. The attitude includes any
+    /// not-yet-folded error `dp` (non-zero between a prediction and the next update).
+    pub fn estimate(&self) -> Option<AttitudeEstimate> {
+        let r = self.running.as_ref()?;
+        let x = r.engine.state();
+        Some(AttitudeEstimate {
+            t: r.t,
+            q_body_from_eci: quaternion_from_grp(&x.fixed_rows::<3>(0).into_owned()) * r.q_ref,
+            omega_body_rad_s: x.fixed_rows::<3>(3).into_owned(),
+            mag_bias_nt: x.fixed_rows::<3>(6).into_owned(),
+            covariance: *r.engine.covariance(),
+        })
+    }
+
+    fn initial_covariance(&self) -> StateCovariance {
+        let c = &self.config;
+        let mut diag = ErrorState::zeros();
+        diag.fixed_rows_mut::<3>(0)
+            .fill(c.initial_attitude_sigma_rad.powi(2));
+        diag.fixed_rows_mut::<3>(3)
+            .fill(c.initial_rate_sigma_rad_s.powi(2));
+        diag.fixed_rows_mut::<3>(6)
+            .fill(c.initial_mag_bias_sigma_nt.powi(2));
+        StateCovariance::from_diagonal(&diag)
+    }
+
+    fn start(&mut self, t: Epoch, q: UnitQuaternion<f64>) -> Result<(), AttitudeError> {
+        let engine = Ukf::new(
+            self.points.clone(),
+            ErrorState::zeros(),
+            self.initial_covariance(),
+        )?;
+        self.running = Some(Running {
+            engine,
+            q_ref: q,
+            t,
+        });
+        Ok(())
+    }
+
+    /// (Re-)initialises from a star-tracker quaternion at time `t`: rate and bias start at
+    /// zero, the covariance from the configured initial sigmas.
+    pub fn initialise_from_star_tracker(
+        &mut self,
+        t: Epoch,
+        q_meas: &Quaternion<f64>,
+    ) -> Result<(), AttitudeError> {
+        let q = check_star_tracker(q_meas)?;
+        self.start(t, q)
+    }
+
+    /// (Re-)initialises by QUEST from a body sun unit vector and a magnetometer vector (nT)
+    /// with their reference directions at `t`. The field direction's weight uses the angular
+    /// noise `sqrt(mag_sigma^2 + initial_bias_sigma^2) / |B|` (the bias is still unknown).
+    /// Errors: implausible samples, eclipse, degenerate geometry.
+    pub fn initialise_from_vectors(
+        &mut self,
+        t: Epoch,
+        sun_body_unit: &Vector3<f64>,
+        mag_body_nt: &Vector3<f64>,
+        refs: &ReferenceVectors,
+    ) -> Result<(), AttitudeError> {
+        check_sun(sun_body_unit)?;
+        check_magnetometer(mag_body_nt, self.config.mag_axis_range_nt)?;
+        refs.check()?;
+        if refs.lit_fraction < self.config.min_lit_fraction_for_sun {
+            return Err(AttitudeError::OutOfRange {
+                what: "lit fraction for a sun-based initialisation",
+                value: refs.lit_fraction,
+                min: self.config.min_lit_fraction_for_sun,
+                max: 1.0,
+            });
+        }
+        let c = &self.config;
+        let mag_sigma_rad = c.mag_sigma_nt.hypot(c.initial_mag_bias_sigma_nt) / mag_body_nt.norm();
+        let q = quest(
+            &[
+                VectorObservation {
+                    body: *sun_body_unit,
+                    reference: refs.sun_eci_unit,
+                    sigma_rad: c.sun_sigma_rad,
+                },
+                VectorObservation {
+                    body: *mag_body_nt,
+                    reference: refs.field_eci_nt,
+                    sigma_rad: mag_sigma_rad,
+                },
+            ],
+            c.min_vector_separation_deg,
+        )?;
+        self.start(t, q)
+    }
+
+    /// Initialises from whatever is available: the star tracker if it gave a valid sample,
+    /// otherwise QUEST on sun + magnetometer.
+    pub fn initialise(
+        &mut self,
+        t: Epoch,
+        measurements: &Measurements,
+        refs: &ReferenceVectors,
+    ) -> Result<InitSource, AttitudeError> {
+        if let Some(q) = &measurements.star_tracker
+            && self.initialise_from_star_tracker(t, q).is_ok()
+        {
+            return Ok(InitSource::StarTracker);
+        }
+        match (&measurements.sun_body_unit, &measurements.mag_body_nt) {
+            (Some(s), Some(m)) => {
+                self.initialise_from_vectors(t, s, m, refs)?;
+                Ok(InitSource::Quest)
+            }
+            _ => Err(AttitudeError::NotInitialised),
+        }
+    }
+
+    /// Discrete process noise over `dt_s` (see the module documentation).
+    fn process_noise(&self, dt_s: f64) -> StateCovariance {
+        let sa = self.accel_noise_psd;
+        let mut q = StateCovariance::zeros();
+        q.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(sa * (dt_s.powi(3) / 3.0)));
+        q.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(sa * (-dt_s * dt_s / 2.0)));
+        q.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&(sa * (-dt_s * dt_s / 2.0)));
+        q.fixed_view_mut::<3, 3>(3, 3).copy_from(&(sa * dt_s));
+        let qb = self.config.mag_bias_random_walk_nt_per_sqrt_s.powi(2) * dt_s;
+        q.fixed_view_mut::<3, 3>(6, 6)
+            .copy_from(&(Matrix3::identity() * qb));
+        q
+    }
+
+    /// Time update to `t` under the known body torque `torque_body_nm` (N m, held constant).
+    /// `t` equal to the filter time is a no-op. Errors (state unchanged, counted):
+    /// [`AttitudeError::NotInitialised`], [`AttitudeError::TimeWentBackwards`],
+    /// [`AttitudeError::TimeJump`] beyond `max_predict_interval_s`, a non-finite torque, or a
+    /// propagation / covariance failure.
+    pub fn predict(
+        &mut self,
+        t: Epoch,
+        torque_body_nm: &Vector3<f64>,
+    ) -> Result<(), AttitudeError> {
+        let result = self.predict_inner(t, torque_body_nm);
+        match result {
+            Ok(()) => self.counters.predictions += 1,
+            Err(AttitudeError::NotInitialised) => {}
+            Err(_) => self.counters.rejected_predictions += 1,
+        }
+        result
+    }
+
+    fn predict_inner(
+        &mut self,
+        t: Epoch,
+        torque_body_nm: &Vector3<f64>,
+    ) -> Result<(), AttitudeError> {
+        if !torque_body_nm.iter().all(|v| v.is_finite()) {
+            return Err(AttitudeError::NonFinite("torque_body_nm"));
+        }
+        let running = self.running.as_ref().ok_or(AttitudeError::NotInitialised)?;
+        if t < running.t {
+            return Err(AttitudeError::TimeWentBackwards {
+                filter_tai_ns: running.t.tai_ns(),
+                requested_tai_ns: t.tai_ns(),
+            });
+        }
+        let dt = t.seconds_since(running.t);
+        if dt > self.config.max_predict_interval_s {
+            return Err(AttitudeError::TimeJump {
+                dt_s: dt,
+                max_s: self.config.max_predict_interval_s,
+            });
+        }
+        if dt == 0.0 {
+            return Ok(());
+        }
+        let q_noise = self.process_noise(dt);
+        let body = self.body;
+        let Some(running) = self.running.as_mut() else {
+            return Err(AttitudeError::NotInitialised);
+        };
+        let q_ref = running.q_ref;
+        let mut new_ref = q_ref;
+        running.engine.predict(
+            &q_noise,
+            |chi: &mut SMatrix<f64, STATE_DIM, SIGMA_POINTS>| {
+                let mut propagated = [BodyState::zeros(); SIGMA_POINTS];
+                for (i, out) in propagated.iter_mut().enumerate() {
+                    let col = chi.column(i);
+                    let q_i = quaternion_from_grp(&col.fixed_rows::<3>(0).into_owned()) * q_ref;
+                    let x0 = pack_body_state(&q_i, &col.fixed_rows::<3>(3).into_owned());
+                    *out = body.propagate(&x0, torque_body_nm, dt)?;
+                }
+                let (q_centre, _) = unpack_body_state(&propagated[0]);
+                let centre_inv = q_centre.inverse();
+                for (i, x) in propagated.iter().enumerate() {
+                    let (q_i, w_i) = unpack_body_state(x);
+                    let mut col = chi.column_mut(i);
+                    col.fixed_rows_mut::<3>(0)
+                        .copy_from(&grp_from_quaternion(&(q_i * centre_inv)));
+                    col.fixed_rows_mut::<3>(3).copy_from(&w_i);
+                }
+                new_ref = q_centre;
+                Ok::<(), AttitudeError>(())
+            },
+        )?;
+        running.q_ref = new_ref;
+        running.t = t;
+        Ok(())
+    }
+
+    /// One 3-dimensional update through the engine, then the multiplicative reset. `h` maps a
+    /// sigma point and the reference quaternion to the predicted measurement.
+    fn update3(
+        &mut self,
+        sensor: Sensor,
+        z: &Vector3<f64>,
+        r: &Matrix3<f64>,
+        h: impl Fn(&ErrorState, &UnitQuaternion<f64>) -> Vector3<f64>,
+    ) -> Result<UpdateOutcome, AttitudeError> {
+        let gate = self.gate;
+        let running = self.running.as_mut().ok_or(AttitudeError::NotInitialised)?;
+        let q_ref = running.q_ref;
+        let report = running.engine.update(z, r, &gate, |chi| h(chi, &q_ref));
+        let counters = self.counters.sensor_mut(sensor);
+        match report {
+            Ok(report) => {
+                counters.accepted += 1;
+                let mut x = *running.engine.state();
+                let dp = x.fixed_rows::<3>(0).into_owned();
+                running.q_ref = quaternion_from_grp(&dp) * running.q_ref;
+                x.fixed_rows_mut::<3>(0).fill(0.0);
+                let p = *running.engine.covariance();
+                running.engine.set_state(x, p)?;
+                Ok(UpdateOutcome::Accepted { nis: report.nis })
+            }
+            Err(UkfError::InnovationGated { nis, threshold }) => {
+                counters.gated += 1;
+                Ok(UpdateOutcome::Gated { nis, threshold })
+            }
+            Err(e) => {
+                counters.invalid += 1;
+                Err(e.into())
+            }
+        }
+    }
+
+    fn reject(&mut self, sensor: Sensor, e: AttitudeError) -> Result<UpdateOutcome, AttitudeError> {
+        if e != AttitudeError::NotInitialised {
+            self.counters.sensor_mut(sensor).invalid += 1;
+        }
+        Err(e)
+    }
+
+    /// Sun update with a body sun unit vector; skipped (not an error) when the reference lit
+    /// fraction is below `min_lit_fraction_for_sun`.
+    pub fn update_sun(
+        &mut self,
+        sun_body_unit: &Vector3<f64>,
+        refs: &ReferenceVectors,
+    ) -> Result<UpdateOutcome, AttitudeError> {
+        if let Err(e) = check_sun(sun_body_unit).and_then(|()| refs.check()) {
+            return self.reject(Sensor::Sun, e);
+        }
+        if self.running.is_none() {
+            return Err(AttitudeError::NotInitialised);
+        }
+        if refs.lit_fraction < self.config.min_lit_fraction_for_sun {
+            self.counters.sun.skipped_eclipse += 1;
+            return Ok(UpdateOutcome::SkippedEclipse);
+        }
+        let s_eci = refs.sun_eci_unit;
+        let r = self.r_sun;
+        self.update3(Sensor::Sun, sun_body_unit, &r, |chi, q_ref| {
+            predict_sun(
+                &(quaternion_from_grp(&chi.fixed_rows::<3>(0).into_owned()) * q_ref),
+                &s_eci,
+            )
+        })
+    }
+
+    /// Magnetometer update with the body field vector in nT (bias included in the model).
+    pub fn update_magnetometer(
+        &mut self,
+        mag_body_nt: &Vector3<f64>,
+        refs: &ReferenceVectors,
+    ) -> Result<UpdateOutcome, AttitudeError> {
+        if let Err(e) = check_magnetometer(mag_body_nt, self.config.mag_axis_range_nt)
+            .and_then(|()| refs.check())
+        {
+            return self.reject(Sensor::Magnetometer, e);
+        }
+        let b_eci = refs.field_eci_nt;
+        let r = self.r_mag;
+        self.update3(Sensor::Magnetometer, mag_body_nt, &r, |chi, q_ref| {
+            let q = quaternion_from_grp(&chi.fixed_rows::<3>(0).into_owned()) * q_ref;
+            predict_magnetometer(&q, &b_eci, &chi.fixed_rows::<3>(6).into_owned())
+        })
+    }
+
+    /// Star-tracker update: the measurement is `attitude_residual(q_meas, q_ref)` and each
+    /// sigma point predicts `attitude_residual(q_i, q_ref)` (3-vectors in rad).
+    pub fn update_star_tracker(
+        &mut self,
+        q_meas: &Quaternion<f64>,
+    ) -> Result<UpdateOutcome, AttitudeError> {
+        let q_meas = match check_star_tracker(q_meas) {
+            Ok(q) => q,
+            Err(e) => return self.reject(Sensor::StarTracker, e),
+        };
+        let Some(running) = self.running.as_ref() else {
+            return Err(AttitudeError::NotInitialised);
+        };
+        let z = attitude_residual(&q_meas, &running.q_ref);
+        let r = self.r_star;
+        self.update3(Sensor::StarTracker, &z, &r, |chi, q_ref| {
+            let q = quaternion_from_grp(&chi.fixed_rows::<3>(0).into_owned()) * q_ref;
+            attitude_residual(&q, q_ref)
+        })
+    }
+
+    /// One filter cycle: predict to `t` under the known torque, then update sequentially with
+    /// whatever arrived (star tracker, magnetometer, Sun). `refs` must be the reference vectors
+    /// at `t` ([`crate::reference::ReferenceModel::evaluate`]). A refused prediction is
+    /// returned as the error and no update is tried; a refused measurement is reported in the
+    /// [`StepReport`] and does not stop the others.
+    pub fn step(
+        &mut self,
+        t: Epoch,
+        torque_body_nm: &Vector3<f64>,
+        measurements: &Measurements,
+        refs: &ReferenceVectors,
+    ) -> Result<StepReport, AttitudeError> {
+        self.predict(t, torque_body_nm)?;
+        Ok(StepReport {
+            star_tracker: measurements
+                .star_tracker
+                .map(|q| self.update_star_tracker(&q)),
+            magnetometer: measurements
+                .mag_body_nt
+                .map(|m| self.update_magnetometer(&m, refs)),
+            sun: measurements
+                .sun_body_unit
+                .map(|s| self.update_sun(&s, refs)),
+        })
+    }
+}
