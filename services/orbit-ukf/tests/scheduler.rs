@@ -1,0 +1,193 @@
+//! GPS power-duty scheduler as a pure state machine (no filter): budget accounting,
+//! window timing, the covariance-driven decision and input validation.
+
+use astro::time::Epoch;
+use orbit_ukf::{
+    GpsScheduler, OrbitError, PowerCommand, PowerPolicy, ReceiverConfig, SchedulerConfig,
+};
+
+const DAY_S: f64 = 86_400.0;
+
+fn receiver() -> ReceiverConfig {
+    ReceiverConfig {
+        power_w: 1.0,
+        ttff_s: 35.0,
+        fix_interval_s: 1.0,
+    }
+}
+
+fn config(policy: PowerPolicy) -> SchedulerConfig {
+    SchedulerConfig {
+        receiver: receiver(),
+        policy,
+        duty_budget: 0.10,
+        orbit_period_s: 5802.0,
+    }
+}
+
+fn t0() -> Epoch {
+    Epoch::from_utc_iso("2026-03-20T00:00:00Z").expect("valid date")
+}
+
+#[test]
+fn fixed_interval_never_exceeds_the_budget_over_a_day() {
+    let policy = PowerPolicy::FixedInterval {
+        period_s: 900.0,
+        fixes_per_window: 50,
+    };
+    let mut s = GpsScheduler::new(config(policy), t0()).expect("valid");
+    assert_eq!(s.window_s(), 85.0);
+    // Drive at every scheduled event and, in between, at an irregular 7 s cadence: the
+    // accounting must not depend on the caller's cadence.
+    let end = t0().plus_seconds(DAY_S);
+    let mut t = t0();
+    let mut previous = PowerCommand::Off;
+    let mut switch_ons = Vec::new();
+    while t < end {
+        let command = s.step(t, None).expect("step");
+        if command == PowerCommand::On && previous == PowerCommand::Off {
+            switch_ons.push(t.seconds_since(t0()));
+        }
+        previous = command;
+        let r = s.report();
+        // Token-bucket guarantee: on-time <= one window + budget * elapsed (1 us rounding).
+        assert!(
+            r.on_time_s <= s.window_s() + 0.10 * r.elapsed_s + 1e-6,
+            "{r:?}"
+        );
+        t = s.next_event().min(t.plus_seconds(7.0)).min(end);
+    }
+    s.step(end, None).expect("step");
+    let r = s.report();
+    // 96 windows inside the day, and the 97th opens at exactly t0 + 1 day (no on-time yet).
+    assert_eq!(r.windows, 97);
+    assert_eq!(s.command(), PowerCommand::On);
+    assert_eq!(switch_ons.len(), 96);
+    for (k, start) in switch_ons.iter().enumerate() {
+        assert!(
+            (start - 900.0 * k as f64).abs() < 1e-6,
+            "window {k} at {start} s"
+        );
+    }
+    // 96 windows of 85 s in a day: 8160 s, duty 0.0944 <= 0.10.
+    assert!((r.on_time_s - 96.0 * 85.0).abs() < 1e-6, "{r:?}");
+    assert!(r.duty_cycle <= 0.10);
+    let expected_wh = r.duty_cycle * 1.0 * 5802.0 / 3600.0;
+    assert!((r.energy_per_orbit_wh - expected_wh).abs() < 1e-12);
+    println!(
+        "policy (a) T = 900 s: duty {:.4}, {:.4} W h per orbit",
+        r.duty_cycle, r.energy_per_orbit_wh
+    );
+}
+
+#[test]
+fn fixed_interval_over_budget_is_refused() {
+    // 85 s every 600 s is 14 %.
+    let policy = PowerPolicy::FixedInterval {
+        period_s: 600.0,
+        fixes_per_window: 50,
+    };
+    match GpsScheduler::new(config(policy), t0()) {
+        Err(OrbitError::DutyBudgetExceeded { duty, budget }) => {
+            assert!((duty - 85.0 / 600.0).abs() < 1e-12);
+            assert_eq!(budget, 0.10);
+        }
+        other => panic!("expected DutyBudgetExceeded, got {other:?}"),
+    }
+}
+
+#[test]
+fn covariance_driven_powers_on_only_above_threshold_and_respects_the_budget() {
+    let policy = PowerPolicy::CovarianceDriven {
+        sigma_threshold_m: 500.0,
+        fixes_per_window: 10,
+        decision_interval_s: 60.0,
+    };
+    let mut s = GpsScheduler::new(config(policy), t0()).expect("valid");
+    assert_eq!(s.lookahead_s(), 60.0 + 45.0);
+    // Below the threshold: stays off.
+    assert_eq!(s.step(t0(), Some(100.0)), Ok(PowerCommand::Off));
+    // Between decision ticks the sigma is not needed and nothing changes.
+    assert_eq!(s.step(t0().plus_seconds(30.0), None), Ok(PowerCommand::Off));
+    // At the tick it is needed.
+    assert_eq!(
+        s.step(t0().plus_seconds(60.0), None),
+        Err(OrbitError::MissingPrediction)
+    );
+    assert_eq!(
+        s.step(t0().plus_seconds(60.0), Some(f64::NAN)),
+        Err(OrbitError::NonFiniteInput {
+            what: "predicted sigma"
+        })
+    );
+    assert_eq!(
+        s.step(t0().plus_seconds(60.0), Some(600.0)),
+        Ok(PowerCommand::On)
+    );
+    assert_eq!(s.next_event(), t0().plus_seconds(105.0));
+    assert_eq!(
+        s.step(t0().plus_seconds(105.0), None),
+        Ok(PowerCommand::Off)
+    );
+    assert!((s.report().on_time_s - 45.0).abs() < 1e-9);
+
+    // A filter that always wants a fix (threshold never met) is held to the budget.
+    let mut greedy = GpsScheduler::new(config(policy), t0()).expect("valid");
+    let mut t = t0();
+    let end = t0().plus_seconds(DAY_S);
+    while t < end {
+        greedy.step(t, Some(1e9)).expect("step");
+        let r = greedy.report();
+        assert!(
+            r.on_time_s <= greedy.window_s() + 0.10 * r.elapsed_s + 1e-6,
+            "{r:?}"
+        );
+        t = greedy.next_event().min(end);
+    }
+    greedy.step(end, Some(1e9)).expect("step");
+    let r = greedy.report();
+    assert!(r.duty_cycle <= 0.10 + greedy.window_s() / DAY_S, "{r:?}");
+    assert!(r.duty_cycle > 0.09, "budget should be nearly used: {r:?}");
+}
+
+#[test]
+fn time_backwards_and_bad_config_are_rejected() {
+    let policy = PowerPolicy::FixedInterval {
+        period_s: 900.0,
+        fixes_per_window: 50,
+    };
+    let mut s = GpsScheduler::new(config(policy), t0()).expect("valid");
+    s.step(t0().plus_seconds(10.0), None).expect("step");
+    let before = s.report();
+    assert!(matches!(
+        s.step(t0().plus_seconds(5.0), None),
+        Err(OrbitError::TimeBackwards { .. })
+    ));
+    assert_eq!(s.report(), before);
+    let mut bad = config(policy);
+    bad.receiver.ttff_s = f64::NAN;
+    assert_eq!(
+        GpsScheduler::new(bad, t0()).err(),
+        Some(OrbitError::InvalidConfig {
+            field: "receiver.ttff_s"
+        })
+    );
+    let mut bad = config(policy);
+    bad.duty_budget = 0.0;
+    assert_eq!(
+        GpsScheduler::new(bad, t0()).err(),
+        Some(OrbitError::InvalidConfig {
+            field: "duty_budget"
+        })
+    );
+    let zero_fixes = PowerPolicy::FixedInterval {
+        period_s: 900.0,
+        fixes_per_window: 0,
+    };
+    assert_eq!(
+        GpsScheduler::new(config(zero_fixes), t0()).err(),
+        Some(OrbitError::InvalidConfig {
+            field: "policy.fixes_per_window"
+        })
+    );
+}
