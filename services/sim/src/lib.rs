@@ -6,7 +6,10 @@
 //! another sensor's noise. The process wrapper lives in `main.rs` (the bus shell).
 
 pub mod error;
+pub mod rng;
 pub mod scenario;
+pub mod schedule;
+pub mod sensors;
 
 pub use error::SimError;
 pub use scenario::Scenario;
