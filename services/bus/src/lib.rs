@@ -1,1 +1,76 @@
-//! TODO(owner).
+//! `bus`: the only crate that touches iceoryx2 and process plumbing (DESIGN.md).
+//!
+//! - [`Domain`], [`Bus`]: the process's node in an isolated iceoryx2 domain (its own file
+//!   prefix), created with bounded retry, dead nodes cleaned at start;
+//! - [`Publisher`], [`Subscriber`]: typed ports over the topics of `ipc-types`, stamping and
+//!   reading the [`ipc_types::SampleHeader`];
+//! - [`runloop::run`]: the WaitSet run loop with absolute-deadline ticks and clean exit on
+//!   SIGTERM / SIGINT;
+//! - [`InputGuard`]: duplicate, time-backwards and non-finite checks on every input;
+//! - [`LockstepGate`]: the deterministic lockstep handshake;
+//! - [`ServiceArgs`]: the common command line; [`init_tracing`]; [`process`] helpers.
+//!
+//! Reference: iceoryx2 0.10 notes, REFERENCE.md section 7.
+
+mod args;
+mod error;
+mod guard;
+mod lockstep;
+mod node;
+pub mod process;
+pub mod runloop;
+
+pub use args::{DEFAULT_STAGE_TIMEOUT, ServiceArgs, Timing};
+pub use error::BusError;
+pub use guard::{GuardCounts, InputGuard, Rejection};
+pub use lockstep::{DeclaredAbsent, LockstepGate};
+pub use node::{Bus, Domain, Publisher, Received, Subscriber, WakeSource};
+pub use runloop::{Flow, LoopExit, Wake};
+
+/// Sets up `tracing` for the process: human-readable lines on stderr, filtered by `RUST_LOG`
+/// (default `info`). iceoryx2's own log reaches the same subscriber through its `tracing`
+/// logger feature; its level is set from `IOX2_LOG_LEVEL` (default `Warn`) so its start-up
+/// chatter stays out of the run's output. Calling it twice is harmless.
+pub fn init_tracing(process_name: &str) {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let installed = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .try_init()
+        .is_ok();
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Warn);
+    if installed {
+        tracing::debug!(process = process_name, "tracing initialised");
+    }
+}
+
+/// TAI-UTC in seconds, valid since 2017-01-01 (IERS Bulletin C; no leap second announced
+/// since). Only used for real-time publication stamps, never for algorithms.
+const TAI_MINUS_UTC_S: i64 = 37;
+/// TAI-UTC at J2000.0 (2000-01-01), s.
+const TAI_MINUS_UTC_AT_J2000_S: i64 = 32;
+/// Unix time of J2000.0 = 2000-01-01T11:58:55.816 UTC, ns.
+const UNIX_NS_AT_J2000: i64 = 946_727_935_816_000_000;
+
+/// The wall clock as TAI ns since J2000.0, for `t_published_ns` in real-time mode (latency is
+/// the difference of two such stamps on one machine).
+pub fn wall_clock_tai_ns() -> i64 {
+    let unix_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+        .unwrap_or_default();
+    unix_ns - UNIX_NS_AT_J2000 + (TAI_MINUS_UTC_S - TAI_MINUS_UTC_AT_J2000_S) * 1_000_000_000
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wall_clock_is_after_2025_in_tai_since_j2000() {
+        // 2025-01-01 is 25 years (9132 days) after J2000.0: > 7.89e17 ns.
+        assert!(wall_clock_tai_ns() > 9_132 * 86_400 * 1_000_000_000 - 43_200 * 1_000_000_000);
+    }
+}

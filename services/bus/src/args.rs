@@ -1,0 +1,228 @@
+//! The command line common to every AODS service process, with environment fallbacks for
+//! deployment under systemd (`AODS_DOMAIN`, `AODS_SCENARIO`).
+
+use crate::BusError;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// How the services are paced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Timing {
+    /// Deterministic lockstep: the simulator advances only after every consumer marked the
+    /// step done. `stage_timeout` is the wall time after which a silent stage is declared
+    /// absent (dead or hung) and no longer waited for.
+    Lockstep {
+        /// Wall-clock time before a lagging stage is declared absent.
+        stage_timeout: Duration,
+    },
+    /// Real time, sped up by `speed` (1 = wall clock); nobody waits for anybody.
+    Realtime {
+        /// Simulated seconds per wall-clock second, > 0.
+        speed: f64,
+    },
+}
+
+/// Default wall time before a lagging lockstep stage is declared absent. Generous compared with
+/// one step's processing (milliseconds), so a loaded machine does not break determinism.
+pub const DEFAULT_STAGE_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// The parsed common command line of a service process.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServiceArgs {
+    /// Name of the iceoryx2 domain (`--domain` or `AODS_DOMAIN`, default `default`).
+    pub domain: String,
+    /// Pacing (`--realtime [--speed X]`, `--stage-timeout-ms N`; lockstep by default).
+    pub timing: Timing,
+    /// Scenario file (`--scenario FILE` or `AODS_SCENARIO`); `None` = the built-in default.
+    pub scenario: Option<PathBuf>,
+    /// Seed override (`--seed S`).
+    pub seed: Option<u64>,
+    /// Duration override, s (`--duration-s X`).
+    pub duration_s: Option<f64>,
+    /// Replay file for the acquisition's replay backend (`--replay FILE`).
+    pub replay: Option<PathBuf>,
+}
+
+impl ServiceArgs {
+    /// Parses `std::env::args()` (the program name skipped) with the environment fallbacks.
+    pub fn from_env() -> Result<ServiceArgs, BusError> {
+        let args: Vec<String> = std::env::args().skip(1).collect();
+        let env = |name: &str| std::env::var(name).ok().filter(|v| !v.is_empty());
+        Self::parse(&args, env("AODS_DOMAIN"), env("AODS_SCENARIO"))
+    }
+
+    /// Parses `args` (without the program name); `env_domain` and `env_scenario` are the
+    /// fallbacks used when the flag is absent.
+    pub fn parse(
+        args: &[String],
+        env_domain: Option<String>,
+        env_scenario: Option<String>,
+    ) -> Result<ServiceArgs, BusError> {
+        let mut parsed = ServiceArgs {
+            domain: env_domain.unwrap_or_else(|| "default".to_string()),
+            timing: Timing::Lockstep {
+                stage_timeout: DEFAULT_STAGE_TIMEOUT,
+            },
+            scenario: env_scenario.map(PathBuf::from),
+            seed: None,
+            duration_s: None,
+            replay: None,
+        };
+        let mut realtime = false;
+        let mut speed: f64 = 1.0;
+        let mut stage_timeout = DEFAULT_STAGE_TIMEOUT;
+        let mut it = args.iter();
+        while let Some(flag) = it.next() {
+            let mut value = || {
+                it.next().cloned().ok_or_else(|| BusError::InvalidArgument {
+                    argument: flag.clone(),
+                    reason: "needs a value".to_string(),
+                })
+            };
+            match flag.as_str() {
+                "--domain" => parsed.domain = value()?,
+                "--realtime" => realtime = true,
+                "--speed" => speed = number(flag, &value()?)?,
+                "--stage-timeout-ms" => {
+                    stage_timeout = Duration::from_millis(number(flag, &value()?)?);
+                }
+                "--scenario" => parsed.scenario = Some(PathBuf::from(value()?)),
+                "--seed" => parsed.seed = Some(number(flag, &value()?)?),
+                "--duration-s" => parsed.duration_s = Some(number(flag, &value()?)?),
+                "--replay" => parsed.replay = Some(PathBuf::from(value()?)),
+                other => {
+                    return Err(BusError::InvalidArgument {
+                        argument: other.to_string(),
+                        reason: "unknown flag".to_string(),
+                    });
+                }
+            }
+        }
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(BusError::InvalidArgument {
+                argument: "--speed".to_string(),
+                reason: format!("must be a positive number, got {speed}"),
+            });
+        }
+        if parsed
+            .duration_s
+            .is_some_and(|d| !(d.is_finite() && d > 0.0))
+        {
+            return Err(BusError::InvalidArgument {
+                argument: "--duration-s".to_string(),
+                reason: "must be a positive number of seconds".to_string(),
+            });
+        }
+        parsed.timing = if realtime {
+            Timing::Realtime { speed }
+        } else {
+            Timing::Lockstep { stage_timeout }
+        };
+        Ok(parsed)
+    }
+
+    /// The arguments that reproduce this command line (for spawning children).
+    pub fn to_args(&self) -> Vec<String> {
+        let mut out = vec!["--domain".to_string(), self.domain.clone()];
+        match self.timing {
+            Timing::Lockstep { stage_timeout } => {
+                out.push("--stage-timeout-ms".to_string());
+                out.push(stage_timeout.as_millis().to_string());
+            }
+            Timing::Realtime { speed } => {
+                out.push("--realtime".to_string());
+                out.push("--speed".to_string());
+                out.push(speed.to_string());
+            }
+        }
+        if let Some(s) = &self.scenario {
+            out.push("--scenario".to_string());
+            out.push(s.display().to_string());
+        }
+        if let Some(seed) = self.seed {
+            out.push("--seed".to_string());
+            out.push(seed.to_string());
+        }
+        if let Some(d) = self.duration_s {
+            out.push("--duration-s".to_string());
+            out.push(d.to_string());
+        }
+        if let Some(r) = &self.replay {
+            out.push("--replay".to_string());
+            out.push(r.display().to_string());
+        }
+        out
+    }
+}
+
+fn number<T: std::str::FromStr>(flag: &str, text: &str) -> Result<T, BusError> {
+    text.parse().map_err(|_| BusError::InvalidArgument {
+        argument: flag.to_string(),
+        reason: format!("not a valid number: {text:?}"),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn strings(args: &[&str]) -> Vec<String> {
+        args.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn defaults_are_lockstep_in_the_default_domain() {
+        let a = ServiceArgs::parse(&[], None, None).expect("empty command line is valid");
+        assert_eq!(a.domain, "default");
+        assert_eq!(
+            a.timing,
+            Timing::Lockstep {
+                stage_timeout: DEFAULT_STAGE_TIMEOUT
+            }
+        );
+    }
+
+    #[test]
+    fn flags_override_the_environment_and_round_trip() {
+        let a = ServiceArgs::parse(
+            &strings(&[
+                "--domain",
+                "t1",
+                "--realtime",
+                "--speed",
+                "10",
+                "--seed",
+                "3",
+                "--duration-s",
+                "60",
+                "--scenario",
+                "x.toml",
+            ]),
+            Some("env".to_string()),
+            Some("env.toml".to_string()),
+        )
+        .expect("valid command line");
+        assert_eq!(a.domain, "t1");
+        assert_eq!(a.timing, Timing::Realtime { speed: 10.0 });
+        assert_eq!(a.seed, Some(3));
+        assert_eq!(a.scenario, Some(PathBuf::from("x.toml")));
+        let again = ServiceArgs::parse(&a.to_args(), None, None).expect("round trip");
+        assert_eq!(again, a);
+    }
+
+    #[test]
+    fn bad_values_name_the_flag() {
+        for (args, flag) in [
+            (vec!["--speed", "0"], "--speed"),
+            (vec!["--seed", "abc"], "--seed"),
+            (vec!["--duration-s", "-1"], "--duration-s"),
+            (vec!["--domain"], "--domain"),
+            (vec!["--frobnicate"], "--frobnicate"),
+        ] {
+            match ServiceArgs::parse(&strings(&args), None, None) {
+                Err(BusError::InvalidArgument { argument, .. }) => assert_eq!(argument, flag),
+                other => panic!("{args:?}: expected an error naming {flag}, got {other:?}"),
+            }
+        }
+    }
+}

@@ -1,0 +1,193 @@
+//! Input checks every receiving service applies to every sample before it touches any state
+//! (DESIGN.md "bad input is rejected and counted, never propagated into the state").
+
+use ipc_types::{AllFinite, SampleHeader};
+
+/// Why a sample was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rejection {
+    /// A floating-point field is NaN or infinite.
+    NonFinite,
+    /// The sequence number repeats or goes backwards for the same producer instance.
+    DuplicateSequence,
+    /// The valid time is earlier than that of the last accepted sample.
+    TimeBackwards,
+}
+
+/// Counters of one [`InputGuard`] since start.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GuardCounts {
+    /// Samples accepted.
+    pub accepted: u64,
+    /// Samples refused as [`Rejection::NonFinite`].
+    pub non_finite: u64,
+    /// Samples refused as [`Rejection::DuplicateSequence`].
+    pub duplicate: u64,
+    /// Samples refused as [`Rejection::TimeBackwards`].
+    pub time_backwards: u64,
+    /// Producer restarts seen: a sample from a new instance id after one from another.
+    pub restarts: u64,
+}
+
+impl GuardCounts {
+    /// Element-wise sum, for a service's health total over its inputs.
+    pub fn plus(self, other: GuardCounts) -> GuardCounts {
+        GuardCounts {
+            accepted: self.accepted + other.accepted,
+            non_finite: self.non_finite + other.non_finite,
+            duplicate: self.duplicate + other.duplicate,
+            time_backwards: self.time_backwards + other.time_backwards,
+            restarts: self.restarts + other.restarts,
+        }
+    }
+}
+
+/// Per-input check of the sample header and values: duplicates and reordering (sequence per
+/// producer instance), time going backwards (valid time, across producer restarts, equal
+/// times allowed for samples of one epoch), and non-finite values. A rejected sample leaves
+/// the guard's notion of "latest time" unchanged, so one bad sample cannot poison the next.
+#[derive(Debug, Clone, Default)]
+pub struct InputGuard {
+    producer: Option<u64>,
+    last_sequence: Option<u64>,
+    last_t_valid_ns: Option<i64>,
+    counts: GuardCounts,
+}
+
+impl InputGuard {
+    /// A guard that has seen nothing yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Checks one received sample; on `Ok` the caller may use it.
+    pub fn check<T: AllFinite>(
+        &mut self,
+        header: &SampleHeader,
+        payload: &T,
+    ) -> Result<(), Rejection> {
+        if self.producer != Some(header.producer_instance_id) {
+            if self.producer.is_some() {
+                self.counts.restarts += 1;
+            }
+            self.producer = Some(header.producer_instance_id);
+            self.last_sequence = None;
+        }
+        if self
+            .last_sequence
+            .is_some_and(|last| header.sequence <= last)
+        {
+            self.counts.duplicate += 1;
+            return Err(Rejection::DuplicateSequence);
+        }
+        self.last_sequence = Some(header.sequence);
+        if self
+            .last_t_valid_ns
+            .is_some_and(|last| header.t_valid_ns < last)
+        {
+            self.counts.time_backwards += 1;
+            return Err(Rejection::TimeBackwards);
+        }
+        if !payload.all_finite() {
+            self.counts.non_finite += 1;
+            return Err(Rejection::NonFinite);
+        }
+        self.last_t_valid_ns = Some(header.t_valid_ns);
+        self.counts.accepted += 1;
+        Ok(())
+    }
+
+    /// Valid time of the last accepted sample, TAI ns since J2000.0.
+    pub fn last_accepted_t_valid_ns(&self) -> Option<i64> {
+        self.last_t_valid_ns
+    }
+
+    /// Counters since start.
+    pub fn counts(&self) -> GuardCounts {
+        self.counts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ipc_types::MagVector;
+
+    fn header(producer: u64, sequence: u64, t_valid_ns: i64) -> SampleHeader {
+        SampleHeader {
+            sequence,
+            t_valid_ns,
+            t_published_ns: t_valid_ns,
+            producer_instance_id: producer,
+        }
+    }
+
+    const GOOD: MagVector = MagVector {
+        b_body_nT: [20_000.0, -3_000.0, 41_000.0],
+    };
+
+    #[test]
+    fn accepts_an_ordered_stream() {
+        let mut guard = InputGuard::new();
+        for k in 0..10 {
+            assert_eq!(guard.check(&header(7, k, 1_000 * k as i64), &GOOD), Ok(()));
+        }
+        assert_eq!(guard.counts().accepted, 10);
+        assert_eq!(guard.last_accepted_t_valid_ns(), Some(9_000));
+    }
+
+    #[test]
+    fn rejects_duplicate_and_reordered_sequence_numbers() {
+        let mut guard = InputGuard::new();
+        assert!(guard.check(&header(7, 5, 100), &GOOD).is_ok());
+        assert_eq!(
+            guard.check(&header(7, 5, 200), &GOOD),
+            Err(Rejection::DuplicateSequence)
+        );
+        assert_eq!(
+            guard.check(&header(7, 4, 300), &GOOD),
+            Err(Rejection::DuplicateSequence)
+        );
+        assert!(guard.check(&header(7, 6, 300), &GOOD).is_ok());
+        assert_eq!(guard.counts().duplicate, 2);
+    }
+
+    #[test]
+    fn rejects_time_going_backwards_even_across_a_restart() {
+        let mut guard = InputGuard::new();
+        assert!(guard.check(&header(1, 0, 5_000), &GOOD).is_ok());
+        assert_eq!(
+            guard.check(&header(1, 1, 4_999), &GOOD),
+            Err(Rejection::TimeBackwards)
+        );
+        // A restarted producer (new instance, sequence from 0) replaying an old epoch.
+        assert_eq!(
+            guard.check(&header(2, 0, 4_000), &GOOD),
+            Err(Rejection::TimeBackwards)
+        );
+        assert!(
+            guard.check(&header(2, 1, 5_000), &GOOD).is_ok(),
+            "equal time is allowed"
+        );
+        assert_eq!(guard.counts().time_backwards, 2);
+        assert_eq!(guard.counts().restarts, 1);
+    }
+
+    #[test]
+    fn rejects_non_finite_values_without_moving_time() {
+        let mut guard = InputGuard::new();
+        assert!(guard.check(&header(1, 0, 1_000), &GOOD).is_ok());
+        let bad = MagVector {
+            b_body_nT: [f64::NAN, 0.0, 0.0],
+        };
+        assert_eq!(
+            guard.check(&header(1, 1, 9_000), &bad),
+            Err(Rejection::NonFinite)
+        );
+        assert_eq!(guard.last_accepted_t_valid_ns(), Some(1_000));
+        // The next good sample with a time between the two is still accepted.
+        assert!(guard.check(&header(1, 2, 2_000), &GOOD).is_ok());
+        assert_eq!(guard.counts().non_finite, 1);
+        assert_eq!(guard.counts().accepted, 2);
+    }
+}

@@ -1,0 +1,464 @@
+//! The iceoryx2 node of one process, its domain, and the typed ports.
+
+use crate::BusError;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
+use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use ipc_types::{SampleHeader, Topic, TopicPayload};
+use std::hash::{BuildHasher, Hasher};
+use std::marker::PhantomData;
+use std::path::{Path as StdPath, PathBuf};
+use std::time::Duration;
+
+/// Attempts for node creation and for every service open-or-create: `open_or_create` can race
+/// with a concurrent clean-up of a dead node's resources (REFERENCE.md section 7).
+const OPEN_ATTEMPTS: u32 = 10;
+/// Pause between two attempts.
+const OPEN_RETRY_PAUSE: Duration = Duration::from_millis(20);
+/// Event id of a data notification ("a sample was sent").
+const DATA_EVENT: EventId = EventId::new(0);
+/// Event id iceoryx2 emits when a notifier's process died (reported by the dead-node clean-up).
+const NOTIFIER_DEAD_EVENT: EventId = EventId::new(1);
+
+/// An isolated iceoryx2 domain: every file iceoryx2 creates starts with its prefix
+/// (`aods_<name>_`), so processes in different domains never see each other.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Domain {
+    name: String,
+}
+
+impl Domain {
+    /// A domain named `name`: 1 to 32 characters of `[A-Za-z0-9_-]`.
+    pub fn new(name: &str) -> Result<Domain, BusError> {
+        let ok = !name.is_empty()
+            && name.len() <= 32
+            && name
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+        if !ok {
+            return Err(BusError::InvalidArgument {
+                argument: "--domain".to_string(),
+                reason: format!("{name:?} must be 1-32 characters of [A-Za-z0-9_-]"),
+            });
+        }
+        Ok(Domain {
+            name: name.to_string(),
+        })
+    }
+
+    /// The domain's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The iceoryx2 file prefix of the domain.
+    pub fn prefix(&self) -> String {
+        format!("aods_{}_", self.name)
+    }
+
+    /// The iceoryx2 configuration of the domain: the file named by `AODS_ICEORYX2_CONFIG` if
+    /// set (e.g. `deploy/iceoryx2.toml`), else iceoryx2's defaults, with the domain's prefix.
+    pub fn config(&self) -> Result<Config, BusError> {
+        let mut config = match std::env::var("AODS_ICEORYX2_CONFIG") {
+            Ok(path) if !path.is_empty() => {
+                let file = FilePath::new(path.as_bytes())
+                    .map_err(|e| BusError::Config(format!("{path}: {e:?}")))?;
+                Config::from_file(&file).map_err(|e| BusError::Config(format!("{path}: {e:?}")))?
+            }
+            _ => Config::default(),
+        };
+        config.global.prefix = FileName::new(self.prefix().as_bytes())
+            .map_err(|e| BusError::Config(format!("prefix {}: {e:?}", self.prefix())))?;
+        Ok(config)
+    }
+
+    /// Files of this domain left in `/dev/shm` and under iceoryx2's root directory (empty
+    /// after a clean shutdown of every process of the domain).
+    pub fn leftover_files(&self) -> Result<Vec<PathBuf>, BusError> {
+        let config = self.config()?;
+        let root = String::from_utf8_lossy(config.global.root_path().as_bytes()).to_string();
+        let prefix = self.prefix();
+        let mut found = Vec::new();
+        collect_with_prefix(StdPath::new("/dev/shm"), &prefix, &mut found);
+        collect_with_prefix(StdPath::new(&root), &prefix, &mut found);
+        Ok(found)
+    }
+}
+
+impl Domain {
+    /// Retires a per-run domain after its last process ended: removes the one file iceoryx2
+    /// keeps per domain by design (the persistent node-id counter, `*.global_mgmt`), so a run
+    /// leaves nothing in `/dev/shm`. Refuses (and removes nothing) while any node of the
+    /// domain, alive or dead, is still registered. Returns whether the file existed.
+    #[allow(unsafe_code)]
+    pub fn retire(&self) -> Result<bool, BusError> {
+        let census = crate::process::node_census(self)?;
+        if census != crate::process::NodeCensus::default() {
+            return Err(BusError::Config(format!(
+                "domain {} still has nodes ({census:?}); not retiring it",
+                self.name
+            )));
+        }
+        let config = self.config()?;
+        // SAFETY: the precondition of iceoryx2's removal is that no process uses the domain;
+        // the census above found no node, and every AODS process opens a node before it
+        // touches any other resource of the domain.
+        unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }
+            .map_err(|e| BusError::Config(format!("removing the node counter: {e:?}")))
+    }
+}
+
+fn collect_with_prefix(dir: &StdPath, prefix: &str, found: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            collect_with_prefix(&path, prefix, found);
+        } else if entry.file_name().to_string_lossy().starts_with(prefix) {
+            found.push(path);
+        }
+    }
+}
+
+/// The bus connection of one process: its iceoryx2 node in its domain and its instance id.
+#[derive(Debug)]
+pub struct Bus {
+    node: Node<ipc::Service>,
+    domain: Domain,
+    instance_id: u64,
+    realtime_deadlines: bool,
+}
+
+fn retry<T, E: core::fmt::Debug>(mut attempt: impl FnMut() -> Result<T, E>) -> Result<T, String> {
+    let mut last = String::new();
+    for n in 0..OPEN_ATTEMPTS {
+        match attempt() {
+            Ok(v) => return Ok(v),
+            Err(e) => {
+                last = format!("{e:?}");
+                tracing::debug!(attempt = n, error = %last, "retrying");
+                std::thread::sleep(OPEN_RETRY_PAUSE);
+            }
+        }
+    }
+    Err(format!("{last} (after {OPEN_ATTEMPTS} attempts)"))
+}
+
+impl Bus {
+    /// Creates the process's node `name` in `domain` (bounded retry) and removes the resources
+    /// of dead nodes of the domain (a SIGKILLed predecessor). `realtime_deadlines` applies the
+    /// topics' deadlines to the event services (real-time mode only: in lockstep, silence is
+    /// paced by the slowest stage, not by a clock).
+    pub fn open(name: &str, domain: &Domain, realtime_deadlines: bool) -> Result<Bus, BusError> {
+        let config = domain.config()?;
+        let node_name =
+            NodeName::new(name).map_err(|e| BusError::NodeCreation(format!("{name}: {e:?}")))?;
+        let node = retry(|| {
+            NodeBuilder::new()
+                .name(&node_name)
+                .config(&config)
+                .create::<ipc::Service>()
+        })
+        .map_err(BusError::NodeCreation)?;
+        let cleanup = node.try_cleanup_dead_nodes();
+        if cleanup.cleanups > 0 || cleanup.failed_cleanups > 0 {
+            tracing::info!(
+                cleaned = cleanup.cleanups,
+                failed = cleanup.failed_cleanups,
+                "removed the resources of dead nodes"
+            );
+        }
+        let instance_id = new_instance_id();
+        tracing::info!(node = name, domain = domain.name(), instance_id, "bus open");
+        Ok(Bus {
+            node,
+            domain: domain.clone(),
+            instance_id,
+            realtime_deadlines,
+        })
+    }
+
+    /// The producer instance id stamped into every sample this process sends.
+    pub fn instance_id(&self) -> u64 {
+        self.instance_id
+    }
+
+    /// The process's domain.
+    pub fn domain(&self) -> &Domain {
+        &self.domain
+    }
+
+    /// Removes the resources of dead nodes of the domain; returns how many were cleaned.
+    pub fn cleanup_dead_nodes(&self) -> u64 {
+        self.node.try_cleanup_dead_nodes().cleanups
+    }
+
+    fn event_service(
+        &self,
+        topic: &Topic,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, BusError> {
+        let name = ServiceName::new(topic.event_name).map_err(|e| BusError::ServiceOpen {
+            service: topic.event_name,
+            detail: format!("{e:?}"),
+        })?;
+        let deadline = Duration::from_nanos(topic.qos.deadline_ns);
+        retry(|| {
+            let builder = self
+                .node
+                .service_builder(&name)
+                .event()
+                .max_nodes(topic.qos.max_nodes)
+                .max_notifiers(topic.qos.max_publishers)
+                .max_listeners(topic.qos.max_subscribers)
+                .notifier_dead_event(NOTIFIER_DEAD_EVENT);
+            let builder = if self.realtime_deadlines && topic.qos.deadline_ns > 0 {
+                builder.deadline(deadline)
+            } else {
+                builder
+            };
+            builder.open_or_create()
+        })
+        .map_err(|detail| BusError::ServiceOpen {
+            service: topic.event_name,
+            detail,
+        })
+    }
+
+    fn data_service<T: TopicPayload>(
+        &self,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+            ipc::Service,
+            T,
+            SampleHeader,
+        >,
+        BusError,
+    > {
+        let topic = T::TOPIC;
+        let name = ServiceName::new(topic.name).map_err(|e| BusError::ServiceOpen {
+            service: topic.name,
+            detail: format!("{e:?}"),
+        })?;
+        retry(|| {
+            self.node
+                .service_builder(&name)
+                .publish_subscribe::<T>()
+                .user_header::<SampleHeader>()
+                .enable_safe_overflow(topic.qos.safe_overflow)
+                .history_size(topic.qos.history_size)
+                .subscriber_max_buffer_size(topic.qos.subscriber_max_buffer_size)
+                .max_publishers(topic.qos.max_publishers)
+                .max_subscribers(topic.qos.max_subscribers)
+                .max_nodes(topic.qos.max_nodes)
+                .open_or_create()
+        })
+        .map_err(|detail| BusError::ServiceOpen {
+            service: topic.name,
+            detail,
+        })
+    }
+
+    /// A publisher of `T` on its topic (the topic's event service is notified on each send).
+    pub fn publisher<T: TopicPayload>(&self) -> Result<Publisher<T>, BusError> {
+        let topic = T::TOPIC;
+        let port_error = |detail: String| BusError::PortCreation {
+            service: topic.name,
+            detail,
+        };
+        let data = self.data_service::<T>()?;
+        let port = data
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_error(format!("{e:?}")))?;
+        let notifier = self
+            .event_service(&topic)?
+            .notifier_builder()
+            .default_event_id(DATA_EVENT)
+            .create()
+            .map_err(|e| port_error(format!("{e:?}")))?;
+        if let Err(e) = port.update_connections() {
+            tracing::warn!(service = topic.name, error = ?e, "update_connections failed");
+        }
+        Ok(Publisher {
+            port,
+            notifier,
+            instance_id: self.instance_id,
+            sequence: 0,
+            missed_deadlines: 0,
+        })
+    }
+
+    /// A subscriber of `T` on its topic, with the listener that wakes the event loop.
+    pub fn subscriber<T: TopicPayload>(&self) -> Result<Subscriber<T>, BusError> {
+        let topic = T::TOPIC;
+        let port_error = |detail: String| BusError::PortCreation {
+            service: topic.name,
+            detail,
+        };
+        let data = self.data_service::<T>()?;
+        let port = data
+            .subscriber_builder()
+            .buffer_size(topic.qos.subscriber_max_buffer_size)
+            .create()
+            .map_err(|e| port_error(format!("{e:?}")))?;
+        let listener = self
+            .event_service(&topic)?
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error(format!("{e:?}")))?;
+        Ok(Subscriber {
+            port,
+            listener,
+            _payload: PhantomData,
+        })
+    }
+}
+
+/// A random 64-bit id per process start (std's randomly keyed hasher over the pid and the
+/// clock), so a restarted process is distinguishable from its predecessor.
+fn new_instance_id() -> u64 {
+    let mut hasher = std::collections::hash_map::RandomState::new().build_hasher();
+    hasher.write_u32(std::process::id());
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or_default();
+    hasher.write_u128(now);
+    hasher.finish()
+}
+
+/// A typed publisher: stamps the [`SampleHeader`], sends zero-copy, wakes the subscribers.
+#[derive(Debug)]
+pub struct Publisher<T: TopicPayload> {
+    port: IoxPublisher<ipc::Service, T, SampleHeader>,
+    notifier: Notifier<ipc::Service>,
+    instance_id: u64,
+    sequence: u64,
+    missed_deadlines: u64,
+}
+
+impl<T: TopicPayload> Publisher<T> {
+    /// Sends `payload`, valid at `t_valid_ns`, published at `t_published_ns` (both TAI ns
+    /// since J2000.0), with the next sequence number; returns the header sent.
+    pub fn send(
+        &mut self,
+        t_valid_ns: i64,
+        t_published_ns: i64,
+        payload: &T,
+    ) -> Result<SampleHeader, BusError> {
+        let header = SampleHeader {
+            sequence: self.sequence,
+            t_valid_ns,
+            t_published_ns,
+            producer_instance_id: self.instance_id,
+        };
+        self.send_with_header(header, payload)?;
+        self.sequence += 1;
+        Ok(header)
+    }
+
+    /// Sends `payload` with an explicit header. Flight code uses [`Publisher::send`]; this is
+    /// for fault injection (a duplicate sequence number, time going backwards).
+    pub fn send_with_header(&mut self, header: SampleHeader, payload: &T) -> Result<(), BusError> {
+        let service = T::TOPIC.name;
+        let mut sample = self.port.loan_uninit().map_err(|e| BusError::Send {
+            service,
+            detail: format!("{e:?}"),
+        })?;
+        *sample.user_header_mut() = header;
+        sample
+            .write_payload(*payload)
+            .send()
+            .map_err(|e| BusError::Send {
+                service,
+                detail: format!("{e:?}"),
+            })?;
+        match self.notifier.notify() {
+            Ok(_) => Ok(()),
+            Err(NotifierNotifyError::MissedDeadline) => {
+                self.missed_deadlines += 1;
+                Ok(())
+            }
+            Err(e) => Err(BusError::Send {
+                service: T::TOPIC.event_name,
+                detail: format!("{e:?}"),
+            }),
+        }
+    }
+
+    /// Times this publisher sent later than its topic's deadline (real-time mode).
+    pub fn missed_deadlines(&self) -> u64 {
+        self.missed_deadlines
+    }
+}
+
+/// One received sample, copied out of shared memory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Received<T> {
+    /// The sample's header.
+    pub header: SampleHeader,
+    /// The payload.
+    pub payload: T,
+}
+
+/// A typed subscriber with the listener that wakes the event loop.
+#[derive(Debug)]
+pub struct Subscriber<T: TopicPayload> {
+    port: IoxSubscriber<ipc::Service, T, SampleHeader>,
+    listener: Listener<ipc::Service>,
+    _payload: PhantomData<T>,
+}
+
+impl<T: TopicPayload> Subscriber<T> {
+    /// The next queued sample, if any.
+    pub fn try_receive(&self) -> Result<Option<Received<T>>, BusError> {
+        match self.port.receive() {
+            Ok(Some(sample)) => Ok(Some(Received {
+                header: *sample.user_header(),
+                payload: *sample.payload(),
+            })),
+            Ok(None) => Ok(None),
+            Err(e) => Err(BusError::Receive {
+                service: T::TOPIC.name,
+                detail: format!("{e:?}"),
+            }),
+        }
+    }
+
+    /// Calls `f` for every queued sample, oldest first; returns how many.
+    pub fn drain(&self, mut f: impl FnMut(Received<T>)) -> Result<usize, BusError> {
+        let mut n = 0;
+        while let Some(r) = self.try_receive()? {
+            f(r);
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+/// Something the event loop can wait on: a subscriber's wake-up listener.
+pub trait WakeSource {
+    /// The listener that fires when a sample was sent.
+    fn listener(&self) -> &Listener<ipc::Service>;
+    /// The topic, for deadlines and log messages.
+    fn topic(&self) -> Topic;
+}
+
+impl<T: TopicPayload> WakeSource for Subscriber<T> {
+    fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+    fn topic(&self) -> Topic {
+        T::TOPIC
+    }
+}
+
+/// Whether an event id read from a listener reports a dead producer.
+pub(crate) fn is_notifier_dead(id: EventId) -> bool {
+    id == NOTIFIER_DEAD_EVENT
+}

@@ -1,0 +1,213 @@
+//! The event-driven run loop of a service: a WaitSet on the wake-up listeners of its inputs,
+//! an optional periodic tick on absolute deadlines, and clean exit on SIGTERM or SIGINT.
+
+use crate::BusError;
+use crate::node::{WakeSource, is_notifier_dead};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::time::{Duration, Instant};
+
+/// Why the handler is called.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// At least one input was notified (or the loop just started): drain the inputs.
+    Inputs,
+    /// The periodic tick fired; `missed` ticks were skipped because the process fell behind
+    /// (a rate-group slip, reported instead of catching up in a burst).
+    Tick {
+        /// Tick deadlines that passed without being served.
+        missed: u64,
+    },
+    /// An input stayed silent past its topic's deadline (real-time mode): its producer hangs.
+    MissedDeadline {
+        /// Service name of the silent topic.
+        service: &'static str,
+    },
+    /// The producer of an input died (iceoryx2's notifier-dead event after a clean-up).
+    ProducerDied {
+        /// Service name of the topic.
+        service: &'static str,
+    },
+}
+
+/// What the handler wants next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Keep running.
+    Continue,
+    /// Leave the loop.
+    Stop,
+}
+
+/// Why the loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoopExit {
+    /// SIGTERM or SIGINT was received.
+    Signal,
+    /// The handler returned [`Flow::Stop`].
+    Stopped,
+}
+
+/// Periodic deadlines on an absolute time grid `start + k * period`: a late wake-up does not
+/// shift later ticks (no drift); deadlines passed while busy are counted, not replayed.
+#[derive(Debug, Clone, Copy)]
+pub struct TickGrid {
+    period: Duration,
+    next: Instant,
+}
+
+impl TickGrid {
+    /// A grid whose first tick is at `start + period`; `period` must be non-zero.
+    pub fn new(start: Instant, period: Duration) -> TickGrid {
+        TickGrid {
+            period: period.max(Duration::from_nanos(1)),
+            next: start + period,
+        }
+    }
+
+    /// Time left until the next tick (zero if due).
+    pub fn until_next(&self, now: Instant) -> Duration {
+        self.next.saturating_duration_since(now)
+    }
+
+    /// If a tick is due at `now`: advances to the first deadline after `now` and returns how
+    /// many deadlines were skipped (0 when on time).
+    pub fn poll(&mut self, now: Instant) -> Option<u64> {
+        if now < self.next {
+            return None;
+        }
+        let behind = now.duration_since(self.next);
+        let skipped = (behind.as_nanos() / self.period.as_nanos()) as u64;
+        self.next += self.period * u32::try_from(skipped + 1).unwrap_or(u32::MAX);
+        Some(skipped)
+    }
+}
+
+/// Runs the loop until a signal or [`Flow::Stop`]. `handler` is called with
+/// [`Wake::Inputs`] once at start (to drain samples queued before the loop began) and after
+/// every notification; with [`Wake::Tick`] on `tick_period`'s absolute grid; with
+/// [`Wake::MissedDeadline`] when an input with a deadline (real-time mode) falls silent.
+/// Errors from the handler end the loop and are returned.
+pub fn run<E: From<BusError>>(
+    inputs: &[&dyn WakeSource],
+    tick_period: Option<Duration>,
+    use_deadlines: bool,
+    mut handler: impl FnMut(Wake) -> Result<Flow, E>,
+) -> Result<LoopExit, E> {
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| BusError::WaitSet(format!("{e:?}")))?;
+    let mut guards = Vec::with_capacity(inputs.len());
+    for input in inputs {
+        let topic = input.topic();
+        let guard = if use_deadlines && topic.qos.deadline_ns > 0 {
+            waitset.attach_deadline(
+                input.listener(),
+                Duration::from_nanos(topic.qos.deadline_ns),
+            )
+        } else {
+            waitset.attach_notification(input.listener())
+        }
+        .map_err(|e| BusError::WaitSet(format!("attach {}: {e:?}", topic.name)))?;
+        guards.push(guard);
+    }
+    // A WaitSet needs at least one attachment; a loop with only a tick (e.g. the simulator in
+    // real time) gets it from an interval far longer than any run.
+    let _keepalive = if guards.is_empty() {
+        Some(
+            waitset
+                .attach_interval(Duration::from_secs(3600))
+                .map_err(|e| BusError::WaitSet(format!("attach interval: {e:?}")))?,
+        )
+    } else {
+        None
+    };
+    let mut grid = tick_period.map(|p| TickGrid::new(Instant::now(), p));
+    if handler(Wake::Inputs)? == Flow::Stop {
+        return Ok(LoopExit::Stopped);
+    }
+    let mut notified = vec![false; inputs.len()];
+    let mut missed = vec![false; inputs.len()];
+    let mut died = vec![false; inputs.len()];
+    loop {
+        let timeout = grid
+            .as_ref()
+            .map_or(Duration::MAX, |g| g.until_next(Instant::now()));
+        notified.fill(false);
+        missed.fill(false);
+        died.fill(false);
+        let result = waitset
+            .wait_and_process_once_with_timeout(
+                |id| {
+                    for (i, guard) in guards.iter().enumerate() {
+                        if id.has_event_from(guard) {
+                            notified[i] = true;
+                            // Consume the notifications, or the WaitSet wakes again at once.
+                            let consumed = inputs[i].listener().try_wait(|event| {
+                                if is_notifier_dead(event.id) {
+                                    died[i] = true;
+                                }
+                            });
+                            if let Err(e) = consumed {
+                                tracing::warn!(service = inputs[i].topic().name, error = ?e,
+                                    "listener try_wait failed");
+                            }
+                        } else if id.has_missed_deadline(guard) {
+                            missed[i] = true;
+                        }
+                    }
+                    CallbackProgression::Continue
+                },
+                timeout,
+            )
+            .map_err(|e| BusError::WaitSet(format!("{e:?}")))?;
+        if matches!(
+            result,
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+        ) {
+            return Ok(LoopExit::Signal);
+        }
+        for (i, input) in inputs.iter().enumerate() {
+            let service = input.topic().name;
+            if died[i] && handler(Wake::ProducerDied { service })? == Flow::Stop {
+                return Ok(LoopExit::Stopped);
+            }
+            if missed[i] && handler(Wake::MissedDeadline { service })? == Flow::Stop {
+                return Ok(LoopExit::Stopped);
+            }
+        }
+        if notified.iter().any(|&n| n) && handler(Wake::Inputs)? == Flow::Stop {
+            return Ok(LoopExit::Stopped);
+        }
+        if let Some(skipped) = grid.as_mut().and_then(|g| g.poll(Instant::now()))
+            && handler(Wake::Tick { missed: skipped })? == Flow::Stop
+        {
+            return Ok(LoopExit::Stopped);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_grid_keeps_absolute_deadlines_and_counts_slips() {
+        let t0 = Instant::now();
+        let period = Duration::from_millis(10);
+        let mut grid = TickGrid::new(t0, period);
+        assert_eq!(grid.poll(t0 + Duration::from_millis(9)), None);
+        // Served 3 ms late: the next deadline is still t0 + 20 ms, not t0 + 23 ms.
+        assert_eq!(grid.poll(t0 + Duration::from_millis(13)), Some(0));
+        assert_eq!(
+            grid.until_next(t0 + Duration::from_millis(13)),
+            Duration::from_millis(7)
+        );
+        // 35 ms late: deadlines at 20, 30, 40, 50 passed; served once, 3 counted as missed.
+        assert_eq!(grid.poll(t0 + Duration::from_millis(55)), Some(3));
+        assert_eq!(
+            grid.until_next(t0 + Duration::from_millis(55)),
+            Duration::from_millis(5)
+        );
+    }
+}
