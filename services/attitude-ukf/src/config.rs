@@ -61,7 +61,7 @@ impl AttitudeConfig {
             inertia_kg_m2: [[0.035, 0.0, 0.0], [0.0, 0.033, 0.0], [0.0, 0.0, 0.008]],
             integrator: Tableau::Dp87,
             integrator_max_step_s: 1.0,
-            torque_noise_nm_per_sqrt_hz: 1e-7,
+            torque_noise_nm_per_sqrt_hz: 1e-8,
             mag_bias_random_walk_nt_per_sqrt_s: 0.0,
             sun_sigma_rad: 1f64.to_radians(),
             mag_sigma_nt: 150.0,

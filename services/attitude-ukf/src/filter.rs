@@ -33,7 +33,8 @@
 //! # Updates
 //! Sensors arrive at different rates; [`AttitudeUkf::step`] predicts to the sample time and then
 //! applies, **sequentially**, one 3-dimensional update per sensor that arrived (star tracker,
-//! then magnetometer, then Sun): the sensors' noises are independent, so sequential updates
+//! then magnetometer, then Sun; the star tracker's residual is the GRP of
+//! `q_meas (x) q_ref^-1`, see [`attitude_residual`]): the sensors' noises are independent, so sequential updates
 //! equal the stacked one for a linear model, each gets its own 3-dof NIS gate (a bad sensor is
 //! rejected alone), and the update code stays one fixed size. After every accepted update the
 //! attitude part is folded into the reference, `q_ref <- dq(dp) (x) q_ref`, and `dp` is reset
@@ -559,8 +560,9 @@ impl AttitudeUkf {
         })
     }
 
-    /// Star-tracker update: the measurement is `attitude_residual(q_meas, q_ref)` and each
-    /// sigma point predicts `attitude_residual(q_i, q_ref)` (3-vectors in rad).
+    /// Star-tracker update: the measurement is `attitude_residual(q_meas, q_ref)` (GRP, rad)
+    /// and each sigma point predicts `attitude_residual(q_i, q_ref)`, which is exactly its own
+    /// `dp`: the update is linear in the state (see [`attitude_residual`]).
     pub fn update_star_tracker(
         &mut self,
         q_meas: &Quaternion<f64>,
@@ -574,9 +576,8 @@ impl AttitudeUkf {
         };
         let z = attitude_residual(&q_meas, &running.q_ref);
         let r = self.r_star;
-        self.update3(Sensor::StarTracker, &z, &r, |chi, q_ref| {
-            let q = quaternion_from_grp(&chi.fixed_rows::<3>(0).into_owned()) * q_ref;
-            attitude_residual(&q, q_ref)
+        self.update3(Sensor::StarTracker, &z, &r, |chi, _| {
+            chi.fixed_rows::<3>(0).into_owned()
         })
     }
 

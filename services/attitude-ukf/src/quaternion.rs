@@ -60,16 +60,21 @@ pub fn quaternion_from_grp(dp: &Vector3<f64>) -> UnitQuaternion<f64> {
     ))
 }
 
-/// The star-tracker residual: twice the vector part of `q_meas (x) q_pred^-1`, sign chosen so
-/// that its scalar part is non-negative, in radians to first order (REFERENCE.md section 4; the
-/// factor 2 converts the `theta/2` of erratum 5 into radians). Never a 4-vector difference.
+/// The star-tracker residual: the GRP 3-vector of `q_meas (x) q_pred^-1`, i.e.
+/// `4 tan(theta/4) e` for the rotation `theta e` between them, in radians to first order.
+///
+/// REFERENCE.md section 4 names twice the vector part, `2 sin(theta/2) e`; both equal
+/// `theta e` to first order (so R is in rad^2, erratum 5), but the GRP is the filter's own
+/// attitude coordinate, so the star-tracker measurement is *linear* in the error state:
+/// `h(x) = dp`. With `2 sin(theta/2)` the map bends across the simplex spread (points sit
+/// ~4.5 sigma out) and, measured on a 30 deg initial error, the first update left 7 deg with a
+/// collapsed covariance and the filter diverged; with the GRP one update lands on the
+/// measurement. Never a 4-vector difference; independent of both quaternions' signs.
 pub fn attitude_residual(
     q_meas: &UnitQuaternion<f64>,
     q_pred: &UnitQuaternion<f64>,
 ) -> Vector3<f64> {
-    let dq = q_meas * q_pred.inverse();
-    let sign = if dq.w >= 0.0 { 2.0 } else { -2.0 };
-    dq.imag() * sign
+    grp_from_quaternion(&(q_meas * q_pred.inverse()))
 }
 
 #[cfg(test)]
@@ -112,12 +117,12 @@ mod tests {
     }
 
     #[test]
-    fn residual_is_twice_vector_part_and_sign_invariant() {
+    fn residual_is_the_rotation_vector_to_first_order_and_sign_invariant() {
         let q_pred = UnitQuaternion::from_euler_angles(0.3, -0.4, 1.2);
         let small = Vector3::new(1e-4, -2e-4, 3e-4);
         let q_meas = UnitQuaternion::from_scaled_axis(small) * q_pred;
-        // For a rotation of theta the residual is 2 sin(theta/2) e: equal to theta e within
-        // theta^3/24 = 2.2e-12 here (|theta| = 3.7e-4 rad), so 1e-11.
+        // For a rotation of theta the residual is 4 tan(theta/4) e: equal to theta e within
+        // theta^3/48 = 1.1e-12 here (|theta| = 3.7e-4 rad), so 1e-11.
         assert!((attitude_residual(&q_meas, &q_pred) - small).norm() < 1e-11);
         let neg = UnitQuaternion::new_unchecked(-q_meas.into_inner());
         assert!((attitude_residual(&neg, &q_pred) - small).norm() < 1e-11);

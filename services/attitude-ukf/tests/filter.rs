@@ -1,0 +1,419 @@
+//! Closed-loop checks of the attitude UKF against the simple truth of `common` (issue 3,
+//! attitude bullets): star-tracker convergence from 30 deg, magnetometer bias with all sensors,
+//! QUEST initialisation from 180 deg, NIS consistency, eclipse handling, and robustness.
+
+mod common;
+
+use attitude_ukf::{
+    AttitudeConfig, AttitudeError, AttitudeUkf, InitSource, Measurements, UpdateOutcome,
+};
+use common::{SensorPeriods, SensorTruth, Truth, known_torque};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+/// Filter step, s: the fastest sensor's period (magnetometer at 2 Hz).
+const DT_S: f64 = 0.5;
+
+/// Star tracker at 1 Hz, magnetometer at 2 Hz, Sun at 0.5 Hz: different rates, so each step
+/// uses a different subset.
+const ALL_SENSORS: SensorPeriods = SensorPeriods {
+    star_tracker: 2,
+    magnetometer: 1,
+    sun: 4,
+};
+
+fn config() -> AttitudeConfig {
+    AttitudeConfig::seam()
+}
+
+fn true_start() -> (UnitQuaternion<f64>, Vector3<f64>) {
+    (
+        UnitQuaternion::from_euler_angles(0.5, -0.3, 1.2),
+        // A slow tumble (0.1-0.2 deg/s per axis), unknown to the filter (it starts at zero).
+        Vector3::new(0.003, -0.002, 0.0035),
+    )
+}
+
+/// Per-step record of a run.
+struct Sample {
+    t_s: f64,
+    attitude_error_deg: f64,
+    bias_error_nt: Vector3<f64>,
+    star_tracker_nis: Option<f64>,
+}
+
+/// Runs `steps` filter steps against the truth with the given sensor periods.
+fn run(
+    filter: &mut AttitudeUkf,
+    truth: &mut Truth,
+    steps: u64,
+    periods: &SensorPeriods,
+) -> Vec<Sample> {
+    let bias_true = SensorTruth::matching(filter.config()).mag_bias_nt;
+    let mut out = Vec::with_capacity(steps as usize);
+    for k in 1..=steps {
+        let torque = known_torque(truth.t_s);
+        truth.advance(DT_S);
+        let meas = truth.measurements(k, periods);
+        let report = filter
+            .step(truth.epoch(), &torque, &meas, &truth.refs())
+            .expect("step");
+        let est = filter.estimate().expect("initialised");
+        let star_tracker_nis = match report.star_tracker {
+            Some(Ok(UpdateOutcome::Accepted { nis })) => Some(nis),
+            _ => None,
+        };
+        out.push(Sample {
+            t_s: truth.t_s,
+            attitude_error_deg: est.q_body_from_eci.angle_to(&truth.q).to_degrees(),
+            bias_error_nt: est.mag_bias_nt - bias_true,
+            star_tracker_nis,
+        });
+    }
+    out
+}
+
+fn rms(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    (sum / n as f64).sqrt()
+}
+
+#[test]
+fn star_tracker_converges_from_30_deg_below_001_deg_within_5_minutes() {
+    let mut cfg = config();
+    // The initial error is 30 deg: say so in the initial covariance (1 sigma 30 deg).
+    cfg.initial_attitude_sigma_rad = 30f64.to_radians();
+    let sensors = SensorTruth::matching(&cfg);
+    let (q0, w0) = true_start();
+    let mut truth = Truth::new(&cfg, sensors, q0, w0, 1);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let wrong = UnitQuaternion::from_scaled_axis(
+        Vector3::new(1.0, -1.0, 0.5).normalize() * 30f64.to_radians(),
+    ) * q0;
+    filter
+        .initialise_from_star_tracker(truth.epoch(), &wrong.into_inner())
+        .expect("init");
+    assert!(
+        (filter
+            .estimate()
+            .expect("init")
+            .q_body_from_eci
+            .angle_to(&q0)
+            .to_degrees()
+            - 30.0)
+            .abs()
+            < 1e-9
+    );
+
+    let periods = SensorPeriods {
+        star_tracker: 2,
+        magnetometer: 0,
+        sun: 0,
+    };
+    let samples = run(&mut filter, &mut truth, 600, &periods); // 300 s
+    let last_minute = rms(samples
+        .iter()
+        .filter(|s| s.t_s > 240.0)
+        .map(|s| s.attitude_error_deg));
+    let worst_last_minute = samples
+        .iter()
+        .filter(|s| s.t_s > 240.0)
+        .map(|s| s.attitude_error_deg)
+        .fold(0.0, f64::max);
+    let first_below = samples
+        .iter()
+        .find(|s| s.attitude_error_deg < 0.01)
+        .map(|s| s.t_s);
+    println!(
+        "star tracker only, 30 deg start: first below 0.01 deg at {first_below:?} s; \
+         RMS error over 240-300 s {:.5} deg ({:.2} arcsec), worst {:.5} deg",
+        last_minute,
+        last_minute * 3600.0,
+        worst_last_minute
+    );
+    // Requirement (issue 3): below 0.01 deg within 5 minutes. The RMS over the last minute is
+    // the statistic (a single sample is one draw of noise); the expected steady state for
+    // 10/10/60 arcsec at 1 Hz and 1e-8 N m/sqrt(Hz) torque noise is ~20 arcsec RMS
+    // (REFERENCE.md section 4 formula, dominated by the 60 arcsec roll axis).
+    assert!(
+        last_minute < 0.01,
+        "RMS over the last minute {last_minute} deg"
+    );
+    assert!(first_below.is_some_and(|t| t < 300.0));
+    // Star-tracker innovations are consistent after convergence: mean NIS over the last 2
+    // minutes (120 updates, 360 dof) inside the two-sided 99 % chi-square band.
+    let nis: Vec<f64> = samples
+        .iter()
+        .filter(|s| s.t_s > 180.0)
+        .filter_map(|s| s.star_tracker_nis)
+        .collect();
+    let mean_nis = nis.iter().sum::<f64>() / nis.len() as f64;
+    let (lo, hi) = ukf::nees_band(3, nis.len(), 0.99).expect("band");
+    println!(
+        "mean star-tracker NIS over {} updates: {mean_nis:.3} (99 % band [{lo:.3}, {hi:.3}])",
+        nis.len()
+    );
+    assert!(
+        mean_nis > lo && mean_nis < hi,
+        "mean NIS {mean_nis} outside [{lo}, {hi}]"
+    );
+}
+
+#[test]
+fn magnetometer_bias_is_estimated_within_10_percent_with_all_sensors() {
+    let cfg = config();
+    let sensors = SensorTruth::matching(&cfg);
+    let (q0, w0) = true_start();
+    let mut truth = Truth::new(&cfg, sensors, q0, w0, 2);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let first = truth.measurements(0, &ALL_SENSORS);
+    assert_eq!(
+        filter.initialise(truth.epoch(), &first, &truth.refs()),
+        Ok(InitSource::StarTracker)
+    );
+    let samples = run(&mut filter, &mut truth, 1200, &ALL_SENSORS); // 600 s
+    let bias = sensors.mag_bias_nt;
+    let err = samples.last().expect("samples").bias_error_nt;
+    let sigma = filter
+        .estimate()
+        .expect("init")
+        .covariance
+        .fixed_view::<3, 3>(6, 6)
+        .diagonal()
+        .map(f64::sqrt);
+    println!(
+        "bias truth {bias:?} nT, final error {err:?} nT ({:.1} % of |b|), filter sigma {sigma:?} nT",
+        100.0 * err.norm() / bias.norm()
+    );
+    // Requirement (issue 3): within 10 % of the truth (|b| = 559 nT, so 56 nT). With the
+    // attitude known to arcseconds the bias is seen directly, 150 nT / sqrt(1200) ~ 4 nT.
+    assert!(
+        err.norm() < 0.1 * bias.norm(),
+        "bias error {} nT",
+        err.norm()
+    );
+    let counters = filter.counters();
+    assert_eq!(counters.magnetometer.accepted, 1200);
+    assert_eq!(counters.sun.accepted, 300);
+    assert_eq!(counters.star_tracker.accepted, 600);
+}
+
+#[test]
+fn quest_initialisation_recovers_from_180_deg_and_converges_without_star_tracker() {
+    let mut cfg = config();
+    cfg.initial_attitude_sigma_rad = 3f64.to_radians();
+    let sensors = SensorTruth::matching(&cfg);
+    // The truth is 180 deg away from the identity a naive filter would start from.
+    let q0 = UnitQuaternion::from_scaled_axis(
+        Vector3::new(0.3, -0.8, 0.5).normalize() * std::f64::consts::PI,
+    );
+    let (_, w0) = true_start();
+    let mut truth = Truth::new(&cfg, sensors, q0, w0, 3);
+    assert!((q0.angle_to(&UnitQuaternion::identity()).to_degrees() - 180.0).abs() < 1e-9);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let periods = SensorPeriods {
+        star_tracker: 0,
+        magnetometer: 1,
+        sun: 1,
+    };
+    let first = truth.measurements(0, &periods);
+    assert_eq!(
+        filter.initialise(truth.epoch(), &first, &truth.refs()),
+        Ok(InitSource::Quest)
+    );
+    let init_error = filter
+        .estimate()
+        .expect("init")
+        .q_body_from_eci
+        .angle_to(&q0)
+        .to_degrees();
+    let samples = run(&mut filter, &mut truth, 1200, &periods); // 600 s, sun + magnetometer at 2 Hz
+    let last_minute = rms(samples
+        .iter()
+        .filter(|s| s.t_s > 540.0)
+        .map(|s| s.attitude_error_deg));
+    println!(
+        "QUEST from 180 deg: initial error {init_error:.3} deg, RMS over 540-600 s {last_minute:.4} deg"
+    );
+    // QUEST with an unknown 559 nT bias on a ~25 000 nT field: ~1-2 deg.
+    assert!(init_error < 3.0, "QUEST error {init_error} deg");
+    // Sun (1 deg) and magnetometer (150 nT ~ 0.3 deg) at 2 Hz: the stretch line of the thesis
+    // requirement (1 deg) is met; the expected level is a few tenths of a degree.
+    assert!(last_minute < 1.0, "RMS {last_minute} deg");
+}
+
+#[test]
+fn process_noise_cross_term_has_the_sign_of_the_propagated_covariance() {
+    // With only rate uncertainty, the sigma-point propagation itself builds the attitude-rate
+    // cross-covariance; the additive Q model assumes d(dtheta)/dt = -dw, so P_pw ~ -P_ww dt.
+    let mut cfg = config();
+    cfg.initial_attitude_sigma_rad = 1e-9;
+    cfg.initial_rate_sigma_rad_s = 1e-3;
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let t0 = astro::time::Epoch::from_utc_iso("2026-03-20T00:00:00Z").expect("epoch");
+    filter
+        .initialise_from_star_tracker(t0, &Quaternion::identity())
+        .expect("init");
+    let dt = 1.0;
+    filter
+        .predict(t0.plus_seconds(dt), &Vector3::zeros())
+        .expect("predict");
+    let p = filter.estimate().expect("init").covariance;
+    for i in 0..3 {
+        let ratio = p[(i, i + 3)] / (-p[(i + 3, i + 3)] * dt);
+        // Exact for the linearised error dynamics; the w x dtheta coupling is zero at w = 0.
+        assert!((ratio - 1.0).abs() < 1e-6, "axis {i}: ratio {ratio}");
+    }
+}
+
+#[test]
+fn no_sun_update_in_eclipse() {
+    let cfg = config();
+    let (q0, w0) = true_start();
+    let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 4);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    filter
+        .initialise_from_star_tracker(truth.epoch(), &truth.star_tracker())
+        .expect("init");
+    let mut refs = truth.refs();
+    refs.lit_fraction = 0.3; // penumbra
+    let before = filter.estimate();
+    assert_eq!(
+        filter.update_sun(&truth.sun(), &refs),
+        Ok(UpdateOutcome::SkippedEclipse)
+    );
+    assert_eq!(filter.estimate(), before);
+    assert_eq!(filter.counters().sun.skipped_eclipse, 1);
+    assert_eq!(filter.counters().sun.accepted, 0);
+}
+
+#[test]
+fn bad_measurements_and_bad_times_are_rejected_with_the_state_unchanged() {
+    let cfg = config();
+    let (q0, w0) = true_start();
+    let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 5);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let refs = truth.refs();
+    // Not initialised yet.
+    assert_eq!(
+        filter.predict(truth.epoch(), &Vector3::zeros()),
+        Err(AttitudeError::NotInitialised)
+    );
+    filter
+        .initialise_from_star_tracker(truth.epoch(), &truth.star_tracker())
+        .expect("init");
+    truth.advance(1.0);
+    filter
+        .predict(truth.epoch(), &Vector3::zeros())
+        .expect("predict");
+    let before = filter.estimate();
+
+    let nan = Vector3::new(f64::NAN, 0.0, 1.0);
+    assert!(matches!(
+        filter.update_sun(&nan, &refs),
+        Err(AttitudeError::NonFinite(_))
+    ));
+    assert!(matches!(
+        filter.update_magnetometer(&Vector3::new(1e6, 0.0, 0.0), &refs),
+        Err(AttitudeError::OutOfRange { .. })
+    ));
+    assert!(matches!(
+        filter.update_magnetometer(&Vector3::new(0.0, f64::INFINITY, 0.0), &refs),
+        Err(AttitudeError::NonFinite(_))
+    ));
+    assert!(matches!(
+        filter.update_star_tracker(&Quaternion::new(f64::NAN, 0.0, 0.0, 1.0)),
+        Err(AttitudeError::NonFinite(_))
+    ));
+    assert!(matches!(
+        filter.update_star_tracker(&Quaternion::new(3.0, 0.0, 0.0, 0.0)),
+        Err(AttitudeError::OutOfRange { .. })
+    ));
+    let mut bad_refs = refs;
+    bad_refs.field_eci_nt.z = f64::NAN;
+    assert!(matches!(
+        filter.update_magnetometer(&truth.magnetometer(), &bad_refs),
+        Err(AttitudeError::NonFinite(_))
+    ));
+    // A star-tracker quaternion 90 deg off is an outlier: the NIS gate rejects it.
+    let outlier =
+        UnitQuaternion::from_scaled_axis(Vector3::new(0.0, std::f64::consts::FRAC_PI_2, 0.0))
+            * truth.q;
+    assert!(matches!(
+        filter.update_star_tracker(&outlier.into_inner()),
+        Ok(UpdateOutcome::Gated { .. })
+    ));
+    assert_eq!(
+        filter.estimate(),
+        before,
+        "state changed by a rejected measurement"
+    );
+    let c = filter.counters();
+    assert_eq!(
+        (
+            c.sun.invalid,
+            c.magnetometer.invalid,
+            c.star_tracker.invalid
+        ),
+        (1, 3, 2)
+    );
+    assert_eq!(c.star_tracker.gated, 1);
+
+    // Time going backwards and a jump beyond max_predict_interval_s are named errors.
+    let now = truth.epoch();
+    assert!(matches!(
+        filter.predict(now.plus_seconds(-0.1), &Vector3::zeros()),
+        Err(AttitudeError::TimeWentBackwards { .. })
+    ));
+    assert!(matches!(
+        filter.predict(
+            now.plus_seconds(cfg.max_predict_interval_s + 1.0),
+            &Vector3::zeros()
+        ),
+        Err(AttitudeError::TimeJump { .. })
+    ));
+    assert!(matches!(
+        filter.predict(now.plus_seconds(1.0), &Vector3::new(f64::NAN, 0.0, 0.0)),
+        Err(AttitudeError::NonFinite(_))
+    ));
+    assert_eq!(
+        filter.estimate(),
+        before,
+        "state changed by a rejected prediction"
+    );
+    assert_eq!(filter.counters().rejected_predictions, 3);
+    // The filter keeps working afterwards.
+    truth.advance(1.0);
+    let meas = Measurements {
+        star_tracker: Some(truth.star_tracker()),
+        ..Default::default()
+    };
+    let report = filter
+        .step(truth.epoch(), &Vector3::zeros(), &meas, &truth.refs())
+        .expect("step");
+    assert!(matches!(
+        report.star_tracker,
+        Some(Ok(UpdateOutcome::Accepted { .. }))
+    ));
+}
+
+#[test]
+fn invalid_config_is_refused_naming_the_field() {
+    let mut cfg = config();
+    cfg.gate_probability = 1.5;
+    assert_eq!(
+        AttitudeUkf::new(&cfg).err(),
+        Some(AttitudeError::InvalidConfig {
+            field: "gate_probability",
+            reason: "must be in (0, 1)"
+        })
+    );
+    let mut cfg = config();
+    cfg.mag_sigma_nt = -1.0;
+    assert!(matches!(
+        AttitudeUkf::new(&cfg),
+        Err(AttitudeError::InvalidConfig {
+            field: "mag_sigma_nt",
+            ..
+        })
+    ));
+}
