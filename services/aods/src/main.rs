@@ -3,6 +3,7 @@
 //! Each subcommand lives in its own module; this file only parses and dispatches.
 
 mod campaign;
+mod engine;
 mod model;
 mod run;
 mod sim_cmd;

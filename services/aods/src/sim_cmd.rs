@@ -1,10 +1,128 @@
-//! `aods sim`: not implemented yet (owner: see the issues).
+//! `aods sim`: one run of the in-process engine (world, sensors, prefilter, both filters).
+//!
+//! Progress goes to stderr; `--json` prints the summary as one JSON object on stdout (otherwise
+//! a short human-readable summary); `--out DIR` writes `DIR/timeseries.csv` (truth, estimates,
+//! 1-sigma and errors at every step) and `DIR/summary.json`.
+
+use std::path::PathBuf;
+
+use crate::engine::record::CsvWriter;
+use crate::engine::{self, RunSpec, SensorSet, Summary};
 
 /// Arguments of `aods sim`.
 #[derive(Debug, clap::Args)]
-pub struct SimArgs {}
+pub struct SimArgs {
+    /// Compiled-in scenario name or a scenario TOML file.
+    #[arg(long, default_value = "seam")]
+    pub scenario: String,
+    /// Run length in orbital periods (default: the scenario's duration).
+    #[arg(long)]
+    pub duration_orbits: Option<f64>,
+    /// Noise seed (default: the scenario's seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Attitude sensors used, comma-separated from sun, mag, st1 (frame), st2 (boom).
+    #[arg(long, default_value = "sun,mag,st1,st2")]
+    pub sensors: String,
+    /// Statistics start this long after the epoch, s (filter convergence).
+    #[arg(long, default_value_t = 1800.0)]
+    pub convergence_s: f64,
+    /// Directory for timeseries.csv and summary.json (created if missing).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Builds the run described by the arguments.
+///
+/// # Errors
+/// A message naming the bad argument or scenario field.
+pub fn spec_from_args(args: &SimArgs) -> Result<RunSpec, String> {
+    let scenario = sim::Scenario::load(&args.scenario).map_err(|e| format!("--scenario: {e}"))?;
+    let sensors = SensorSet::parse(&args.sensors)?;
+    let duration_s = match args.duration_orbits {
+        Some(n) if n.is_finite() && n > 0.0 => Some(n * engine::orbital_period_s(&scenario)),
+        Some(n) => return Err(format!("--duration-orbits: {n} must be a positive number")),
+        None => None,
+    };
+    if !(args.convergence_s.is_finite() && args.convergence_s >= 0.0) {
+        return Err(format!(
+            "--convergence-s: {} must be >= 0",
+            args.convergence_s
+        ));
+    }
+    Ok(RunSpec::new(
+        scenario,
+        args.seed,
+        duration_s,
+        sensors,
+        args.convergence_s,
+    ))
+}
+
+fn print_human(summary: &Summary) {
+    let line = |name: &str, s: &engine::stats::ErrorStats, unit: &str| {
+        let f = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.4}"));
+        println!(
+            "{name:<24} rms {} p95 {} max {} {unit}",
+            f(s.rms),
+            f(s.p95),
+            f(s.max)
+        );
+    };
+    println!(
+        "scenario {} seed {} duration {} s sensors {} (statistics after {} s)",
+        summary.scenario, summary.seed, summary.duration_s, summary.sensors, summary.convergence_s
+    );
+    line("attitude error", &summary.attitude_error_deg, "deg");
+    line("  sunlit", &summary.attitude_error_sunlit_deg, "deg");
+    line("  eclipse", &summary.attitude_error_eclipse_deg, "deg");
+    line("rate error", &summary.rate_error_deg_s, "deg/s");
+    line("mag bias error", &summary.mag_bias_error_nt, "nT");
+    line("position error", &summary.position_error_m, "m");
+    line("velocity error", &summary.velocity_error_m_s, "m/s");
+    println!("gps duty {:.4}", summary.gps_duty);
+    if !summary.stubs.is_empty() {
+        println!("STUB stages: {}", summary.stubs.join(", "));
+    }
+}
 
 /// Entry point; returns a one-line error message on failure.
-pub fn main(_args: SimArgs) -> Result<(), String> {
-    Err("not implemented yet".to_string())
+pub fn main(args: SimArgs) -> Result<(), String> {
+    let spec = spec_from_args(&args)?;
+    let mut csv = match &args.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
+            Some(CsvWriter::create(&dir.join("timeseries.csv"))?)
+        }
+        None => None,
+    };
+    let started = std::time::Instant::now();
+    let mut last_percent = u32::MAX;
+    let mut progress = |fraction: f64| {
+        let percent = (fraction * 100.0).floor() as u32;
+        if percent / 5 != last_percent / 5 {
+            last_percent = percent;
+            eprint!("\raods sim: {percent:3}%");
+        }
+    };
+    let summary = engine::run(spec, csv.as_mut(), &mut progress)?;
+    eprintln!(
+        "\raods sim: done in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    let json = serde_json::to_string(&summary).map_err(|e| format!("summary JSON: {e}"))?;
+    if let (Some(dir), Some(writer)) = (&args.out, csv) {
+        writer.finish()?;
+        std::fs::write(dir.join("summary.json"), format!("{json}\n"))
+            .map_err(|e| format!("--out {}: {e}", dir.display()))?;
+    }
+    if args.json {
+        println!("{json}");
+    } else {
+        print_human(&summary);
+    }
+    Ok(())
 }

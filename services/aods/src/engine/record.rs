@@ -1,0 +1,236 @@
+//! The per-step record of a run (truth, estimates, 1-sigma, errors) and its CSV writer.
+//!
+//! Missing values (no estimate yet, a sensor that is off) are written as `NaN`. Numbers are
+//! written with Rust's shortest round-trip formatting, so the file is a bit-exact image of the
+//! run and two runs with the same seed give byte-identical files.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// Everything recorded at one engine step. Units in the names: rad/s are written as deg/s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRecord {
+    /// Seconds since the scenario epoch.
+    pub t_s: f64,
+    /// True fraction of the solar disc visible (1 sunlit, 0 umbra).
+    pub lit_fraction: f64,
+    /// GPS receiver powered (true state of the rail).
+    pub gps_power_on: bool,
+    /// Bit set of the attitude measurements accepted this step: 1 sun, 2 mag, 4 st1, 8 st2.
+    pub measurements_used: u8,
+    /// True `q_body_from_eci`, `[w, x, y, z]`.
+    pub q_true_wxyz: [f64; 4],
+    /// Estimated `q_body_from_eci`, `[w, x, y, z]`.
+    pub q_est_wxyz: [f64; 4],
+    /// Attitude error angle, deg.
+    pub attitude_error_deg: f64,
+    /// Attitude error components (body axes, small-angle vector), deg.
+    pub attitude_error_body_deg: [f64; 3],
+    /// Attitude 1-sigma per body axis, deg.
+    pub attitude_sigma_deg: [f64; 3],
+    /// True body rate, deg/s.
+    pub omega_true_deg_s: [f64; 3],
+    /// Estimated body rate, deg/s.
+    pub omega_est_deg_s: [f64; 3],
+    /// Body-rate 1-sigma, deg/s.
+    pub omega_sigma_deg_s: [f64; 3],
+    /// True magnetometer bias, nT.
+    pub mag_bias_true_nt: [f64; 3],
+    /// Estimated magnetometer bias, nT.
+    pub mag_bias_est_nt: [f64; 3],
+    /// Magnetometer-bias 1-sigma, nT.
+    pub mag_bias_sigma_nt: [f64; 3],
+    /// True position, GCRF, m.
+    pub r_true_m: [f64; 3],
+    /// Estimated position, GCRF, m.
+    pub r_est_m: [f64; 3],
+    /// Position 1-sigma per GCRF axis, m.
+    pub r_sigma_m: [f64; 3],
+    /// Position error magnitude, m.
+    pub position_error_m: f64,
+    /// True velocity, GCRF, m/s.
+    pub v_true_m_s: [f64; 3],
+    /// Estimated velocity, GCRF, m/s.
+    pub v_est_m_s: [f64; 3],
+    /// Velocity 1-sigma per GCRF axis, m/s.
+    pub v_sigma_m_s: [f64; 3],
+    /// Velocity error magnitude, m/s.
+    pub velocity_error_m_s: f64,
+    /// Attitude NEES (3 dof: attitude error against the attitude covariance block).
+    pub attitude_nees: f64,
+    /// Orbit NEES (6 dof).
+    pub orbit_nees: f64,
+}
+
+impl Default for StepRecord {
+    fn default() -> Self {
+        let nan3 = [f64::NAN; 3];
+        Self {
+            t_s: f64::NAN,
+            lit_fraction: f64::NAN,
+            gps_power_on: false,
+            measurements_used: 0,
+            q_true_wxyz: [f64::NAN; 4],
+            q_est_wxyz: [f64::NAN; 4],
+            attitude_error_deg: f64::NAN,
+            attitude_error_body_deg: nan3,
+            attitude_sigma_deg: nan3,
+            omega_true_deg_s: nan3,
+            omega_est_deg_s: nan3,
+            omega_sigma_deg_s: nan3,
+            mag_bias_true_nt: nan3,
+            mag_bias_est_nt: nan3,
+            mag_bias_sigma_nt: nan3,
+            r_true_m: nan3,
+            r_est_m: nan3,
+            r_sigma_m: nan3,
+            position_error_m: f64::NAN,
+            v_true_m_s: nan3,
+            v_est_m_s: nan3,
+            v_sigma_m_s: nan3,
+            velocity_error_m_s: f64::NAN,
+            attitude_nees: f64::NAN,
+            orbit_nees: f64::NAN,
+        }
+    }
+}
+
+/// Number of CSV columns.
+pub const COLUMN_COUNT: usize = 59;
+
+impl StepRecord {
+    /// The record as (column name, value) pairs: the one place names and values are paired.
+    pub fn columns(&self) -> [(&'static str, f64); COLUMN_COUNT] {
+        let [qtw, qtx, qty, qtz] = self.q_true_wxyz;
+        let [qew, qex, qey, qez] = self.q_est_wxyz;
+        let [aex, aey, aez] = self.attitude_error_body_deg;
+        let [asx, asy, asz] = self.attitude_sigma_deg;
+        let [wtx, wty, wtz] = self.omega_true_deg_s;
+        let [wex, wey, wez] = self.omega_est_deg_s;
+        let [wsx, wsy, wsz] = self.omega_sigma_deg_s;
+        let [btx, bty, btz] = self.mag_bias_true_nt;
+        let [bex, bey, bez] = self.mag_bias_est_nt;
+        let [bsx, bsy, bsz] = self.mag_bias_sigma_nt;
+        let [rtx, rty, rtz] = self.r_true_m;
+        let [rex, rey, rez] = self.r_est_m;
+        let [rsx, rsy, rsz] = self.r_sigma_m;
+        let [vtx, vty, vtz] = self.v_true_m_s;
+        let [vex, vey, vez] = self.v_est_m_s;
+        let [vsx, vsy, vsz] = self.v_sigma_m_s;
+        [
+            ("t_s", self.t_s),
+            ("lit_fraction", self.lit_fraction),
+            ("gps_power_on", f64::from(u8::from(self.gps_power_on))),
+            ("measurements_used", f64::from(self.measurements_used)),
+            ("q_true_w", qtw),
+            ("q_true_x", qtx),
+            ("q_true_y", qty),
+            ("q_true_z", qtz),
+            ("q_est_w", qew),
+            ("q_est_x", qex),
+            ("q_est_y", qey),
+            ("q_est_z", qez),
+            ("attitude_error_deg", self.attitude_error_deg),
+            ("attitude_error_x_deg", aex),
+            ("attitude_error_y_deg", aey),
+            ("attitude_error_z_deg", aez),
+            ("attitude_sigma_x_deg", asx),
+            ("attitude_sigma_y_deg", asy),
+            ("attitude_sigma_z_deg", asz),
+            ("omega_true_x_deg_s", wtx),
+            ("omega_true_y_deg_s", wty),
+            ("omega_true_z_deg_s", wtz),
+            ("omega_est_x_deg_s", wex),
+            ("omega_est_y_deg_s", wey),
+            ("omega_est_z_deg_s", wez),
+            ("omega_sigma_x_deg_s", wsx),
+            ("omega_sigma_y_deg_s", wsy),
+            ("omega_sigma_z_deg_s", wsz),
+            ("mag_bias_true_x_nT", btx),
+            ("mag_bias_true_y_nT", bty),
+            ("mag_bias_true_z_nT", btz),
+            ("mag_bias_est_x_nT", bex),
+            ("mag_bias_est_y_nT", bey),
+            ("mag_bias_est_z_nT", bez),
+            ("mag_bias_sigma_x_nT", bsx),
+            ("mag_bias_sigma_y_nT", bsy),
+            ("mag_bias_sigma_z_nT", bsz),
+            ("r_true_x_m", rtx),
+            ("r_true_y_m", rty),
+            ("r_true_z_m", rtz),
+            ("r_est_x_m", rex),
+            ("r_est_y_m", rey),
+            ("r_est_z_m", rez),
+            ("r_sigma_x_m", rsx),
+            ("r_sigma_y_m", rsy),
+            ("r_sigma_z_m", rsz),
+            ("position_error_m", self.position_error_m),
+            ("v_true_x_m_s", vtx),
+            ("v_true_y_m_s", vty),
+            ("v_true_z_m_s", vtz),
+            ("v_est_x_m_s", vex),
+            ("v_est_y_m_s", vey),
+            ("v_est_z_m_s", vez),
+            ("v_sigma_x_m_s", vsx),
+            ("v_sigma_y_m_s", vsy),
+            ("v_sigma_z_m_s", vsz),
+            ("velocity_error_m_s", self.velocity_error_m_s),
+            ("attitude_nees", self.attitude_nees),
+            ("orbit_nees", self.orbit_nees),
+        ]
+    }
+}
+
+/// Writes [`StepRecord`]s as CSV with a header line.
+#[derive(Debug)]
+pub struct CsvWriter {
+    out: BufWriter<File>,
+}
+
+impl CsvWriter {
+    /// Creates (truncates) `path` and writes the header.
+    ///
+    /// # Errors
+    /// The I/O error, as a message naming the file.
+    pub fn create(path: &Path) -> Result<Self, String> {
+        let file =
+            File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let mut writer = Self {
+            out: BufWriter::new(file),
+        };
+        let header: Vec<&str> = StepRecord::default()
+            .columns()
+            .iter()
+            .map(|(n, _)| *n)
+            .collect();
+        writeln!(writer.out, "{}", header.join(","))
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        Ok(writer)
+    }
+
+    /// Appends one row.
+    ///
+    /// # Errors
+    /// The I/O error, as a message.
+    pub fn write(&mut self, record: &StepRecord) -> Result<(), String> {
+        let columns = record.columns();
+        for (index, (_, value)) in columns.iter().enumerate() {
+            let separator = if index + 1 == columns.len() {
+                "\n"
+            } else {
+                ","
+            };
+            write!(self.out, "{value}{separator}").map_err(|e| format!("CSV write: {e}"))?;
+        }
+        Ok(())
+    }
+
+    /// Flushes the file.
+    ///
+    /// # Errors
+    /// The I/O error, as a message.
+    pub fn finish(mut self) -> Result<(), String> {
+        self.out.flush().map_err(|e| format!("CSV flush: {e}"))
+    }
+}

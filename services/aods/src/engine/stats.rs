@@ -1,0 +1,123 @@
+//! Error statistics of a run: RMS, 95th percentile and maximum of a scalar error series, and
+//! running means of consistency statistics (NEES, NIS).
+
+use serde::Serialize;
+
+/// Summary of one error series (same unit as the samples). Empty series give `None` fields,
+/// written as JSON `null`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ErrorStats {
+    /// Number of samples.
+    pub count: usize,
+    /// Root mean square.
+    pub rms: Option<f64>,
+    /// 95th percentile, nearest-rank definition (the smallest sample with at least 95 % of the
+    /// samples at or below it; Hyndman and Fan 1996, definition 1).
+    pub p95: Option<f64>,
+    /// Largest sample.
+    pub max: Option<f64>,
+}
+
+/// A series of non-negative error magnitudes, collected after the convergence time.
+#[derive(Clone, Debug, Default)]
+pub struct ErrorSeries {
+    samples: Vec<f64>,
+}
+
+impl ErrorSeries {
+    /// An empty series with room for `capacity` samples (allocated once, before the run).
+    pub fn with_capacity(capacity: usize) -> Self {
+        Self {
+            samples: Vec::with_capacity(capacity),
+        }
+    }
+
+    /// Adds one sample; non-finite samples are not statistics and are skipped by the caller's
+    /// contract (an estimate that is missing is not an error of zero).
+    pub fn push(&mut self, value: f64) {
+        if value.is_finite() {
+            self.samples.push(value);
+        }
+    }
+
+    /// RMS, p95 and max of the samples so far.
+    pub fn stats(&self) -> ErrorStats {
+        let count = self.samples.len();
+        if count == 0 {
+            return ErrorStats::default();
+        }
+        let mut sorted = self.samples.clone();
+        sorted.sort_by(f64::total_cmp);
+        let rank = (0.95 * count as f64).ceil() as usize;
+        let mean_square = self.samples.iter().map(|e| e * e).sum::<f64>() / count as f64;
+        ErrorStats {
+            count,
+            rms: Some(mean_square.sqrt()),
+            p95: Some(sorted[rank.clamp(1, count) - 1]),
+            max: sorted.last().copied(),
+        }
+    }
+}
+
+/// Running mean of a consistency statistic (NEES or NIS) and its degrees of freedom.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct MeanStat {
+    /// Degrees of freedom of each sample (its expectation for a consistent filter).
+    pub dof: usize,
+    /// Number of samples.
+    pub count: u64,
+    /// Mean, `None` without samples.
+    pub mean: Option<f64>,
+    #[serde(skip)]
+    sum: f64,
+}
+
+impl MeanStat {
+    /// An empty mean of a statistic with `dof` degrees of freedom.
+    pub fn new(dof: usize) -> Self {
+        Self {
+            dof,
+            ..Self::default()
+        }
+    }
+
+    /// Adds one sample (non-finite samples are skipped).
+    pub fn push(&mut self, value: f64) {
+        if value.is_finite() {
+            self.sum += value;
+            self.count += 1;
+            self.mean = Some(self.sum / self.count as f64);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rms_percentile_and_max_of_a_known_series() {
+        let mut series = ErrorSeries::with_capacity(100);
+        // 1, 2, ..., 100 in scrambled order: RMS = sqrt(sum k^2 / 100) = sqrt(3383.5).
+        for k in 0..100u32 {
+            series.push(f64::from((k * 37) % 100 + 1));
+        }
+        series.push(f64::NAN);
+        let stats = series.stats();
+        assert_eq!(stats.count, 100);
+        assert_eq!(stats.rms, Some(3383.5f64.sqrt()));
+        // Nearest rank: ceil(0.95 * 100) = 95th smallest = 95.
+        assert_eq!(stats.p95, Some(95.0));
+        assert_eq!(stats.max, Some(100.0));
+        assert_eq!(ErrorSeries::default().stats(), ErrorStats::default());
+    }
+
+    #[test]
+    fn mean_of_consistency_samples() {
+        let mut mean = MeanStat::new(3);
+        [2.0, 4.0, f64::INFINITY, 3.0]
+            .into_iter()
+            .for_each(|v| mean.push(v));
+        assert_eq!((mean.count, mean.mean), (3, Some(3.0)));
+    }
+}
