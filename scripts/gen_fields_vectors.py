@@ -3,6 +3,7 @@
 
 Writes, under services/astro/testdata/:
   fields_gravity_satkit.csv   EGM96 accelerations from satkit (run offline)
+  fields_igrf_ppigrf.csv      IGRF-14 field from ppigrf (geodetic NED and geocentric ECEF cases)
   fields_us76_ussa1976.csv    US76 densities from ussa1976, as shipped and with atomic oxygen's
                               mean molar mass read as in the 1976 document (see us76_vectors)
   (more sections are added below as the models land)
@@ -75,6 +76,68 @@ def gravity_vectors():
     )
 
 
+def igrf_vectors():
+    import datetime
+
+    import ppigrf
+
+    rng = np.random.Generator(np.random.PCG64(14))
+    start = datetime.datetime(1965, 1, 1)
+    span_s = (datetime.datetime(2030, 1, 1) - start).total_seconds()
+    rows = []
+
+    def random_date():
+        return start + datetime.timedelta(seconds=int(rng.uniform(0.0, span_s - 1.0)))
+
+    def decimal_year(d):
+        y0 = datetime.datetime(d.year, 1, 1)
+        y1 = datetime.datetime(d.year + 1, 1, 1)
+        return d.year + (d - y0).total_seconds() / (y1 - y0).total_seconds()
+
+    # Geodetic cases: ppigrf.igrf(lon_deg, lat_deg, h_km, date) returns (east, north, up),
+    # field relative to the WGS-84 ellipsoid normal. Latitudes uniform in sin(lat) plus
+    # near-polar points (ppigrf's B_phi divides by sin(colatitude), so not exactly +-90).
+    count = 240
+    lats = np.degrees(np.arcsin(rng.uniform(-1.0, 1.0, size=count)))
+    lats[:4] = [89.99, -89.99, 0.0, 45.0]
+    for i in range(count):
+        date = random_date()
+        lon = float(rng.uniform(-180.0, 180.0))
+        h_km = float(rng.uniform(0.0, 2000.0))
+        if i < 8:
+            h_km = [0.0, 2000.0][i % 2]
+        degree = 13 if i < 200 else 1 + (i - 200) % 12
+        be, bn, bu = (float(np.ravel(v)[0]) for v in ppigrf.igrf(lon, lats[i], h_km, date, max_degree=degree))
+        rows.append(["geodetic", date.isoformat() + "Z", decimal_year(date), degree, lats[i], lon, h_km * 1e3, bn, be, -bu])
+    # Geocentric cases: ppigrf.igrf_gc(r_km, colat_deg, lon_deg, date) returns
+    # (B_r, B_theta, B_phi); rotated here to ECEF x, y, z (nT).
+    for i in range(60):
+        date = random_date()
+        colat = float(np.degrees(np.arccos(rng.uniform(-1.0, 1.0))))
+        lon = float(rng.uniform(-180.0, 180.0))
+        r_km = float(rng.uniform(6380.0, 8370.0))
+        br, bt, bp = (float(np.ravel(v)[0]) for v in ppigrf.igrf_gc(r_km, colat, lon, date))
+        th, ph = np.radians(colat), np.radians(lon)
+        e_r = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+        e_t = np.array([np.cos(th) * np.cos(ph), np.cos(th) * np.sin(ph), -np.sin(th)])
+        e_p = np.array([-np.sin(ph), np.cos(ph), 0.0])
+        b = br * e_r + bt * e_t + bp * e_p
+        pos = r_km * 1e3 * e_r
+        rows.append(["geocentric", date.isoformat() + "Z", decimal_year(date), 13, *pos, *b])
+    write_csv(
+        OUT_DIR / "fields_igrf_ppigrf.csv",
+        [
+            "oracle: ppigrf.igrf(lon_deg, lat_deg, h_km, datetime, max_degree) -> (E, N, U) and",
+            "ppigrf.igrf_gc(r_km, colat_deg, lon_deg, datetime) -> (r, theta, phi), IGRF14.shc",
+            "geodetic rows: kind,utc,decimal_year,degree,lat_deg,lon_deg,alt_m,north_nT,east_nT,down_nT",
+            "geocentric rows: kind,utc,decimal_year,degree,x_m,y_m,z_m,bx_nT,by_nT,bz_nT (ECEF)",
+            f"versions: {versions('ppigrf', 'numpy', 'pandas')}",
+        ],
+        "kind,utc,decimal_year,degree,a,b,c,d,e,f",
+        rows,
+    )
+
+
 def us76_vectors():
     import ussa1976
     import ussa1976.core as core
@@ -112,13 +175,15 @@ def write_csv(path, comments, columns, rows):
     lines += [f"# {c}" for c in comments]
     lines.append(columns)
     for row in rows:
-        lines.append(",".join(repr(float(v)) if isinstance(v, (float, np.floating)) else str(v) for v in row))
+        lines.append(
+            ",".join(repr(float(v)) if isinstance(v, (float, np.floating)) else str(v) for v in row)
+        )
     path.write_text("\n".join(lines) + "\n")
     print(f"wrote {path} ({path.stat().st_size} bytes)")
 
 
 def main():
-    sections = {"gravity": gravity_vectors, "us76": us76_vectors}
+    sections = {"gravity": gravity_vectors, "igrf": igrf_vectors, "us76": us76_vectors}
     wanted = sys.argv[1:] or list(sections)
     for name in wanted:
         sections[name]()

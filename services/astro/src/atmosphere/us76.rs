@@ -329,10 +329,7 @@ fn build_table(fine_substeps: usize, coarse_substeps: usize) -> [f64; NODES] {
     let mut integral = [0.0_f64; 5];
     let start = Point::at(Z7);
     let mut n = N_86KM;
-    let mut y = [0.0_f64; 5];
-    for k in 0..5 {
-        y[k] = integrand(k, &start, &n);
-    }
+    let mut y: [f64; 5] = core::array::from_fn(|k| integrand(k, &start, &n));
     let mut rho = [0.0_f64; NODES];
     let mut h_background = [0.0_f64; H_NODES];
     for node in 0..NODES {
@@ -392,12 +389,12 @@ fn add_hydrogen(rho: &mut [f64; NODES], background: &[f64; H_NODES]) {
     }
     // Above 500 km: diffusive equilibrium (eq. 39 with zero flux term).
     tau = 0.0;
-    for node in H_FIRST_NODE + H_NODES..NODES {
+    for (node, rho_node) in rho.iter_mut().enumerate().skip(H_FIRST_NODE + H_NODES) {
         let (z0, z1) = (node_altitude(node - 1), node_altitude(node));
         tau += 0.5 * (z1 - z0) * (y_tau(z0) + y_tau(z1));
         let t = temperature_high(z1).0;
         let n_h = H_500KM * (t11 / t).powf(1.0 + H_ALPHA) * (-tau).exp();
-        rho[node] += n_h * H_MOLAR_MASS / AVOGADRO;
+        *rho_node += n_h * H_MOLAR_MASS / AVOGADRO;
     }
 }
 

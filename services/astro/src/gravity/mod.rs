@@ -3,22 +3,19 @@
 //!
 //! The acceleration is the gradient of
 //! `U = GM/r * sum_n (R/r)^n sum_m Pbar_nm(sin phi) (Cbar_nm cos m lambda + Sbar_nm sin m lambda)`
-//! evaluated with the Cunningham V/W recursion (Montenbruck & Gill, *Satellite Orbits*, 2000,
-//! sec. 3.2.4-3.2.5, eqs. 3.27-3.33) rewritten for fully normalised quantities
-//! `Vbar_nm = Nbar_nm V_nm`, `Wbar_nm = Nbar_nm W_nm` with
-//! `Nbar_nm = sqrt((2 - delta_m0)(2n + 1)(n - m)!/(n + m)!)`. The normalised recursion is the
-//! column-wise (fixed m, increasing n) three-term recursion of the fully normalised Legendre
-//! functions (Holmes & Featherstone 2002, J. Geodesy 76, eqs. 11-13, "standard forward column
-//! method"), which is stable in f64 far beyond degree 70, unlike the unnormalised form
-//! (REFERENCE.md erratum 8; Kuga & Carrara 2013). All recursion and gradient factors are
-//! precomputed at construction; a call only uses a ring of three stack rows of 72 values.
+//! (Montenbruck & Gill, *Satellite Orbits*, 2000, eq. 3.13 with fully normalised coefficients,
+//! eq. 3.14), evaluated in ECEF with the normalised Cunningham V/W recursion of
+//! [`harmonics`](self::harmonics) (Holmes & Featherstone 2002 column recursion; M&G eq. 3.33).
+//! All factors are precomputed at construction; a call allocates nothing.
 //!
 //! Tide system: tide-free, as the EGM96 file states (C20 is used unchanged).
 
 mod egm96_coeffs;
+pub(crate) mod harmonics;
 
 use crate::error::AstroError;
 use egm96_coeffs::{EGM96_CS, EGM96_GM_M3_S2, EGM96_MAX_DEGREE, EGM96_RADIUS_M};
+use harmonics::Harmonics;
 use nalgebra::Vector3;
 
 /// EGM96 gravitational parameter GM, m^3/s^2 (Lemoine et al. 1998, from the `.gfc` header).
@@ -27,58 +24,22 @@ pub const EGM96_GM: f64 = EGM96_GM_M3_S2;
 pub const EGM96_RADIUS: f64 = EGM96_RADIUS_M;
 /// Highest degree and order available from the shipped EGM96 table.
 pub const MAX_DEGREE: usize = EGM96_MAX_DEGREE;
+const _: () = assert!(EGM96_MAX_DEGREE <= harmonics::MAX_DEGREE);
 /// Smallest geocentric radius, m, accepted by [`Geopotential::try_accel_ecef`]: 6300 km lies
 /// more than 50 km below the WGS-84 polar radius (6356.75 km), i.e. inside the solid Earth
 /// where the exterior series is not meant to be evaluated.
 pub const MIN_RADIUS_M: f64 = 6.3e6;
 
-/// Length of a V/W row (orders 0..=MAX_DEGREE + 1: the gradient of order m needs m + 1).
-const ROWS: usize = MAX_DEGREE + 2;
-
-/// The ring-buffer rows (n - 2, n - 1, n) used at degree n: slot `k % 3` holds degree k.
-fn ring_rows(
-    rows: &mut [[f64; ROWS]; 3],
-    n: usize,
-) -> (&[f64; ROWS], &[f64; ROWS], &mut [f64; ROWS]) {
-    let [s0, s1, s2] = rows;
-    match n % 3 {
-        0 => (s1, s2, s0),
-        1 => (s2, s0, s1),
-        _ => (s0, s1, s2),
-    }
-}
-
 /// A spherical-harmonic model of the Earth's gravitational potential, truncated to a chosen
 /// degree and order, evaluated in ECEF (ITRF).
-///
-/// All tables are laid out row by row (degree n outer, order m inner), so that one call walks
-/// the degrees once and every inner loop over m is element-wise (independent across m).
 #[derive(Clone, Debug)]
 pub struct Geopotential {
     gm: f64,
     radius_m: f64,
-    degree: usize,
-    order: usize,
-    /// Gradient factors of term (n, m), n = 0..=degree, m = 0..=min(n, order), with the
-    /// coefficients multiplied in. With `fp = Nbar_nm/Nbar_{n+1,m+1}`,
-    /// `fm = (n-m+2)(n-m+1) Nbar_nm/Nbar_{n+1,m-1}`, `fz = (n-m+1) Nbar_nm/Nbar_{n+1,m}`,
-    /// M&G eq. 3.33 becomes, for m >= 1,
-    /// `ax += 1/2 [-fp (C V+ + S W+) + fm (C V- + S W-)]` and so on: `cp = C fp/2`,
-    /// `sp = S fp/2`, `cm = C fm/2`, `sm = S fm/2`, `cz = C fz`, `sz = S fz`.
-    /// For m = 0 (M&G's first branch) `cp = C fp` without the 1/2, and the others are 0.
-    cp: Vec<f64>,
-    sp: Vec<f64>,
-    cm: Vec<f64>,
-    sm: Vec<f64>,
-    cz: Vec<f64>,
-    sz: Vec<f64>,
-    /// Vertical recursion factors a_nm, b_nm (Holmes & Featherstone 2002, eq. 12) of rows
-    /// n = 1..=degree + 1, m = 0..=min(n - 1, order + 1).
-    vert_a: Vec<f64>,
-    vert_b: Vec<f64>,
-    /// Sectoral factors s_n = (2n - 1) Nbar_nn/Nbar_{n-1,n-1}, index n = 0..=order + 1
-    /// (s_1 = sqrt 3, s_n = sqrt((2n + 1)/(2n)) for n >= 2; s_0 unused).
-    sectoral: Vec<f64>,
+    harmonics: Harmonics,
+    /// Cbar_nm, Sbar_nm in the row-major order of [`harmonics::term_count`].
+    c: Vec<f64>,
+    s: Vec<f64>,
 }
 
 impl Geopotential {
@@ -128,167 +89,44 @@ impl Geopotential {
 
     /// Truncation degree.
     pub fn degree(&self) -> usize {
-        self.degree
+        self.harmonics.degree()
     }
 
     /// Truncation order.
     pub fn order(&self) -> usize {
-        self.order
+        self.harmonics.order()
     }
 
     fn build(degree: usize, order: usize) -> Geopotential {
-        let mut model = Geopotential {
-            gm: EGM96_GM,
-            radius_m: EGM96_RADIUS,
-            degree,
-            order,
-            cp: Vec::new(),
-            sp: Vec::new(),
-            cm: Vec::new(),
-            sm: Vec::new(),
-            cz: Vec::new(),
-            sz: Vec::new(),
-            vert_a: Vec::new(),
-            vert_b: Vec::new(),
-            sectoral: Vec::new(),
-        };
+        let (mut c, mut s) = (Vec::new(), Vec::new());
         for n in 0..=degree {
             for m in 0..=n.min(order) {
-                let (c, s) = EGM96_CS[n * (n + 1) / 2 + m];
-                let (nf, mf) = (n as f64, m as f64);
-                let q = (2.0 * nf + 1.0) / (2.0 * nf + 3.0);
-                let fz = (q * (nf + mf + 1.0) * (nf - mf + 1.0)).sqrt();
-                if m == 0 {
-                    let fp = (0.5 * q * (nf + 2.0) * (nf + 1.0)).sqrt();
-                    model.cp.push(c * fp);
-                    model.sp.push(0.0);
-                    model.cm.push(0.0);
-                    model.sm.push(0.0);
-                    model.cz.push(c * fz);
-                    model.sz.push(0.0);
-                } else {
-                    let fp = (q * (nf + mf + 2.0) * (nf + mf + 1.0)).sqrt();
-                    let to_zonal = if m == 1 { 2.0 } else { 1.0 };
-                    let fm = (to_zonal * q * (nf - mf + 2.0) * (nf - mf + 1.0)).sqrt();
-                    model.cp.push(0.5 * c * fp);
-                    model.sp.push(0.5 * s * fp);
-                    model.cm.push(0.5 * c * fm);
-                    model.sm.push(0.5 * s * fm);
-                    model.cz.push(c * fz);
-                    model.sz.push(s * fz);
-                }
+                let (cnm, snm) = EGM96_CS[n * (n + 1) / 2 + m];
+                c.push(cnm);
+                s.push(snm);
             }
         }
-        for n in 1..=degree + 1 {
-            for m in 0..=(n - 1).min(order + 1) {
-                let (nf, mf) = (n as f64, m as f64);
-                let a = ((2.0 * nf + 1.0) * (2.0 * nf - 1.0) / ((nf - mf) * (nf + mf))).sqrt();
-                let b = if n == m + 1 {
-                    0.0
-                } else {
-                    ((2.0 * nf + 1.0) * (nf + mf - 1.0) * (nf - mf - 1.0)
-                        / ((2.0 * nf - 3.0) * (nf + mf) * (nf - mf)))
-                        .sqrt()
-                };
-                model.vert_a.push(a);
-                model.vert_b.push(b);
-            }
+        Geopotential {
+            gm: EGM96_GM,
+            radius_m: EGM96_RADIUS,
+            harmonics: Harmonics::new(degree, order),
+            c,
+            s,
         }
-        model.sectoral = (0..=order + 1)
-            .map(|n| match n {
-                0 => 0.0,
-                1 => 3.0_f64.sqrt(),
-                _ => ((2.0 * n as f64 + 1.0) / (2.0 * n as f64)).sqrt(),
-            })
-            .collect();
-        model
     }
 
     /// Gravitational acceleration, m/s^2, in ECEF (ITRF) at `r_ecef_m` (m): the full truncated
     /// series including the central term `-GM r/|r|^3`; no centrifugal term.
-    /// Montenbruck & Gill (2000) eq. 3.33 in normalised form (see the module docs).
+    /// Montenbruck & Gill (2000) eq. 3.33 in normalised form (see [`harmonics`]).
     ///
     /// No input checks (hot path of the force model, which validates its state): a
     /// non-finite or zero `r_ecef_m` gives a non-finite result. Use
     /// [`Geopotential::try_accel_ecef`] for unchecked input.
     pub fn accel_ecef(&self, r_ecef_m: &Vector3<f64>) -> Vector3<f64> {
-        let (x, y, z) = (r_ecef_m.x, r_ecef_m.y, r_ecef_m.z);
-        let r2 = x * x + y * y + z * z;
-        let rho = self.radius_m / r2;
-        let (x0, y0, z0) = (x * rho, y * rho, z * rho);
-        let rr = self.radius_m * rho;
-
-        // Ring of three rows of Vbar/Wbar: slot n % 3 holds degree n, orders 0..=order + 1.
-        let mut v = [[0.0_f64; ROWS]; 3];
-        let mut w = [[0.0_f64; ROWS]; 3];
-        v[0][0] = self.radius_m / r2.sqrt();
-        // Per-order partial sums of the m >= 1 terms (summed over n), and the m = 0 sums.
-        let mut acc_x = [0.0_f64; ROWS];
-        let mut acc_y = [0.0_f64; ROWS];
-        let mut acc_z = [0.0_f64; ROWS];
-        let (mut zonal_x, mut zonal_y, mut zonal_z) = (0.0, 0.0, 0.0);
-
-        let (mut vert, mut term) = (0, 0);
-        for n in 1..=self.degree + 1 {
-            let (prev2, prev1, cur) = ring_rows(&mut v, n);
-            let (wprev2, wprev1, wcur) = ring_rows(&mut w, n);
-            // Row n from rows n - 1 and n - 2, orders 0..=min(n - 1, order + 1).
-            let width = n.min(self.order + 2);
-            let a = &self.vert_a[vert..vert + width];
-            let b = &self.vert_b[vert..vert + width];
-            vert += width;
-            let az0: f64 = z0;
-            let inputs = a.iter().zip(b).zip(prev1.iter().zip(prev2.iter()));
-            let winputs = wprev1.iter().zip(wprev2.iter());
-            let outputs = cur[..width].iter_mut().zip(wcur[..width].iter_mut());
-            for ((((&a, &b), (&v1, &v2)), (&w1, &w2)), (vn, wn)) in inputs.zip(winputs).zip(outputs)
-            {
-                *vn = a * az0 * v1 - b * rr * v2;
-                *wn = a * az0 * w1 - b * rr * w2;
-            }
-            if n <= self.order + 1 {
-                // Sectoral step (Holmes & Featherstone eq. 13, in V/W form: M&G eq. 3.29).
-                let (vd, wd) = (prev1[n - 1], wprev1[n - 1]);
-                let s = self.sectoral[n];
-                cur[n] = s * (x0 * vd - y0 * wd);
-                wcur[n] = s * (x0 * wd + y0 * vd);
-            }
-            // Terms of degree n - 1 read row n.
-            let (vr, wr) = (&*cur, &*wcur);
-            zonal_x -= self.cp[term] * vr[1];
-            zonal_y -= self.cp[term] * wr[1];
-            zonal_z -= self.cz[term] * vr[0];
-            let count = (n - 1).min(self.order);
-            let range = term + 1..term + 1 + count;
-            term += 1 + count;
-            let coeffs = self.cp[range.clone()]
-                .iter()
-                .zip(&self.sp[range.clone()])
-                .zip(self.cm[range.clone()].iter().zip(&self.sm[range.clone()]))
-                .zip(self.cz[range.clone()].iter().zip(&self.sz[range]));
-            let plus = vr[2..].iter().zip(&wr[2..]);
-            let minus = vr.iter().zip(wr.iter());
-            let same = vr[1..].iter().zip(&wr[1..]);
-            let sums = acc_x[1..]
-                .iter_mut()
-                .zip(acc_y[1..].iter_mut().zip(acc_z[1..].iter_mut()));
-            let rows = plus.zip(minus).zip(same);
-            for (
-                ((((&cp, &sp), (&cm, &sm)), (&cz, &sz)), (((&vp, &wp), (&vm, &wm)), (&vz, &wz))),
-                (sx, (sy, sz_)),
-            ) in coeffs.zip(rows).zip(sums)
-            {
-                *sx += (cm * vm + sm * wm) - (cp * vp + sp * wp);
-                *sy += (sm * vm - cm * wm) + (sp * vp - cp * wp);
-                *sz_ -= cz * vz + sz * wz;
-            }
-        }
-        let orders = 1..=self.order;
-        let ax = zonal_x + acc_x[orders.clone()].iter().sum::<f64>();
-        let ay = zonal_y + acc_y[orders.clone()].iter().sum::<f64>();
-        let az = zonal_z + acc_z[orders].iter().sum::<f64>();
-        let scale = self.gm / (self.radius_m * self.radius_m);
-        Vector3::new(ax * scale, ay * scale, az * scale)
+        let sums = self
+            .harmonics
+            .gradient(r_ecef_m, self.radius_m, &self.c, &self.s);
+        sums * (self.gm / (self.radius_m * self.radius_m))
     }
 
     /// [`Geopotential::accel_ecef`] with input checks: rejects non-finite components
