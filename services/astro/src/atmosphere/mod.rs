@@ -1,7 +1,9 @@
 //! Atmospheric density models: the 1976 U.S. Standard Atmosphere (the filters' model) and the
-//! solar-activity dependent Harris-Priester model (the simulator's truth), so that the filter
+//! Harris-Priester model with its diurnal bulge (the simulator's truth), so that the filter
 //! never flies the truth's model.
 
+mod harris_priester;
 mod us76;
 
+pub use harris_priester::HarrisPriester;
 pub use us76::us76_density;
