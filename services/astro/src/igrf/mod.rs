@@ -26,7 +26,7 @@ use crate::frames::{ecef_to_geodetic, geodetic_to_ecef};
 use crate::gravity::harmonics::{Harmonics, term_count};
 use crate::time::Epoch;
 use coeffs::{IGRF14_EPOCHS, IGRF14_GH, IGRF14_TERMS};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 /// IGRF reference radius a, m (6371.2 km).
 pub const IGRF_REFERENCE_RADIUS_M: f64 = 6_371_200.0;
@@ -148,6 +148,20 @@ impl Igrf {
         }
         check_altitude(ecef_to_geodetic(r_ecef_m).2)?;
         self.field_ecef_unchecked(decimal_year, r_ecef_m)
+    }
+
+    /// Field (nT) in ECI (GCRF) axes at the ECI position `r_eci_m` (m), at UTC epoch `t`,
+    /// given the rotation `gcrf_to_itrf` (`r_ecef = M r_eci`, e.g. from
+    /// [`crate::frames::gcrf_to_itrf`] or a [`crate::frames::FrameCache`]): `B_eci = M^T
+    /// B_ecef(M r_eci)`. Errors as for [`Igrf::field_ecef`].
+    pub fn field_eci(
+        &self,
+        t: Epoch,
+        r_eci_m: &Vector3<f64>,
+        gcrf_to_itrf: &Matrix3<f64>,
+    ) -> Result<Vector3<f64>, AstroError> {
+        let b_ecef = self.field_ecef(t, &(gcrf_to_itrf * r_eci_m))?;
+        Ok(gcrf_to_itrf.transpose() * b_ecef)
     }
 
     /// B = -grad V in ECEF for a validated position; validates the date.
@@ -346,6 +360,20 @@ mod tests {
             .expect("in range");
         assert!((ecef.norm() - ned.norm()).abs() < 1e-9 * ned.norm());
         assert!((ecef_to_ned(lat, lon, &ecef) - ned).norm() < 1e-9 * ned.norm());
+    }
+
+    /// The ECI field is the ECEF field rotated back: with a rotation about z by the Earth
+    /// rotation angle at 2026-03-20 (any rotation would do), B_eci = M^T B_ecef(M r_eci).
+    #[test]
+    fn eci_is_rotated_ecef() {
+        let model = Igrf::new(13).expect("valid");
+        let t = Epoch::from_utc_iso("2026-03-20T00:00:00Z").expect("valid");
+        let m = crate::frames::gcrf_to_itrf(t, &crate::frames::EarthOrientation::default());
+        let r_eci = Vector3::new(-2.1e6, 6.3e6, 1.9e6);
+        let b_eci = model.field_eci(t, &r_eci, &m).expect("in range");
+        let b_ecef = model.field_ecef(t, &(m * r_eci)).expect("in range");
+        assert!((m * b_eci - b_ecef).norm() < 1e-9 * b_ecef.norm());
+        assert!((b_eci.norm() - b_ecef.norm()).abs() < 1e-9 * b_ecef.norm());
     }
 
     #[test]
