@@ -37,6 +37,8 @@ pub enum SimError {
     NonFinite(&'static str),
     /// An environment model (astro crate) refused its input.
     Astro(AstroError),
+    /// An internal invariant of the simulator failed (a bug, reported rather than panicking).
+    Internal(&'static str),
 }
 
 impl fmt::Display for SimError {
@@ -58,6 +60,7 @@ impl fmt::Display for SimError {
             ),
             Self::NonFinite(what) => write!(f, "{what}: became non-finite"),
             Self::Astro(e) => write!(f, "environment model: {e}"),
+            Self::Internal(what) => write!(f, "internal error: {what}"),
         }
     }
 }

@@ -5,6 +5,7 @@
 //! seed and a per-sensor stream id, so a run is reproducible and adding a sensor does not change
 //! another sensor's noise. The process wrapper lives in `main.rs` (the bus shell).
 
+pub mod attitude;
 pub mod error;
 pub mod rng;
 pub mod scenario;

@@ -9,6 +9,9 @@
 //! `_arcsec`); quaternions are scalar-first `[w, x, y, z]`; `q_body_from_eci` maps ECI (GCRF)
 //! vectors into body axes, `q_sensor_from_body` maps body vectors into sensor axes.
 
+use astro::constants::ARCSEC_TO_RAD;
+use astro::frames::EarthOrientation;
+use astro::time::Epoch;
 use serde::Deserialize;
 
 use crate::error::SimError;
@@ -19,10 +22,8 @@ const BUILTIN_SCENARIOS: &[(&str, &str)] =
 
 /// Earth's J2 (unnormalised, EGM96: -sqrt(5) * C20bar with C20bar = -0.484165371736e-3).
 const J2_EGM96: f64 = 1.082_626_683_6e-3;
-/// Earth's gravitational parameter, EGM96 (m^3/s^2).
-const GM_EARTH_EGM96: f64 = 3.986_004_415e14;
-/// Earth's equatorial radius, EGM96 reference (m).
-const R_EARTH_EGM96_M: f64 = 6_378_136.3;
+const GM_EARTH_EGM96: f64 = astro::gravity::EGM96_GM;
+const R_EARTH_EGM96_M: f64 = astro::gravity::EGM96_RADIUS;
 /// Mean motion of the mean Sun: 2 pi per tropical year of 365.242 19 days (rad/s);
 /// the nodal rate a sun-synchronous orbit must match (Vallado 2013, sec. 11.4.2).
 const SUN_MEAN_MOTION_RAD_S: f64 = core::f64::consts::TAU / (365.242_19 * 86_400.0);
@@ -398,6 +399,27 @@ impl Scenario {
         BUILTIN_SCENARIOS.iter().map(|(n, _)| *n)
     }
 
+    /// The scenario epoch.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidField`] (`epoch_utc`) if the string is not a valid UTC time.
+    pub fn epoch(&self) -> Result<Epoch, SimError> {
+        Epoch::from_utc_iso(self.epoch_utc.trim()).map_err(|e| SimError::InvalidField {
+            field: "epoch_utc".into(),
+            reason: format!("must be a UTC ISO-8601 time such as 2026-03-20T00:00:00Z ({e})"),
+        })
+    }
+
+    /// The Earth orientation parameters, in the astro crate's units (s, rad).
+    pub fn earth_orientation(&self) -> EarthOrientation {
+        let e = &self.earth_orientation;
+        EarthOrientation {
+            ut1_utc_s: e.ut1_utc_s,
+            xp_rad: e.xp_arcsec * ARCSEC_TO_RAD,
+            yp_rad: e.yp_arcsec * ARCSEC_TO_RAD,
+        }
+    }
+
     /// Semi-major axis (m): EGM96 equatorial radius plus `orbit.altitude_km`.
     pub fn semi_major_axis_m(&self) -> f64 {
         R_EARTH_EGM96_M + self.orbit.altitude_km * 1e3
@@ -421,12 +443,17 @@ impl Scenario {
     /// [`SimError::InvalidField`].
     pub fn validate(&self) -> Result<(), SimError> {
         check(!self.name.trim().is_empty(), "name", "must not be empty")?;
-        check(
-            self.epoch_utc.trim().len() >= 19,
-            "epoch_utc",
-            "must be a UTC ISO-8601 time such as 2026-03-20T00:00:00Z",
-        )?;
+        let epoch = self.epoch()?;
         open_closed("duration_s", self.duration_s, 0.0, 30.0 * 86_400.0)?;
+        // The run must stay inside IGRF-14's span (secular variation to 2030.0) and after
+        // 2000 (the leap-second table and the EGM96/IAU 2006 models are meant for it).
+        let start_year = epoch.decimal_year_utc();
+        let end_year = epoch.plus_seconds(self.duration_s).decimal_year_utc();
+        check(
+            start_year >= 2000.0 && end_year < 2030.0,
+            "epoch_utc",
+            "the run must lie within 2000.0 .. 2030.0 (IGRF-14 secular variation ends 2030)",
+        )?;
         self.validate_earth_orientation()?;
         self.validate_orbit()?;
         self.validate_spacecraft()?;

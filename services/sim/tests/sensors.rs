@@ -5,12 +5,12 @@
 //! allows 4 such standard errors (a false alarm probability of about 6e-5 per check), except
 //! where stated. The seeds are fixed, so the tests are deterministic.
 
+use astro::constants::AU_M;
 use astro::time::Epoch;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use sim::Scenario;
 use sim::rng::{GaussMarkov, NoiseStream, StreamId};
 use sim::sensors::albedo::{EARTH_MEAN_RADIUS_M, albedo_irradiance_ratio};
-use sim::sensors::sun_sensors::AU_M;
 use sim::sensors::{
     GpsReceiver, GpsState, Magnetometer, StarTracker, StarTrackerId, StarTrackerScene,
     StarTrackerStatus, SunSensorScene, SunSensors,

@@ -11,15 +11,12 @@
 //! configured in the unit, as the bus payload `RawStarTracker` expects), scalar first with
 //! w >= 0, each component quantised to `quaternion_lsb`.
 
+use astro::constants::{ARCSEC_TO_RAD, WGS84_A_M};
 use astro::time::Epoch;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::rng::{NoiseStream, StreamId};
 use crate::scenario::StarTrackerConfig;
-
-/// WGS-84 equatorial radius (m): the Earth disc used for the limb exclusion (conservative).
-const EARTH_EQUATORIAL_RADIUS_M: f64 = 6_378_137.0;
-const ARCSEC: f64 = core::f64::consts::PI / (180.0 * 3600.0);
 
 /// Which tracker.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -126,7 +123,8 @@ impl StarTracker {
             return StarTrackerStatus::SunInExclusion;
         }
         let rho = scene.r_sat_eci_m.norm();
-        let earth_angular_radius = (EARTH_EQUATORIAL_RADIUS_M / rho).min(1.0).asin();
+        // The WGS-84 equatorial radius: a conservative Earth disc for the limb exclusion.
+        let earth_angular_radius = (WGS84_A_M / rho).min(1.0).asin();
         let to_limb = bore.angle(&-scene.r_sat_eci_m) - earth_angular_radius;
         if to_limb < self.cfg.earth_limb_exclusion_deg.to_radians() {
             return StarTrackerStatus::EarthInExclusion;
@@ -140,9 +138,9 @@ impl StarTracker {
     /// One output at `t`. Noise is drawn for every sample, valid or not, so the stream stays
     /// aligned with the sample count whatever the geometry.
     pub fn sample(&mut self, t: Epoch, scene: &StarTrackerScene) -> StarTrackerFrame {
-        let c = self.cfg.cross_sigma_arcsec * ARCSEC;
-        let r = self.cfg.roll_sigma_arcsec * ARCSEC;
-        let [bx, by, bz] = self.cfg.bias_arcsec.map(|b| b * ARCSEC);
+        let c = self.cfg.cross_sigma_arcsec * ARCSEC_TO_RAD;
+        let r = self.cfg.roll_sigma_arcsec * ARCSEC_TO_RAD;
+        let [bx, by, bz] = self.cfg.bias_arcsec.map(|b| b * ARCSEC_TO_RAD);
         let dtheta = Vector3::new(
             bx + self.noise.normal(c),
             by + self.noise.normal(c),

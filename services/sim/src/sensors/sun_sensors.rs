@@ -8,15 +8,13 @@
 //! reading is bias and noise only; near the terminator in umbra a face may still see sunlit
 //! Earth, as a real photodiode would.
 
+use astro::constants::AU_M;
 use astro::time::Epoch;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use super::albedo::albedo_irradiance_ratio;
 use crate::rng::{NoiseStream, StreamId, quantise_clamp};
 use crate::scenario::{SUN_SENSOR_COUNT, SunSensorConfig};
-
-/// Astronomical unit (m), IAU 2012 Resolution B2.
-pub const AU_M: f64 = 149_597_870_700.0;
 
 /// What the sun sensors see at one instant (truth, from the world).
 #[derive(Clone, Copy, Debug, PartialEq)]
