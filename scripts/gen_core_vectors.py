@@ -14,7 +14,7 @@ Two sub-commands:
              ELP-2000/82) as shipped by pymeeus 0.5.12 (Moon.PERIODIC_TERMS_LR/B_TABLE).
 
   vectors  Writes services/astro/testdata/core_ephemeris_frames.csv: at 120 epochs spread over
-           2000-2035, skyfield's (DE421 from skyfield-data) geometric geocentric Sun and Moon
+           2000-2035, skyfield's TT and TDB - TT, its (DE421 from skyfield-data) geometric geocentric Sun and Moon
            positions in ICRF/GCRS axes, the ITRS rotation matrix (IAU 2006 precession, IAU 2000A
            nutation, GAST; no polar motion) and the UT1-UTC skyfield used, plus IAU 2000B
            nutation angles. Package versions are recorded in the file.
@@ -129,7 +129,8 @@ def vectors():
         moon_m = (moon - earth).at(t).position.km * 1e3
         rot = itrs.rotation_at(t)
         dpsi, deps = iau2000b_radians(t)
-        values = [float(t.dut1), float(t.tt)] + list(sun_m) + list(moon_m) \
+        tdb_minus_tt_s = (float(t.tdb_fraction) - float(t.tt_fraction)) * 86400.0
+        values = [float(t.dut1), float(t.tt), tdb_minus_tt_s] + list(sun_m) + list(moon_m) \
             + list(np.asarray(rot).reshape(9)) + [float(dpsi), float(deps)]
         rows.append(iso + "," + ",".join(repr(float(v)) for v in values))
     header = [
@@ -141,7 +142,8 @@ def vectors():
         " equation of the equinoxes, IAU 2000A nutation, IAU 2006 precession, frame bias;"
         " no polar motion), row-major, r_itrs = M r_gcrs",
         "# nutation: skyfield nutationlib.iau2000b_radians (dpsi, deps) in radians",
-        "utc,ut1_utc_s,tt_jd,sun_x,sun_y,sun_z,moon_x,moon_y,moon_z,"
+        "# tdb_minus_tt_s: skyfield Time.tdb_fraction - Time.tt_fraction, seconds",
+        "utc,ut1_utc_s,tt_jd,tdb_minus_tt_s,sun_x,sun_y,sun_z,moon_x,moon_y,moon_z,"
         "m00,m01,m02,m10,m11,m12,m20,m21,m22,dpsi_2000b,deps_2000b",
     ]
     os.makedirs(TESTDATA, exist_ok=True)

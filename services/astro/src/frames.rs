@@ -28,7 +28,7 @@
 
 use crate::constants::{ARCSEC_TO_RAD, WGS84_A_M, WGS84_B_M, WGS84_E2};
 use crate::time::Epoch;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Complex, Matrix3, Vector3};
 
 /// Earth rotation rate, rad/s of TAI/UT1: d(ERA)/dt = 2 pi 1.00273781191135448 / 86400 s
 /// (IERS Conventions 2010 eq. 5.15).
@@ -193,22 +193,91 @@ fn delaunay_arguments(t: f64) -> [f64; 5] {
     ]
 }
 
-/// Integer combination of the Delaunay arguments.
-fn combine(m: &[i8; 5], a: &[f64; 5]) -> f64 {
-    m.iter().zip(a).map(|(&k, &x)| f64::from(k) * x).sum()
+/// Largest |multiplier| of a fundamental argument that [`MultipleAngles`] tabulates.
+pub(crate) const MAX_MULTIPLE: usize = 4;
+
+/// The powers e^{i k x}, k = 0..=[`MAX_MULTIPLE`], of N angles, so that the sine and cosine of
+/// an integer combination sum k_j x_j cost a few complex products instead of one `sin_cos` of
+/// a large argument (rounding grows by ~1e-16 per product, far below any series' truncation).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct MultipleAngles<const N: usize> {
+    powers: [[Complex<f64>; MAX_MULTIPLE + 1]; N],
 }
 
+impl<const N: usize> MultipleAngles<N> {
+    /// Tabulates the powers of each angle (radians).
+    pub(crate) fn new(angles: &[f64; N]) -> Self {
+        let mut powers = [[Complex::new(1.0, 0.0); MAX_MULTIPLE + 1]; N];
+        for (row, &x) in powers.iter_mut().zip(angles) {
+            let (s, c) = x.sin_cos();
+            let unit = Complex::new(c, s);
+            for k in 1..=MAX_MULTIPLE {
+                row[k] = row[k - 1] * unit;
+            }
+        }
+        MultipleAngles { powers }
+    }
+
+    /// (sin, cos) of sum_j k_j x_j. Every |k_j| must be <= [`MAX_MULTIPLE`]: each series
+    /// table is checked at compile time with [`max_multiple`].
+    pub(crate) fn sin_cos(&self, k: &[i8; N]) -> (f64, f64) {
+        let mut z = Complex::new(1.0, 0.0);
+        for (row, &kj) in self.powers.iter().zip(k) {
+            let p = row[usize::from(kj.unsigned_abs())];
+            z *= if kj >= 0 { p } else { p.conj() };
+        }
+        (z.im, z.re)
+    }
+}
+
+/// Largest |multiplier| in a list of argument-multiplier rows (for compile-time checks).
+pub(crate) const fn max_multiple<const N: usize>(rows: &[[i8; N]]) -> usize {
+    let mut max = 0;
+    let mut i = 0;
+    while i < rows.len() {
+        let mut j = 0;
+        while j < N {
+            let k = rows[i][j].unsigned_abs() as usize;
+            if k > max {
+                max = k;
+            }
+            j += 1;
+        }
+        i += 1;
+    }
+    max
+}
+
+/// The multiplier rows of the nutation and equation-of-the-equinoxes tables.
+const fn delaunay_multipliers() -> [[i8; 5]; 77 + 12] {
+    let mut out = [[0; 5]; 77 + 12];
+    let mut i = 0;
+    while i < 77 {
+        out[i] = NUTATION_2000B[i].0;
+        i += 1;
+    }
+    while i < 77 + 12 {
+        out[i] = EE_COMPLEMENTARY[i - 77].0;
+        i += 1;
+    }
+    out
+}
+const _: () = assert!(max_multiple(&delaunay_multipliers()) <= MAX_MULTIPLE);
 /// Nutation in longitude and obliquity (dpsi, deps), radians, IAU 2000B (SOFA `nut00b`).
 /// `t` in Julian centuries TT since J2000. Error against IAU 2000A < 1 mas (1995-2050).
 pub fn nutation_iau2000b(t: f64) -> (f64, f64) {
+    nutation_from_arguments(t, &MultipleAngles::new(&delaunay_arguments(t)))
+}
+
+/// IAU 2000B nutation (dpsi, deps), radians, from tabulated Delaunay multiple angles.
+fn nutation_from_arguments(t: f64, a: &MultipleAngles<5>) -> (f64, f64) {
     // Fixed offsets standing in for the planetary terms (McCarthy & Luzum 2003), radians.
     const DPSI_PLANETARY: f64 = -0.135e-3 * ARCSEC_TO_RAD;
     const DEPS_PLANETARY: f64 = 0.388e-3 * ARCSEC_TO_RAD;
-    let a = delaunay_arguments(t);
     let (mut dpsi, mut deps) = (0.0, 0.0);
     // Smallest terms first, as SOFA does, to limit rounding.
     for (m, c) in NUTATION_2000B.iter().rev() {
-        let (s, co) = combine(m, &a).sin_cos();
+        let (s, co) = a.sin_cos(m);
         dpsi += (c[0] + c[1] * t) * s + c[2] * co;
         deps += (c[3] + c[4] * t) * co + c[5] * s;
     }
@@ -307,7 +376,7 @@ pub fn earth_rotation_angle(t: Epoch, ut1_utc_s: f64) -> f64 {
 /// GAST - ERA (= minus the equation of the origins), radians: the GMST06 polynomial (Capitaine
 /// et al. 2005; SOFA `gmst06`) plus the equation of the equinoxes (SOFA `ee06a`), given the
 /// nutation in longitude and the mean obliquity. `t` in centuries TT.
-fn gast_minus_era(t: f64, dpsi: f64, eps_a: f64) -> f64 {
+fn gast_minus_era(t: f64, a: &MultipleAngles<5>, dpsi: f64, eps_a: f64) -> f64 {
     let gmst_poly = poly5_arcsec(
         [
             0.014_506,
@@ -319,10 +388,10 @@ fn gast_minus_era(t: f64, dpsi: f64, eps_a: f64) -> f64 {
         ],
         t,
     );
-    let a = delaunay_arguments(t);
-    let mut complementary = EE_COMPLEMENTARY_T1_SIN_OMEGA_AS * a[4].sin() * t;
+    let (sin_omega, _) = a.sin_cos(&[0, 0, 0, 0, 1]);
+    let mut complementary = EE_COMPLEMENTARY_T1_SIN_OMEGA_AS * sin_omega * t;
     for (m, s, c) in EE_COMPLEMENTARY.iter().rev() {
-        let (sa, ca) = combine(m, &a).sin_cos();
+        let (sa, ca) = a.sin_cos(m);
         complementary += s * sa + c * ca;
     }
     gmst_poly + dpsi * eps_a.cos() + complementary * ARCSEC_TO_RAD
@@ -332,19 +401,21 @@ fn gast_minus_era(t: f64, dpsi: f64, eps_a: f64) -> f64 {
 /// with IAU 2000B nutation).
 pub fn gast(t: Epoch, ut1_utc_s: f64) -> f64 {
     let tc = t.tt_centuries();
-    let (dpsi, _) = nutation_iau2000b(tc);
-    (earth_rotation_angle(t, ut1_utc_s) + gast_minus_era(tc, dpsi, mean_obliquity_iau2006(tc)))
-        .rem_euclid(TWO_PI)
+    let a = MultipleAngles::new(&delaunay_arguments(tc));
+    let (dpsi, _) = nutation_from_arguments(tc, &a);
+    let eps_a = mean_obliquity_iau2006(tc);
+    (earth_rotation_angle(t, ut1_utc_s) + gast_minus_era(tc, &a, dpsi, eps_a)).rem_euclid(TWO_PI)
 }
 
 /// The slowly varying part C = R3(GAST - ERA) N P B, so that GCRF -> TIRS = R3(ERA) C.
 /// `tc` in centuries TT.
 fn celestial_part(tc: f64) -> Matrix3<f64> {
-    let (dpsi, deps) = nutation_iau2000b(tc);
+    let a = MultipleAngles::new(&delaunay_arguments(tc));
+    let (dpsi, deps) = nutation_from_arguments(tc, &a);
     let eps_a = mean_obliquity_iau2006(tc);
     let (gamb, phib, psib) = fukushima_williams_angles(tc);
     let npb = fukushima_williams_matrix(gamb, phib, psib + dpsi, eps_a + deps);
-    rot3(gast_minus_era(tc, dpsi, eps_a)) * npb
+    rot3(gast_minus_era(tc, &a, dpsi, eps_a)) * npb
 }
 
 /// Polar-motion matrix W = R1(-yp) R2(-xp) R3(s'), TIRS -> ITRF (SOFA `pom00`, s' from `sp00`).

@@ -12,7 +12,9 @@
 //!   and 4" in latitude. Promised here: 15 arcsec in direction and 15 km in distance;
 //!   measured against DE421 over 2000-2035: 8.0" and 7.5 km.
 
-use crate::frames::{gcrf_to_mod, mean_obliquity_iau2006, rot1};
+use crate::frames::{
+    MAX_MULTIPLE, MultipleAngles, gcrf_to_mod, max_multiple, mean_obliquity_iau2006, rot1,
+};
 use crate::time::Epoch;
 use nalgebra::Vector3;
 
@@ -212,6 +214,19 @@ pub(super) const MOON_LATITUDE: [([i8; 4], f64); 60] = [
 // END GENERATED moon_meeus47
 }
 
+/// The multiplier rows of Meeus tables 47.A and 47.B, for the compile-time range check.
+const fn meeus_multipliers() -> [[i8; 4]; 120] {
+    let mut out = [[0; 4]; 120];
+    let mut i = 0;
+    while i < 60 {
+        out[i] = meeus47::MOON_LONGITUDE_DISTANCE[i].0;
+        out[60 + i] = meeus47::MOON_LATITUDE[i].0;
+        i += 1;
+    }
+    out
+}
+const _: () = assert!(max_multiple(&meeus_multipliers()) <= MAX_MULTIPLE);
+
 /// Degrees-polynomial c0 + c1 t + c2 t^2 + c3 t^3 + c4 t^4, returned in radians.
 fn poly_deg(c: [f64; 5], t: f64) -> f64 {
     (c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * c[4])))).to_radians()
@@ -275,23 +290,21 @@ fn high_series_ecliptic_of_date_m(t: f64) -> Vector3<f64> {
     let a2 = (53.09 + 479_264.290 * t).to_radians();
     let a3 = (313.45 + 481_266.484 * t).to_radians();
     let e = 1.0 - 0.002_516 * t - 0.000_007_4 * t * t;
-    let args = [d, m, mp, f];
+    let args = MultipleAngles::new(&[d, m, mp, f]);
     let eccentricity_factor = |mult_m: i8| match mult_m.unsigned_abs() {
         0 => 1.0,
         1 => e,
         _ => e * e,
     };
-    let combine =
-        |k: &[i8; 4]| -> f64 { k.iter().zip(&args).map(|(&n, &a)| f64::from(n) * a).sum() };
     let (mut sum_l, mut sum_r, mut sum_b) = (0.0, 0.0, 0.0);
     for (k, cl, cr) in meeus47::MOON_LONGITUDE_DISTANCE.iter().rev() {
-        let (s, c) = combine(k).sin_cos();
+        let (s, c) = args.sin_cos(k);
         let ef = eccentricity_factor(k[1]);
         sum_l += cl * ef * s;
         sum_r += cr * ef * c;
     }
     for (k, cb) in meeus47::MOON_LATITUDE.iter().rev() {
-        sum_b += cb * eccentricity_factor(k[1]) * combine(k).sin();
+        sum_b += cb * eccentricity_factor(k[1]) * args.sin_cos(k).0;
     }
     // Additive terms (Venus, Jupiter, flattening of the Earth), Meeus p. 338.
     sum_l += 3_958.0 * a1.sin() + 1_962.0 * (lp - f).sin() + 318.0 * a2.sin();

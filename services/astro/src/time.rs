@@ -10,9 +10,9 @@
 //! - GPS = TAI - 19 s (GPS time began 1980-01-06T00:00:00 UTC when TAI-UTC was 19 s)
 //! - UTC = TAI - (TAI-UTC), with TAI-UTC from [`LEAP_SECONDS`]
 //! - UT1 = UTC + (UT1-UTC), UT1-UTC supplied by the caller (IERS Bulletin A)
-//! - TDB = TT + 0.001657 s sin g + 0.000014 s sin 2g, g = 357.53 deg + 0.98560028 deg/d (JD_TT -
-//!   2451545) (Astronomical Almanac / USNO Circular 179 eq. 2.6; error < 30 us against the full
-//!   Fairhead-Bretagnon series, which is far below what any model in this crate can resolve).
+//! - TDB = TT + the seven leading periodic terms of Fairhead & Bretagnon (1990) as given in
+//!   USNO Circular 179 eq. 2.6 (about 10 us; 1.7 ms amplitude), far below what any model in
+//!   this crate can resolve.
 //!
 //! UTC before 1972-01-01 is a documented approximation: TAI-UTC is held at 10 s, its value on
 //! 1972-01-01. The true 1961-1971 "rubber second" UTC differed from TAI by 1.4-10 s, so UTC
@@ -517,10 +517,17 @@ impl Epoch {
         self.days_tt_since_j2000() / DAYS_PER_JULIAN_CENTURY
     }
 
-    /// TDB - TT in seconds (USNO Circular 179 eq. 2.6, amplitude 1.657 ms; see module doc).
+    /// TDB - TT in seconds: USNO Circular 179 (Kaplan 2005) eq. 2.6, the leading terms of
+    /// Fairhead & Bretagnon (1990), good to about 10 us over 1600-2200.
     pub fn tdb_minus_tt_s(self) -> f64 {
-        let g = (357.53 + 0.985_600_28 * self.days_tt_since_j2000()).to_radians();
-        0.001_657 * g.sin() + 0.000_014 * (2.0 * g).sin()
+        let t = self.tt_centuries();
+        0.001_657 * (628.307_6 * t + 6.240_1).sin()
+            + 0.000_022 * (575.338_5 * t + 4.297_0).sin()
+            + 0.000_014 * (1_256.615_2 * t + 6.196_9).sin()
+            + 0.000_005 * (606.977_7 * t + 4.021_2).sin()
+            + 0.000_005 * (52.969_1 * t + 0.444_4).sin()
+            + 0.000_002 * (21.329_9 * t + 5.543_1).sin()
+            + 0.000_010 * t * (628.307_6 * t + 4.249_0).sin()
     }
 
     /// Julian centuries of TDB since J2000.0 (TDB).
@@ -676,7 +683,7 @@ mod tests {
         // JD_UTC = 2453101.5 + 28288.386009 s / 86400 s; Vallado: UT1-UTC = -0.4399619 s gives JD_UT1 2453101.827406783.
         assert!((t.jd_utc() - 2_453_101.827_411_875).abs() < 1e-8);
         assert!((t.jd_ut1(-0.439_961_9) - 2_453_101.827_406_783).abs() < 1e-8);
-        // TDB differs from TT by less than 1.7 ms.
+        // TDB differs from TT by less than 1.7 ms (the amplitude of the annual term).
         let dt = (t.tdb_centuries() - t.tt_centuries()) * 36_525.0 * 86_400.0;
         assert!(dt.abs() < 1.7e-3 && dt.abs() > 0.0);
     }

@@ -2,7 +2,8 @@
 //!
 //! `testdata/core_ephemeris_frames.csv` was written by `scripts/gen_core_vectors.py vectors`
 //! with skyfield 1.55, skyfield-data 7.0.0 (JPL DE421) and numpy 2.4.6 (the versions are in
-//! the file's header): 120 epochs spread over 2000-2035 with, for each, skyfield's TT, its
+//! the file's header): 120 epochs spread over 2000-2035 with, for each, skyfield's TT and
+//! TDB - TT, its
 //! UT1-UTC, the geometric geocentric Sun and Moon (DE421, ICRF axes), its GCRS -> ITRS rotation
 //! (IAU 2006/2000A, GAST, no polar motion) and its IAU 2000B nutation angles.
 
@@ -16,6 +17,7 @@ struct Row {
     utc: String,
     ut1_utc_s: f64,
     tt_jd: f64,
+    tdb_minus_tt_s: f64,
     sun_m: Vector3<f64>,
     moon_m: Vector3<f64>,
     gcrs_to_itrs: Matrix3<f64>,
@@ -33,16 +35,17 @@ fn rows() -> Vec<Row> {
         let mut fields = line.split(',');
         let utc = fields.next().expect("utc column").to_string();
         let v: Vec<f64> = fields.map(|f| f.parse().expect("number")).collect();
-        assert_eq!(v.len(), 19, "{line}");
+        assert_eq!(v.len(), 20, "{line}");
         out.push(Row {
             utc,
             ut1_utc_s: v[0],
             tt_jd: v[1],
-            sun_m: Vector3::new(v[2], v[3], v[4]),
-            moon_m: Vector3::new(v[5], v[6], v[7]),
-            gcrs_to_itrs: Matrix3::from_row_slice(&v[8..17]),
-            dpsi: v[17],
-            deps: v[18],
+            tdb_minus_tt_s: v[2],
+            sun_m: Vector3::new(v[3], v[4], v[5]),
+            moon_m: Vector3::new(v[6], v[7], v[8]),
+            gcrs_to_itrs: Matrix3::from_row_slice(&v[9..18]),
+            dpsi: v[18],
+            deps: v[19],
         });
     }
     assert!(out.len() >= 100, "only {} rows", out.len());
@@ -72,6 +75,18 @@ fn utc_to_tt_matches_skyfield() {
         let dt_s = (epoch(&r).jd_tt() - r.tt_jd) * 86_400.0;
         assert!(dt_s.abs() < 1e-4, "{}: {dt_s} s", r.utc);
     }
+}
+
+#[test]
+fn tdb_minus_tt_matches_skyfield() {
+    // The same published formula (USNO Circular 179 eq. 2.6) in both: agreement to the
+    // rounding of the time argument (TT centuries to ~1e-16 relative: < 1 ns). Tolerance 1 ns.
+    let mut worst: f64 = 0.0;
+    for r in rows() {
+        worst = worst.max((epoch(&r).tdb_minus_tt_s() - r.tdb_minus_tt_s).abs());
+    }
+    eprintln!("TDB - TT vs skyfield: {:.2e} s", worst);
+    assert!(worst < 1e-9, "{worst} s");
 }
 
 #[test]
