@@ -308,17 +308,21 @@ pub enum Stage {
     OrbitUkf = 4,
     /// The recorder inside `aods run` (truth and estimates, for evaluation only).
     Recorder = 5,
+    /// The GPS power relay inside `aods-sensor-acquisition`: marks a step once the orbit
+    /// UKF's power command of that step reached the receiver's rail.
+    GpsPowerRelay = 6,
 }
 
 impl Stage {
     /// Every stage, in pipeline order.
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 7] = [
         Stage::Sim,
         Stage::Acquisition,
         Stage::Prefilter,
         Stage::AttitudeUkf,
         Stage::OrbitUkf,
         Stage::Recorder,
+        Stage::GpsPowerRelay,
     ];
 
     /// The stage's code as carried in [`StepDone::stage`].
@@ -331,12 +335,21 @@ impl Stage {
         Stage::ALL.into_iter().find(|s| s.code() == code)
     }
 
+    /// The stage whose process hosts this one and reports its health (the GPS power relay
+    /// lives in acquisition; every other stage is its own process).
+    pub const fn host(self) -> Stage {
+        match self {
+            Stage::GpsPowerRelay => Stage::Acquisition,
+            other => other,
+        }
+    }
+
     /// The executable name of the stage's process (the recorder runs inside `aods`).
     pub const fn binary_name(self) -> &'static str {
         match self {
             Stage::Recorder => "aods",
             Stage::Sim => "aods-sim",
-            Stage::Acquisition => "aods-sensor-acquisition",
+            Stage::Acquisition | Stage::GpsPowerRelay => "aods-sensor-acquisition",
             Stage::Prefilter => "aods-prefilter",
             Stage::AttitudeUkf => "aods-attitude-ukf",
             Stage::OrbitUkf => "aods-orbit-ukf",

@@ -19,6 +19,7 @@ mod lockstep;
 mod node;
 pub mod process;
 pub mod runloop;
+pub mod stage;
 
 pub use args::{DEFAULT_STAGE_TIMEOUT, ServiceArgs, Timing};
 pub use error::BusError;
@@ -26,6 +27,7 @@ pub use guard::{GuardCounts, InputGuard, Rejection};
 pub use lockstep::{DeclaredAbsent, LockstepGate};
 pub use node::{Bus, Domain, Publisher, Received, Subscriber, WakeSource};
 pub use runloop::{Flow, LoopExit, Wake};
+pub use stage::{Phase, StageShell, StepReport};
 
 /// Sets up `tracing` for the process: human-readable lines on stderr, filtered by `RUST_LOG`
 /// (default `info`). iceoryx2's own log reaches the same subscriber through its `tracing`

@@ -1,0 +1,312 @@
+//! The shell every AODS service process runs in: its node, the lockstep markers, health
+//! reports and the run loop, so a service's `main.rs` is only "open ports, then per step:
+//! drain inputs -> step -> publish".
+
+use crate::runloop::{self, Flow, LoopExit, Wake};
+use crate::{
+    Bus, BusError, DeclaredAbsent, Domain, GuardCounts, LockstepGate, Publisher, ServiceArgs,
+    Subscriber, Timing, WakeSource,
+};
+use ipc_types::{Health, Stage, StepDone};
+use std::time::{Duration, Instant};
+
+/// Period of the health report and of the lockstep time-out check, wall clock.
+pub const HEALTH_PERIOD: Duration = Duration::from_millis(200);
+
+/// What a service's step reports back to the shell for its health counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StepReport {
+    /// Totals of the service's input guards since start.
+    pub inputs: GuardCounts,
+    /// Steps processed so far with a needed input missing or stale.
+    pub stale_steps: u64,
+}
+
+/// One lockstep phase of a consumer: when every present stage of `upstream` marked a step,
+/// the service's step function runs for this phase and the step is marked as `marks_as`.
+/// Most services have one phase (marked as themselves); acquisition has a second one, the
+/// GPS power relay, gated on the orbit UKF.
+#[derive(Debug, Clone, Copy)]
+pub struct Phase<'a> {
+    /// Stages whose markers gate this phase.
+    pub upstream: &'a [Stage],
+    /// The stage code the phase's markers carry.
+    pub marks_as: Stage,
+}
+
+/// The bus shell of one stage.
+#[derive(Debug)]
+pub struct StageShell {
+    stage: Stage,
+    bus: Bus,
+    timing: Timing,
+    markers_out: Publisher<StepDone>,
+    health_out: Publisher<Health>,
+    health: Health,
+    last_step: Option<StepDone>,
+}
+
+impl StageShell {
+    /// Opens the stage's node in the domain of `args` and its marker and health ports.
+    pub fn open(stage: Stage, args: &ServiceArgs) -> Result<StageShell, BusError> {
+        let domain = Domain::new(&args.domain)?;
+        let realtime = matches!(args.timing, Timing::Realtime { .. });
+        let node_name = stage.binary_name();
+        let bus = Bus::open(node_name, &domain, realtime)?;
+        let markers_out = bus.publisher::<StepDone>()?;
+        let health_out = bus.publisher::<Health>()?;
+        Ok(StageShell {
+            stage,
+            bus,
+            timing: args.timing,
+            markers_out,
+            health_out,
+            health: Health {
+                stage: stage.code(),
+                ..Health::default()
+            },
+            last_step: None,
+        })
+    }
+
+    /// The node, to open the service's own ports.
+    pub fn bus(&self) -> &Bus {
+        &self.bus
+    }
+
+    /// The pacing of this run.
+    pub fn timing(&self) -> Timing {
+        self.timing
+    }
+
+    fn stage_timeout(&self) -> Duration {
+        match self.timing {
+            Timing::Lockstep { stage_timeout } => stage_timeout,
+            // In real time a missing upstream is never waited for beyond one health period.
+            Timing::Realtime { .. } => HEALTH_PERIOD,
+        }
+    }
+
+    fn publication_time(&self, step_t_ns: i64) -> i64 {
+        match self.timing {
+            Timing::Lockstep { .. } => step_t_ns,
+            Timing::Realtime { .. } => crate::wall_clock_tai_ns(),
+        }
+    }
+
+    /// The `t_published_ns` to stamp on a sample produced for a step at `step_t_ns`: the
+    /// step's simulated time in lockstep (reproducible), the wall clock in real time.
+    pub fn published_ns(&self, step_t_ns: i64) -> i64 {
+        self.publication_time(step_t_ns)
+    }
+
+    fn publish_health(&mut self, report: StepReport) -> Result<(), BusError> {
+        self.health.accepted = report.inputs.accepted;
+        self.health.rejected_non_finite = report.inputs.non_finite;
+        self.health.rejected_duplicate = report.inputs.duplicate;
+        self.health.rejected_time_backwards = report.inputs.time_backwards;
+        self.health.upstream_restarts = report.inputs.restarts;
+        self.health.stale_steps = report.stale_steps;
+        let t = self.last_step.map_or(0, |m| m.t_ns);
+        let published = self.publication_time(t);
+        let health = self.health;
+        self.health_out.send(t, published, &health)?;
+        Ok(())
+    }
+
+    fn publish_marker(&mut self, marks_as: Stage, processed: StepDone) -> Result<(), BusError> {
+        let marker = StepDone {
+            stage: marks_as.code(),
+            ..processed
+        };
+        let published = self.publication_time(marker.t_ns);
+        self.markers_out.send(marker.t_ns, published, &marker)?;
+        self.last_step = Some(marker);
+        Ok(())
+    }
+
+    fn log_absent(&self, absent: &mut Vec<DeclaredAbsent>) {
+        for a in absent.drain(..) {
+            tracing::warn!(
+                stage = ?self.stage,
+                upstream = ?a.stage,
+                last_step = ?a.last_step,
+                "upstream silent past the lockstep timeout: continuing without it"
+            );
+        }
+    }
+
+    /// Runs a consumer stage until SIGTERM/SIGINT: whenever every present stage of `upstream`
+    /// has marked a step, calls `on_step` (which drains the service's `inputs`, steps its
+    /// logic and publishes), then marks the step done. Reports health every
+    /// [`HEALTH_PERIOD`] and once at start (the "ready" report the simulator waits for).
+    pub fn run_consumer<E: From<BusError>>(
+        self,
+        upstream: &[Stage],
+        inputs: &[&dyn WakeSource],
+        mut on_step: impl FnMut(&StageShell, &StepDone) -> Result<StepReport, E>,
+    ) -> Result<LoopExit, E> {
+        let stage = self.stage;
+        let phases = [Phase {
+            upstream,
+            marks_as: stage,
+        }];
+        self.run_phases(&phases, inputs, |shell, _, step| on_step(shell, step))
+    }
+
+    /// As [`StageShell::run_consumer`] with several phases; `on_step` receives the index of
+    /// the phase in `phases`. The health report is the one returned last.
+    pub fn run_phases<E: From<BusError>>(
+        mut self,
+        phases: &[Phase<'_>],
+        inputs: &[&dyn WakeSource],
+        mut on_step: impl FnMut(&StageShell, usize, &StepDone) -> Result<StepReport, E>,
+    ) -> Result<LoopExit, E> {
+        let markers: Subscriber<StepDone> = self.bus.subscriber()?;
+        let timeout = self.stage_timeout();
+        let mut gates: Vec<LockstepGate> = phases
+            .iter()
+            .map(|p| LockstepGate::new(p.upstream, timeout))
+            .collect();
+        let mut report = StepReport::default();
+        self.publish_health(report)?;
+        let mut absent = Vec::new();
+        let mut wake_sources: Vec<&dyn WakeSource> = vec![&markers];
+        wake_sources.extend_from_slice(inputs);
+        let deadlines = matches!(self.timing, Timing::Realtime { .. });
+        let exit = runloop::run::<E>(&wake_sources, Some(HEALTH_PERIOD), deadlines, |wake| {
+            match wake {
+                Wake::Inputs => {
+                    markers.drain(|m| gates.iter_mut().for_each(|g| g.observe(m.payload)))?;
+                }
+                Wake::Tick { .. } => self.publish_health(report)?,
+                Wake::MissedDeadline { service } => {
+                    tracing::warn!(service, "input silent past its deadline");
+                }
+                Wake::ProducerDied { service } => {
+                    tracing::warn!(service, "an input's producer died");
+                }
+            }
+            for (index, (phase, gate)) in phases.iter().zip(gates.iter_mut()).enumerate() {
+                while let Some(step) = gate.next_ready(Instant::now(), &mut absent) {
+                    self.log_absent(&mut absent);
+                    report = on_step(&self, index, &step)?;
+                    self.publish_marker(phase.marks_as, step)?;
+                }
+                self.log_absent(&mut absent);
+            }
+            Ok(Flow::Continue)
+        })?;
+        self.publish_health(report)?;
+        Ok(exit)
+    }
+
+    /// Runs the simulator (the driver of the lockstep; `inputs` are its own subscribers, drained
+    /// by `produce`): waits until every stage of `consumers` reported ready (bounded by `startup_timeout`; a stage still missing then is
+    /// an error), then for step 0, 1, ... calls `produce(step)` (which publishes the step's
+    /// samples and returns the step's marker, `None` after the last step), marks it, and
+    /// waits for every present consumer to mark it (lockstep) or for the next tick on the
+    /// absolute grid of `step_period / speed` (real time). After the last step it idles until
+    /// SIGTERM/SIGINT, so it is stopped like every other service.
+    pub fn run_driver<E: From<BusError>>(
+        mut self,
+        consumers: &[Stage],
+        inputs: &[&dyn WakeSource],
+        startup_timeout: Duration,
+        step_period: Duration,
+        mut produce: impl FnMut(&StageShell, u64) -> Result<Option<StepDone>, E>,
+    ) -> Result<LoopExit, E> {
+        let markers: Subscriber<StepDone> = self.bus.subscriber()?;
+        let health_in: Subscriber<Health> = self.bus.subscriber()?;
+        let mut ready = vec![false; consumers.len()];
+        let started = Instant::now();
+        let exit = runloop::run::<E>(&[&health_in], Some(HEALTH_PERIOD), false, |_| {
+            health_in.drain(|h| {
+                for (i, c) in consumers.iter().enumerate() {
+                    if c.host().code() == h.payload.stage {
+                        ready[i] = true;
+                    }
+                }
+            })?;
+            if ready.iter().all(|&r| r) {
+                return Ok(Flow::Stop);
+            }
+            if started.elapsed() > startup_timeout {
+                let missing: Vec<Stage> = consumers
+                    .iter()
+                    .zip(&ready)
+                    .filter(|(_, r)| !**r)
+                    .map(|(c, _)| *c)
+                    .collect();
+                return Err(BusError::InvalidArgument {
+                    argument: "startup".to_string(),
+                    reason: format!("stages not ready after {startup_timeout:?}: {missing:?}"),
+                }
+                .into());
+            }
+            Ok(Flow::Continue)
+        })?;
+        if exit == LoopExit::Signal {
+            return Ok(exit);
+        }
+        drop(health_in);
+        tracing::info!(stage = ?self.stage, "all consumers ready");
+
+        let mut gate = LockstepGate::new(consumers, self.stage_timeout());
+        let mut absent = Vec::new();
+        let mut next_step: u64 = 0;
+        let mut finished = false;
+        let lockstep = matches!(self.timing, Timing::Lockstep { .. });
+        let tick = match self.timing {
+            Timing::Lockstep { .. } => HEALTH_PERIOD,
+            Timing::Realtime { speed } => step_period.div_f64(speed),
+        };
+        let mut produce_step = |shell: &mut StageShell, step: u64| -> Result<bool, E> {
+            match produce(shell, step)? {
+                Some(marker) => {
+                    shell.publish_marker(Stage::Sim, marker)?;
+                    Ok(marker.final_step != 0)
+                }
+                None => Ok(true),
+            }
+        };
+        let mut ticks = 0u64;
+        let mut wake_sources: Vec<&dyn WakeSource> = vec![&markers];
+        wake_sources.extend_from_slice(inputs);
+        let exit = runloop::run::<E>(&wake_sources, Some(tick), false, |wake| {
+            markers.drain(|m| gate.observe(m.payload))?;
+            if let Wake::Tick { missed } = wake {
+                ticks += 1;
+                if !lockstep && missed > 0 {
+                    tracing::warn!(missed, "real-time step deadlines missed");
+                }
+                // Health every HEALTH_PERIOD, whatever the tick period.
+                if lockstep
+                    || ticks % (HEALTH_PERIOD.as_nanos() / tick.as_nanos().max(1)).max(1) as u64
+                        == 0
+                {
+                    self.publish_health(StepReport::default())?;
+                }
+            }
+            if lockstep {
+                // Advance as far as the consumers allow.
+                while !finished {
+                    if next_step > 0 {
+                        let reached = gate.all_reached(next_step - 1, Instant::now(), &mut absent);
+                        self.log_absent(&mut absent);
+                        if !reached {
+                            break;
+                        }
+                    }
+                    finished = produce_step(&mut self, next_step)?;
+                    next_step += 1;
+                }
+            } else if !finished && matches!(wake, Wake::Tick { .. }) {
+                finished = produce_step(&mut self, next_step)?;
+                next_step += 1;
+            }
+            Ok(Flow::Continue)
+        })?;
+        Ok(exit)
+    }
+}
