@@ -566,7 +566,8 @@ pub fn geodetic_to_ecef(lat_rad: f64, lon_rad: f64, alt_m: f64) -> Vector3<f64> 
 ///
 /// Bowring's (1976) iteration on the parametric latitude, three passes (cubic convergence;
 /// the test `geodetic_round_trip` checks < 0.1 mm from -1 km to 40000 km height at all
-/// latitudes). At the poles longitude is 0.
+/// latitudes). At the poles longitude is 0. Valid for points more than ~100 km from the
+/// geocentre (the iteration's start value degenerates at the centre itself).
 pub fn ecef_to_geodetic(r_ecef: &Vector3<f64>) -> (f64, f64, f64) {
     let (x, y, z) = (r_ecef.x, r_ecef.y, r_ecef.z);
     let p = x.hypot(y);

@@ -422,8 +422,8 @@ impl Epoch {
     }
 
     /// This epoch shifted by `dt_s` seconds (SI, i.e. TAI), rounded to the nanosecond.
-    /// A non-finite or out-of-range shift saturates (Rust `as` casting); use
-    /// [`Epoch::checked_plus_seconds`] to reject it instead.
+    /// An out-of-range or infinite shift saturates at the representable limits and NaN shifts
+    /// by zero (Rust `as` casting); use [`Epoch::checked_plus_seconds`] to reject them.
     pub fn plus_seconds(self, dt_s: f64) -> Epoch {
         Epoch {
             tai_ns: self.tai_ns.saturating_add((dt_s * 1e9).round() as i64),
@@ -460,14 +460,18 @@ impl Epoch {
             })
     }
 
-    /// Seconds (SI) from `earlier` to `self`; exact to the ns before conversion to f64.
+    /// Seconds (SI) from `earlier` to `self`; exact to the ns before conversion to f64 (for
+    /// spans up to 292 years).
     pub fn seconds_since(self, earlier: Epoch) -> f64 {
-        let dt = self.tai_ns.wrapping_sub(earlier.tai_ns);
-        (dt / NS_PER_S) as f64 + (dt % NS_PER_S) as f64 * 1e-9
+        match self.tai_ns.checked_sub(earlier.tai_ns) {
+            Some(dt) => (dt / NS_PER_S) as f64 + (dt % NS_PER_S) as f64 * 1e-9,
+            // Only for spans beyond 292 years: f64 resolution is then ~1 us anyway.
+            None => (self.tai_ns as f64 - earlier.tai_ns as f64) * 1e-9,
+        }
     }
 
     /// From GPS seconds since 1980-01-06T00:00:00 GPS (GPS = TAI - 19 s), rounded to the ns;
-    /// non-finite input saturates like [`Epoch::plus_seconds`].
+    /// non-finite input is treated like [`Epoch::plus_seconds`] treats it.
     pub fn from_gps_seconds(gps_s: f64) -> Epoch {
         Epoch::from_tai_ns(GPS_EPOCH_TAI_NS).plus_seconds(gps_s)
     }
