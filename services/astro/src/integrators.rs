@@ -425,10 +425,12 @@ pub fn propagate_adaptive<const N: usize>(
     check_common(t0_s, x0, t1_s, opts.max_step_s)?;
     positive_finite(opts.initial_step_s, "initial_step_s")?;
     positive_finite(opts.min_step_s, "min_step_s")?;
-    if !(opts.rel_tol >= 0.0 && opts.abs_tol >= 0.0 && opts.rel_tol + opts.abs_tol > 0.0)
-        || !opts.rel_tol.is_finite()
-        || !opts.abs_tol.is_finite()
-    {
+    let tolerances_valid = opts.rel_tol.is_finite()
+        && opts.abs_tol.is_finite()
+        && opts.rel_tol >= 0.0
+        && opts.abs_tol >= 0.0
+        && opts.rel_tol + opts.abs_tol > 0.0;
+    if !tolerances_valid {
         return Err(AstroError::OutOfRange {
             what: "rel_tol + abs_tol",
             value: opts.rel_tol + opts.abs_tol,
