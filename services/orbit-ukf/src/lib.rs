@@ -4,9 +4,14 @@
 //! Pure library: no bus, no clock, no heap allocation per step.
 
 mod error;
+mod filter;
 pub mod scheduler;
 
 pub use error::OrbitError;
+pub use filter::{
+    GpsMeasurement, OrbitCovariance, OrbitState, OrbitStats, OrbitUkf, OrbitUkfConfig,
+    position_sigma_3d_m, process_noise,
+};
 pub use scheduler::{
     DutyReport, GpsScheduler, PowerCommand, PowerPolicy, ReceiverConfig, SchedulerConfig,
 };
