@@ -1,10 +1,401 @@
-//! `aods model`: not implemented yet (owner: see the issues).
+//! `aods model ...`: evaluate one environment or dynamics model of the `astro` crate and print
+//! one JSON object on stdout (issue 2, "Its face on the command line").
+//!
+//! All vectors are in metres and SI units; ECI means GCRF, ECEF means ITRF. Numbers are taken
+//! as text and checked here (finite, in range) so that every bad input fails with one line that
+//! names the argument; `main.rs` prints it as `aods: <message>` and exits 1.
+
+use astro::forces::{ForceModel, parse_force_list};
+use astro::frames::{self, EarthOrientation};
+use astro::gravity::Geopotential;
+use astro::igrf::Igrf;
+use astro::integrators::{Tableau, propagate_fixed};
+use astro::time::Epoch;
+use astro::{atmosphere, eclipse, moon, sun};
+use clap::Subcommand;
+use nalgebra::{SVector, Vector3};
+use serde_json::{Value, json};
 
 /// Arguments of `aods model`.
 #[derive(Debug, clap::Args)]
-pub struct ModelArgs {}
+pub struct ModelArgs {
+    #[command(subcommand)]
+    command: ModelCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum ModelCommand {
+    /// IGRF-14 field at a geodetic position: {"north_nT", "east_nT", "down_nT"}.
+    Igrf {
+        /// UTC time, ISO 8601 (e.g. 2026-03-20T00:00:00Z).
+        #[arg(long)]
+        utc: String,
+        /// Geodetic latitude, degrees (-90..90).
+        #[arg(long, allow_hyphen_values = true)]
+        lat_deg: String,
+        /// Longitude, degrees (-180..360).
+        #[arg(long, allow_hyphen_values = true)]
+        lon_deg: String,
+        /// Height above the WGS-84 ellipsoid, km.
+        #[arg(long, allow_hyphen_values = true)]
+        alt_km: String,
+        /// Truncation degree (1..13).
+        #[arg(long, default_value = "13")]
+        degree: String,
+    },
+    /// Sun centre in GCRF: {"eci_m": [x, y, z]}.
+    Sun {
+        /// UTC time, ISO 8601.
+        #[arg(long)]
+        utc: String,
+        /// Ephemeris: low (flight) or high.
+        #[arg(long, default_value = "high")]
+        precision: String,
+    },
+    /// Moon centre in GCRF: {"eci_m": [x, y, z]}.
+    Moon {
+        /// UTC time, ISO 8601.
+        #[arg(long)]
+        utc: String,
+        /// Ephemeris: low (flight) or high.
+        #[arg(long, default_value = "high")]
+        precision: String,
+    },
+    /// EGM96 gravitational acceleration in ECEF, central term included: {"accel_ecef_m_s2"}.
+    Gravity {
+        /// Position in ECEF (ITRF), m.
+        #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_hyphen_values = true)]
+        ecef_m: Vec<String>,
+        /// Maximum degree (0..70; 0 = point mass).
+        #[arg(long, default_value = "18")]
+        degree: String,
+        /// Maximum order (0..degree).
+        #[arg(long, default_value = "18")]
+        order: String,
+    },
+    /// Atmospheric density: {"density_kg_m3"}.
+    Density {
+        /// Geometric altitude, km (us76: 0..1000).
+        #[arg(long, allow_hyphen_values = true)]
+        alt_km: Option<String>,
+        /// us76, or harris-priester (needs --utc, --eci-m and --f107-sfu; the altitude comes
+        /// from the position).
+        #[arg(long, default_value = "us76")]
+        model: String,
+        /// UTC time, ISO 8601 (harris-priester).
+        #[arg(long)]
+        utc: Option<String>,
+        /// Position in GCRF, m (harris-priester).
+        #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_hyphen_values = true)]
+        eci_m: Option<Vec<String>>,
+        /// F10.7 solar flux, sfu (harris-priester).
+        #[arg(long, default_value = "150")]
+        f107_sfu: String,
+    },
+    /// Fraction of the solar disc visible from a GCRF position: {"lit_fraction"}.
+    Eclipse {
+        /// UTC time, ISO 8601.
+        #[arg(long)]
+        utc: String,
+        /// Position in GCRF, m.
+        #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_hyphen_values = true)]
+        eci_m: Vec<String>,
+        /// conical (umbra and penumbra) or cylindrical.
+        #[arg(long, default_value = "conical")]
+        model: String,
+    },
+    /// GCRF -> ITRF ({"ecef_m"}) with --eci-m, or ITRF -> GCRF ({"eci_m"}) with --ecef-m.
+    Frame {
+        /// UTC time, ISO 8601.
+        #[arg(long)]
+        utc: String,
+        /// Position in GCRF, m.
+        #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_hyphen_values = true)]
+        eci_m: Option<Vec<String>>,
+        /// Position in ITRF, m.
+        #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_hyphen_values = true)]
+        ecef_m: Option<Vec<String>>,
+        /// UT1 - UTC, s (|.| <= 0.9).
+        #[arg(long, default_value = "0", allow_hyphen_values = true)]
+        ut1_utc_s: String,
+    },
+    /// Fixed-step RK7(8) propagation in GCRF: {"eci_m", "eci_m_s"}.
+    Propagate {
+        /// UTC time of the initial state, ISO 8601.
+        #[arg(long)]
+        utc: String,
+        /// Initial position in GCRF, m.
+        #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_hyphen_values = true)]
+        eci_m: Vec<String>,
+        /// Initial velocity in GCRF, m/s.
+        #[arg(long, num_args = 3, value_names = ["VX", "VY", "VZ"], allow_hyphen_values = true)]
+        eci_m_s: Vec<String>,
+        /// Duration, s (negative propagates backwards; |.| <= 30 days).
+        #[arg(long, allow_hyphen_values = true)]
+        duration_s: String,
+        /// Force list, e.g. egm96:18,sun,moon,drag,srp (see astro::forces::parse_force_list).
+        #[arg(long, default_value = "egm96:18,sun,moon")]
+        forces: String,
+        /// rkf78 or dp87.
+        #[arg(long, default_value = "dp87")]
+        integrator: String,
+        /// Step, s (0 < step <= 600).
+        #[arg(long, default_value = "30")]
+        step_s: String,
+    },
+}
 
 /// Entry point; returns a one-line error message on failure.
-pub fn main(_args: ModelArgs) -> Result<(), String> {
-    Err("not implemented yet".to_string())
+pub fn main(args: ModelArgs) -> Result<(), String> {
+    let out = evaluate(&args.command)?;
+    println!("{out}");
+    Ok(())
+}
+
+/// A finite number from the argument `name`, within [min, max].
+fn number(text: &str, name: &str, min: f64, max: f64) -> Result<f64, String> {
+    let v: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("{name}: '{text}' is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("{name}: '{text}' is not a finite number"));
+    }
+    if !(min..=max).contains(&v) {
+        return Err(format!("{name}: {v} is outside [{min}, {max}]"));
+    }
+    Ok(v)
+}
+
+fn count(text: &str, name: &str, max: usize) -> Result<usize, String> {
+    let v: usize = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("{name}: '{text}' is not a non-negative integer"))?;
+    if v > max {
+        return Err(format!("{name}: {v} exceeds the maximum {max}"));
+    }
+    Ok(v)
+}
+
+/// A 3-vector from three texts; each component finite and of magnitude <= `max_abs`.
+fn vector(texts: &[String], name: &str, max_abs: f64) -> Result<Vector3<f64>, String> {
+    match texts {
+        [x, y, z] => Ok(Vector3::new(
+            number(x, name, -max_abs, max_abs)?,
+            number(y, name, -max_abs, max_abs)?,
+            number(z, name, -max_abs, max_abs)?,
+        )),
+        _ => Err(format!("{name}: needs three numbers")),
+    }
+}
+
+fn epoch(text: &str) -> Result<Epoch, String> {
+    Epoch::from_utc_iso(text).map_err(|e| format!("--utc: {e}"))
+}
+
+fn json_vec(v: &Vector3<f64>) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+/// Positions up to the Moon's distance and beyond: 1e12 m bounds any geocentric input.
+const MAX_POSITION_M: f64 = 1e12;
+/// Velocities: 1e5 m/s bounds any Earth-orbit input.
+const MAX_VELOCITY_M_S: f64 = 1e5;
+
+fn low_or_high(text: &str) -> Result<bool, String> {
+    match text {
+        "low" => Ok(false),
+        "high" => Ok(true),
+        other => Err(format!(
+            "--precision: unknown ephemeris '{other}' (low|high)"
+        )),
+    }
+}
+
+fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
+    match cmd {
+        ModelCommand::Igrf {
+            utc,
+            lat_deg,
+            lon_deg,
+            alt_km,
+            degree,
+        } => {
+            let t = epoch(utc)?;
+            let lat = number(lat_deg, "--lat-deg", -90.0, 90.0)?.to_radians();
+            let lon = number(lon_deg, "--lon-deg", -180.0, 360.0)?.to_radians();
+            let alt_m = number(alt_km, "--alt-km", -1e3, 1e5)? * 1e3;
+            let model = Igrf::new(count(degree, "--degree", usize::MAX)?)
+                .map_err(|e| format!("--degree: {e}"))?;
+            let b = model
+                .field_ned_geodetic(t, lat, lon, alt_m)
+                .map_err(|e| format!("igrf: {e}"))?;
+            Ok(json!({"north_nT": b.x, "east_nT": b.y, "down_nT": b.z}))
+        }
+        ModelCommand::Sun { utc, precision } => {
+            let t = epoch(utc)?;
+            let r = if low_or_high(precision)? {
+                sun::position_high(t)
+            } else {
+                sun::position_low(t)
+            };
+            Ok(json!({"eci_m": json_vec(&r)}))
+        }
+        ModelCommand::Moon { utc, precision } => {
+            let t = epoch(utc)?;
+            let r = if low_or_high(precision)? {
+                moon::position_high(t)
+            } else {
+                moon::position_low(t)
+            };
+            Ok(json!({"eci_m": json_vec(&r)}))
+        }
+        ModelCommand::Gravity {
+            ecef_m,
+            degree,
+            order,
+        } => {
+            let r = vector(ecef_m, "--ecef-m", MAX_POSITION_M)?;
+            let n = count(degree, "--degree", usize::MAX)?;
+            let m = count(order, "--order", usize::MAX)?;
+            let model = Geopotential::egm96(n, m).map_err(|e| format!("--degree/--order: {e}"))?;
+            let a = model
+                .try_accel_ecef(&r)
+                .map_err(|e| format!("--ecef-m: {e}"))?;
+            Ok(json!({"accel_ecef_m_s2": json_vec(&a)}))
+        }
+        ModelCommand::Density {
+            alt_km,
+            model,
+            utc,
+            eci_m,
+            f107_sfu,
+        } => match model.as_str() {
+            "us76" => {
+                let alt = alt_km
+                    .as_deref()
+                    .ok_or("--alt-km: required by --model us76")?;
+                let alt_m = number(alt, "--alt-km", f64::MIN, f64::MAX)? * 1e3;
+                let rho = atmosphere::us76_density(alt_m).map_err(|e| format!("--alt-km: {e}"))?;
+                Ok(json!({"density_kg_m3": rho}))
+            }
+            "harris-priester" => {
+                let t = epoch(
+                    utc.as_deref()
+                        .ok_or("--utc: required by --model harris-priester")?,
+                )?;
+                let texts = eci_m
+                    .as_deref()
+                    .ok_or("--eci-m: required by --model harris-priester")?;
+                let r = vector(texts, "--eci-m", MAX_POSITION_M)?;
+                let f107 = number(f107_sfu, "--f107-sfu", f64::MIN, f64::MAX)?;
+                let hp = atmosphere::HarrisPriester::new(f107)
+                    .map_err(|e| format!("--f107-sfu: {e}"))?;
+                let r_ecef = frames::gcrf_to_itrf(t, &EarthOrientation::default()) * r;
+                let (_, _, alt_m) = frames::ecef_to_geodetic(&r_ecef);
+                let rho = hp
+                    .density(&r, &sun::position_high(t), alt_m)
+                    .map_err(|e| format!("--eci-m: {e}"))?;
+                Ok(json!({"density_kg_m3": rho}))
+            }
+            other => Err(format!(
+                "--model: unknown density model '{other}' (us76|harris-priester)"
+            )),
+        },
+        ModelCommand::Eclipse { utc, eci_m, model } => {
+            let t = epoch(utc)?;
+            let r = vector(eci_m, "--eci-m", MAX_POSITION_M)?;
+            let s = sun::position_high(t);
+            let lit = match model.as_str() {
+                "conical" => eclipse::lit_fraction_conical(&r, &s),
+                "cylindrical" => eclipse::lit_fraction_cylindrical(&r, &s),
+                other => {
+                    return Err(format!(
+                        "--model: unknown shadow model '{other}' (conical|cylindrical)"
+                    ));
+                }
+            };
+            Ok(json!({"lit_fraction": lit}))
+        }
+        ModelCommand::Frame {
+            utc,
+            eci_m,
+            ecef_m,
+            ut1_utc_s,
+        } => {
+            let t = epoch(utc)?;
+            let eop = EarthOrientation {
+                ut1_utc_s: number(ut1_utc_s, "--ut1-utc-s", -0.9, 0.9)?,
+                xp_rad: 0.0,
+                yp_rad: 0.0,
+            };
+            match (eci_m, ecef_m) {
+                (Some(eci), None) => {
+                    let r = vector(eci, "--eci-m", MAX_POSITION_M)?;
+                    Ok(json!({"ecef_m": json_vec(&(frames::gcrf_to_itrf(t, &eop) * r))}))
+                }
+                (None, Some(ecef)) => {
+                    let r = vector(ecef, "--ecef-m", MAX_POSITION_M)?;
+                    Ok(json!({"eci_m": json_vec(&(frames::itrf_to_gcrf(t, &eop) * r))}))
+                }
+                _ => Err("--eci-m/--ecef-m: give exactly one of them".to_string()),
+            }
+        }
+        ModelCommand::Propagate {
+            utc,
+            eci_m,
+            eci_m_s,
+            duration_s,
+            forces,
+            integrator,
+            step_s,
+        } => {
+            let t0 = epoch(utc)?;
+            let r = vector(eci_m, "--eci-m", MAX_POSITION_M)?;
+            let v = vector(eci_m_s, "--eci-m-s", MAX_VELOCITY_M_S)?;
+            let duration = number(
+                duration_s,
+                "--duration-s",
+                -30.0 * 86_400.0,
+                30.0 * 86_400.0,
+            )?;
+            let step = number(step_s, "--step-s", f64::MIN_POSITIVE, 600.0)?;
+            let tab = match integrator.as_str() {
+                "rkf78" => Tableau::Rkf78,
+                "dp87" => Tableau::Dp87,
+                other => {
+                    return Err(format!(
+                        "--integrator: unknown integrator '{other}' (rkf78|dp87)"
+                    ));
+                }
+            };
+            let cfg = parse_force_list(forces).map_err(|e| format!("--forces: {e}"))?;
+            let model = ForceModel::new(&cfg).map_err(|e| format!("--forces: {e}"))?;
+            let x0 = SVector::<f64, 6>::new(r.x, r.y, r.z, v.x, v.y, v.z);
+            let mut first_error = None;
+            let mut rhs = |t_s: f64, x: &SVector<f64, 6>| {
+                let env = model.environment(t0.plus_seconds(t_s));
+                let r = x.fixed_rows::<3>(0).into_owned();
+                let v = x.fixed_rows::<3>(3).into_owned();
+                let a = match model.try_accel_eci(&env, &r, &v) {
+                    Ok(a) => a,
+                    Err(e) => {
+                        first_error.get_or_insert(e);
+                        Vector3::repeat(f64::NAN)
+                    }
+                };
+                SVector::<f64, 6>::new(v.x, v.y, v.z, a.x, a.y, a.z)
+            };
+            let result = propagate_fixed(tab, &mut rhs, 0.0, &x0, duration, step);
+            let x = result.map_err(|e| match first_error.take() {
+                Some(cause) => format!("propagate: {cause}"),
+                None => format!("propagate: {e}"),
+            })?;
+            Ok(json!({
+                "eci_m": [x[0], x[1], x[2]],
+                "eci_m_s": [x[3], x[4], x[5]],
+            }))
+        }
+    }
 }
