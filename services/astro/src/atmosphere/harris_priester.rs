@@ -1,13 +1,13 @@
 //! Harris-Priester atmosphere with the diurnal bulge (Montenbruck & Gill, *Satellite Orbits*,
 //! 2000, sec. 3.5.2, Table 3.8; Harris & Priester 1962; Long et al. 1989, GTDS).
 //!
-//! `rho(h) = rho_min(h) + (rho_max(h) - rho_min(h)) cos^n(psi/2)` (M&G eq. 3.104), where
+//! `rho(h) = rho_min(h) + (rho_max(h) - rho_min(h)) cos^n(psi/2)`, where
 //! rho_min/rho_max are the night-time minimum and bulge-apex maximum densities of Table 3.8,
-//! interpolated exponentially between the tabulated heights (M&G eqs. 3.100-3.101, i.e.
-//! linearly in ln rho), and psi is the angle between the satellite and the apex of the
-//! diurnal bulge, which has the Sun's declination and lags the Sun by 30 deg in right
-//! ascension (M&G eqs. 3.102-3.103). The exponent n is 2 for low-inclination and 6 for polar
-//! orbits (M&G p. 91); the default is 6, for SEAM's sun-synchronous orbit.
+//! interpolated exponentially between the tabulated heights (i.e. linearly in ln rho), and
+//! psi is the angle between the satellite and the apex of the diurnal bulge, which has the
+//! Sun's declination and lags the Sun by 30 deg in right ascension (all M&G sec. 3.5.2). The
+//! exponent n is 2 for low-inclination and 6 for polar orbits (ibid.); the default is 6, for
+//! SEAM's sun-synchronous orbit.
 //!
 //! Solar activity: Table 3.8 is tabulated for mean solar activity only, and no published
 //! multi-flux Harris-Priester table is available to this project offline. The F10.7 value
@@ -201,13 +201,13 @@ impl HarrisPriester {
         let frac = (alt_m - self.height_m[i]) / (self.height_m[i + 1] - self.height_m[i]);
         let rho_min = (self.ln_min[i] + frac * (self.ln_min[i + 1] - self.ln_min[i])).exp();
         let rho_max = (self.ln_max[i] + frac * (self.ln_max[i + 1] - self.ln_max[i])).exp();
-        // Bulge apex: Sun's declination, right ascension + 30 deg (M&G eq. 3.102).
+        // Bulge apex: Sun's declination, right ascension + 30 deg (M&G sec. 3.5.2).
         let ra_apex = r_sun_eci_m.y.atan2(r_sun_eci_m.x) + BULGE_LAG_RAD;
         let dec_sun = r_sun_eci_m.z.atan2(sun_xy);
         let (s_ra, c_ra) = ra_apex.sin_cos();
         let (s_dec, c_dec) = dec_sun.sin_cos();
         let apex = Vector3::new(c_dec * c_ra, c_dec * s_ra, s_dec);
-        // cos^n(psi/2) = ((1 + cos psi)/2)^(n/2)   (M&G eq. 3.103)
+        // cos^n(psi/2) = ((1 + cos psi)/2)^(n/2)
         let half_angle_cos2 = (0.5 + 0.5 * apex.dot(r_eci_m) / r).max(0.0);
         let bulge = half_angle_cos2.powf(0.5 * self.exponent);
         Ok(rho_min + (rho_max - rho_min) * bulge)
@@ -251,7 +251,7 @@ mod tests {
     }
 
     /// Exponential interpolation: half-way between two nodes the density is their geometric
-    /// mean (M&G eq. 3.100); checked at 410 km on the apex side.
+    /// mean (exponential interpolation); checked at 410 km on the apex side.
     #[test]
     fn interpolates_exponentially() {
         let model = HarrisPriester::new(150.0).expect("valid");

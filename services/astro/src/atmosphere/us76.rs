@@ -1,5 +1,6 @@
 //! U.S. Standard Atmosphere 1976 (NOAA/NASA/USAF, NOAA-S/T 76-1562, 1976), mass density
-//! 0-1000 km geometric altitude: the full model, not a fit.
+//! 0-1000 km geometric altitude: the full model, not a fit. Equation, table and section
+//! numbers below are those of NOAA-S/T 76-1562.
 //!
 //! - 0-86 km: the seven geopotential layers of linear molecular-scale temperature
 //!   (section 1.2.1, eqs. 23 and 33a/33b), `rho = P M0/(R* T_M)` (eq. 42).

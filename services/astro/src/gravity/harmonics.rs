@@ -5,11 +5,11 @@
 //! s_nm sin m lambda)` with fully normalised `Pbar_nm` (geodesy 4-pi normalisation) and
 //! reference radius `a`, [`Harmonics::gradient`] returns `a * grad Phi` in the frame of the
 //! position (dimensionless series units). It is the Cunningham V/W method (Montenbruck & Gill,
-//! *Satellite Orbits*, 2000, sec. 3.2.4-3.2.5, eqs. 3.27-3.33) rewritten for fully normalised
+//! *Satellite Orbits*, 2000, sec. 3.2, recursions for V/W and acceleration eq. 3.33) rewritten for fully normalised
 //! `Vbar_nm = Nbar_nm V_nm`, `Wbar_nm = Nbar_nm W_nm`,
 //! `Nbar_nm = sqrt((2 - delta_m0)(2n + 1)(n - m)!/(n + m)!)`; the V/W recursion is then the
 //! standard forward column recursion of the fully normalised Legendre functions (Holmes &
-//! Featherstone 2002, J. Geodesy 76, eqs. 11-13), stable in f64 far beyond degree 70, unlike
+//! Featherstone 2002, J. Geodesy 76, sec. 2), stable in f64 far beyond degree 70, unlike
 //! the unnormalised form (REFERENCE.md erratum 8; Kuga & Carrara 2013). Cartesian, so there
 //! is no singularity at the poles.
 //!
@@ -41,7 +41,7 @@ pub(crate) struct Harmonics {
     fp: Vec<f64>,
     fm: Vec<f64>,
     fz: Vec<f64>,
-    /// Vertical recursion factors a_nm, b_nm (Holmes & Featherstone 2002, eq. 12) of rows
+    /// Vertical recursion factors a_nm, b_nm (Holmes & Featherstone 2002, sec. 2) of rows
     /// n = 1..=degree + 1, m = 0..=min(n - 1, order + 1).
     vert_a: Vec<f64>,
     vert_b: Vec<f64>,
@@ -181,7 +181,7 @@ impl Harmonics {
                 *wn = a * z0 * w1 - b * rr * w2;
             }
             if n <= self.order + 1 {
-                // Sectoral step (Holmes & Featherstone eq. 13, in V/W form: M&G eq. 3.29).
+                // Sectoral step (Holmes & Featherstone 2002, sec. 2, in V/W form).
                 let (vd, wd) = (prev1[n - 1], wprev1[n - 1]);
                 let sn = self.sectoral[n];
                 cur[n] = sn * (x0 * vd - y0 * wd);

@@ -3,9 +3,10 @@
 //!
 //! The acceleration is the gradient of
 //! `U = GM/r * sum_n (R/r)^n sum_m Pbar_nm(sin phi) (Cbar_nm cos m lambda + Sbar_nm sin m lambda)`
-//! (Montenbruck & Gill, *Satellite Orbits*, 2000, eq. 3.13 with fully normalised coefficients,
-//! eq. 3.14), evaluated in ECEF with the normalised Cunningham V/W recursion of
-//! [`harmonics`](self::harmonics) (Holmes & Featherstone 2002 column recursion; M&G eq. 3.33).
+//! (Montenbruck & Gill, *Satellite Orbits*, 2000, sec. 3.2, with fully normalised
+//! coefficients), evaluated in ECEF with the normalised Cunningham V/W recursion of the
+//! crate-internal `harmonics` module (Holmes & Featherstone 2002 column recursion; M&G
+//! eq. 3.33).
 //! All factors are precomputed at construction; a call allocates nothing.
 //!
 //! Tide system: tide-free, as the EGM96 file states (C20 is used unchanged).
@@ -37,7 +38,7 @@ pub struct Geopotential {
     gm: f64,
     radius_m: f64,
     harmonics: Harmonics,
-    /// Cbar_nm, Sbar_nm in the row-major order of [`harmonics::term_count`].
+    /// Cbar_nm, Sbar_nm, row-major: n = 0..=degree, m = 0..=min(n, order).
     c: Vec<f64>,
     s: Vec<f64>,
 }
@@ -131,7 +132,7 @@ impl Geopotential {
 
     /// Gravitational acceleration, m/s^2, in ECEF (ITRF) at `r_ecef_m` (m): the full truncated
     /// series including the central term `-GM r/|r|^3`; no centrifugal term.
-    /// Montenbruck & Gill (2000) eq. 3.33 in normalised form (see [`harmonics`]).
+    /// Montenbruck & Gill (2000) eq. 3.33 in normalised form (see the module docs).
     ///
     /// No input checks (hot path of the force model, which validates its state): a
     /// non-finite or zero `r_ecef_m` gives a non-finite result. Use
