@@ -11,6 +11,10 @@ pub mod rng;
 pub mod scenario;
 pub mod schedule;
 pub mod sensors;
+pub mod truth;
+pub mod world;
 
 pub use error::SimError;
 pub use scenario::Scenario;
+pub use truth::{Truth, TruthState};
+pub use world::{SensorSample, StepSamples, TruthSnapshot, World};
