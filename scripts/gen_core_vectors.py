@@ -16,8 +16,8 @@ Two sub-commands:
   vectors  Writes services/astro/testdata/core_ephemeris_frames.csv: at 120 epochs spread over
            2000-2035, skyfield's TT and TDB - TT, its (DE421 from skyfield-data) geometric geocentric Sun and Moon
            positions in ICRF/GCRS axes, the ITRS rotation matrix (IAU 2006 precession, IAU 2000A
-           nutation, GAST; no polar motion) and the UT1-UTC skyfield used, plus IAU 2000B
-           nutation angles. Package versions are recorded in the file.
+           nutation, GAST) without and with polar motion, the UT1-UTC and polar motion skyfield
+           used, plus IAU 2000B nutation angles. Package versions are recorded in the file.
 
 Usage: python3 scripts/gen_core_vectors.py tables|vectors   (run from the repository root;
 needs `pip install skyfield==1.55 skyfield-data==7.0.0 pymeeus==0.5.12 numpy`).
@@ -104,12 +104,18 @@ def vectors():
     import skyfield
     from skyfield.api import Loader
     from skyfield_data import get_skyfield_data_path
+    from skyfield.data import iers
     from skyfield.framelib import itrs
     from skyfield.nutationlib import iau2000b_radians
     import importlib.metadata as md
 
     load = Loader(get_skyfield_data_path())  # files bundled by skyfield-data: no network
     ts = load.timescale(builtin=True)
+    # A second timescale with the polar motion of skyfield-data's finals2000A.all installed
+    # (clamped to the file's last value beyond its end).
+    ts_pm = load.timescale(builtin=True)
+    with load.open("finals2000A.all") as f:
+        iers.install_polar_motion_table(ts_pm, iers.parse_x_y_dut1_from_finals_all(f))
     eph = load("de421.bsp")
     earth, sun, moon = eph["earth"], eph["sun"], eph["moon"]
     rng = np.random.default_rng(20260320)
@@ -130,8 +136,12 @@ def vectors():
         rot = itrs.rotation_at(t)
         dpsi, deps = iau2000b_radians(t)
         tdb_minus_tt_s = (float(t.tdb_fraction) - float(t.tt_fraction)) * 86400.0
+        t_pm = ts_pm.tt_jd(t.whole, t.tt_fraction)
+        _, xp_as, yp_as = t_pm.polar_motion_angles()
+        rot_pm = itrs.rotation_at(t_pm)
         values = [float(t.dut1), float(t.tt), tdb_minus_tt_s] + list(sun_m) + list(moon_m) \
-            + list(np.asarray(rot).reshape(9)) + [float(dpsi), float(deps)]
+            + list(np.asarray(rot).reshape(9)) + [float(dpsi), float(deps)] \
+            + [float(xp_as), float(yp_as)] + list(np.asarray(rot_pm).reshape(9))
         rows.append(iso + "," + ",".join(repr(float(v)) for v in values))
     header = [
         "# generator: scripts/gen_core_vectors.py vectors",
@@ -143,8 +153,11 @@ def vectors():
         " no polar motion), row-major, r_itrs = M r_gcrs",
         "# nutation: skyfield nutationlib.iau2000b_radians (dpsi, deps) in radians",
         "# tdb_minus_tt_s: skyfield Time.tdb_fraction - Time.tt_fraction, seconds",
+        "# xp/yp_arcsec, w..: polar motion from skyfield-data finals2000A.all (held at its last"
+        " value past its end) and skyfield's ITRS rotation with that polar motion applied",
         "utc,ut1_utc_s,tt_jd,tdb_minus_tt_s,sun_x,sun_y,sun_z,moon_x,moon_y,moon_z,"
-        "m00,m01,m02,m10,m11,m12,m20,m21,m22,dpsi_2000b,deps_2000b",
+        "m00,m01,m02,m10,m11,m12,m20,m21,m22,dpsi_2000b,deps_2000b,xp_arcsec,yp_arcsec,"
+        "w00,w01,w02,w10,w11,w12,w20,w21,w22",
     ]
     os.makedirs(TESTDATA, exist_ok=True)
     path = os.path.join(TESTDATA, "core_ephemeris_frames.csv")

@@ -2,10 +2,10 @@
 //!
 //! `testdata/core_ephemeris_frames.csv` was written by `scripts/gen_core_vectors.py vectors`
 //! with skyfield 1.55, skyfield-data 7.0.0 (JPL DE421) and numpy 2.4.6 (the versions are in
-//! the file's header): 120 epochs spread over 2000-2035 with, for each, skyfield's TT and
-//! TDB - TT, its
-//! UT1-UTC, the geometric geocentric Sun and Moon (DE421, ICRF axes), its GCRS -> ITRS rotation
-//! (IAU 2006/2000A, GAST, no polar motion) and its IAU 2000B nutation angles.
+//! the file's header): 120 epochs spread over 2000-2035 with, for each, skyfield's TT,
+//! TDB - TT and UT1-UTC, the geometric geocentric Sun and Moon (DE421, ICRF axes), its GCRS -> ITRS rotation
+//! (IAU 2006/2000A, GAST) without and with polar motion (finals2000A.all from skyfield-data),
+//! and its IAU 2000B nutation angles.
 
 use astro::constants::{ARCSEC_TO_RAD, AU_M};
 use astro::frames::{EarthOrientation, FrameCache, gcrf_to_itrf, nutation_iau2000b};
@@ -23,6 +23,9 @@ struct Row {
     gcrs_to_itrs: Matrix3<f64>,
     dpsi: f64,
     deps: f64,
+    xp_rad: f64,
+    yp_rad: f64,
+    gcrs_to_itrs_with_polar_motion: Matrix3<f64>,
 }
 
 fn rows() -> Vec<Row> {
@@ -35,7 +38,7 @@ fn rows() -> Vec<Row> {
         let mut fields = line.split(',');
         let utc = fields.next().expect("utc column").to_string();
         let v: Vec<f64> = fields.map(|f| f.parse().expect("number")).collect();
-        assert_eq!(v.len(), 20, "{line}");
+        assert_eq!(v.len(), 31, "{line}");
         out.push(Row {
             utc,
             ut1_utc_s: v[0],
@@ -46,6 +49,9 @@ fn rows() -> Vec<Row> {
             gcrs_to_itrs: Matrix3::from_row_slice(&v[9..18]),
             dpsi: v[18],
             deps: v[19],
+            xp_rad: v[20] * ARCSEC_TO_RAD,
+            yp_rad: v[21] * ARCSEC_TO_RAD,
+            gcrs_to_itrs_with_polar_motion: Matrix3::from_row_slice(&v[22..31]),
         });
     }
     assert!(out.len() >= 100, "only {} rows", out.len());
@@ -145,6 +151,26 @@ fn gcrf_to_itrf_matches_skyfield() {
         "cached: {} mas",
         mas(worst_cached)
     );
+}
+
+#[test]
+fn gcrf_to_itrf_with_polar_motion_matches_skyfield() {
+    // As above, with skyfield's polar motion (finals2000A.all, up to 0.5" = 15 m at the
+    // surface) applied by both: checks the W = R1(-yp) R2(-xp) R3(s') convention at 120
+    // epochs. Same 2 mas bound (s' differs by < 0.01 uas: skyfield uses TDB, we use TT).
+    let mut worst: f64 = 0.0;
+    for r in rows() {
+        let eop = EarthOrientation {
+            ut1_utc_s: r.ut1_utc_s,
+            xp_rad: r.xp_rad,
+            yp_rad: r.yp_rad,
+        };
+        let m = gcrf_to_itrf(epoch(&r), &eop);
+        worst = worst.max(rotation_angle(&m, &r.gcrs_to_itrs_with_polar_motion));
+    }
+    let mas = worst / ARCSEC_TO_RAD * 1e3;
+    eprintln!("GCRF->ITRF with polar motion vs skyfield: {mas:.3} mas");
+    assert!(worst < 2e-3 * ARCSEC_TO_RAD, "{mas} mas");
 }
 
 /// Largest direction error (arcsec) and distance error (m) of `f` against `truth` over the rows.
