@@ -203,6 +203,19 @@ const MAX_POSITION_M: f64 = 1e12;
 /// Velocities: 1e5 m/s bounds any Earth-orbit input.
 const MAX_VELOCITY_M_S: f64 = 1e5;
 
+/// Names the argument behind an IGRF refusal: its height or its date range.
+fn igrf_error(e: &astro::AstroError) -> String {
+    match e {
+        astro::AstroError::OutOfRange { what, .. } if what.contains("height") => {
+            format!("--alt-km: {e}")
+        }
+        astro::AstroError::OutOfRange { what, .. } if what.contains("date") => {
+            format!("--utc: {e}")
+        }
+        _ => format!("igrf: {e}"),
+    }
+}
+
 fn low_or_high(text: &str) -> Result<bool, String> {
     match text {
         "low" => Ok(false),
@@ -230,7 +243,7 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
                 .map_err(|e| format!("--degree: {e}"))?;
             let b = model
                 .field_ned_geodetic(t, lat, lon, alt_m)
-                .map_err(|e| format!("igrf: {e}"))?;
+                .map_err(|e| igrf_error(&e))?;
             Ok(json!({"north_nT": b.x, "east_nT": b.y, "down_nT": b.z}))
         }
         ModelCommand::Sun { utc, precision } => {
