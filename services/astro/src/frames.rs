@@ -26,6 +26,7 @@
 //!
 //! All angles in radians, positions in metres, velocities in m/s.
 
+use crate::AstroError;
 use crate::constants::{ARCSEC_TO_RAD, WGS84_A_M, WGS84_B_M, WGS84_E2};
 use crate::time::Epoch;
 use nalgebra::{Complex, Matrix3, Vector3};
@@ -35,6 +36,8 @@ use nalgebra::{Complex, Matrix3, Vector3};
 pub const EARTH_ROTATION_RATE_RAD_S: f64 = 7.292115146706979e-5;
 
 /// Earth orientation parameters that are not predictable by theory (IERS Bulletin A/B).
+/// The rotation functions take them as given: check external input with
+/// [`EarthOrientation::validated`] (a NaN here would give a NaN matrix).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EarthOrientation {
     /// UT1 - UTC, seconds (|value| < 0.9 s).
@@ -43,6 +46,38 @@ pub struct EarthOrientation {
     pub xp_rad: f64,
     /// Polar motion y_p, radians.
     pub yp_rad: f64,
+}
+
+impl EarthOrientation {
+    /// Largest |UT1 - UTC| accepted, s (IERS keeps it below 0.9 s).
+    pub const MAX_UT1_UTC_S: f64 = 1.0;
+    /// Largest |x_p|, |y_p| accepted, rad (observed values stay below 0.6").
+    pub const MAX_POLAR_MOTION_RAD: f64 = 2.0 * ARCSEC_TO_RAD;
+
+    /// Returns `self` if every field is finite and physically plausible.
+    ///
+    /// # Errors
+    /// [`AstroError::NonFinite`] or [`AstroError::OutOfRange`] naming the field.
+    pub fn validated(self) -> Result<Self, AstroError> {
+        let check = |what: &'static str, value: f64, max: f64| {
+            if !value.is_finite() {
+                Err(AstroError::NonFinite(what))
+            } else if value.abs() > max {
+                Err(AstroError::OutOfRange {
+                    what,
+                    value,
+                    min: -max,
+                    max,
+                })
+            } else {
+                Ok(())
+            }
+        };
+        check("ut1_utc_s", self.ut1_utc_s, Self::MAX_UT1_UTC_S)?;
+        check("xp_rad", self.xp_rad, Self::MAX_POLAR_MOTION_RAD)?;
+        check("yp_rad", self.yp_rad, Self::MAX_POLAR_MOTION_RAD)?;
+        Ok(self)
+    }
 }
 
 const TWO_PI: f64 = core::f64::consts::TAU;
@@ -487,7 +522,8 @@ pub fn state_itrf_to_gcrf(
 /// by max|d3C/dt3| H^3 / (9 sqrt 3) < 0.05 mas (the fastest large nutation term, 13.66 d
 /// period and 0.23" amplitude, gives |d3C/dt3| < 0.03"/d^3); the test
 /// `frame_cache_matches_full_evaluation` measures it. Outside the span the cache falls back to
-/// the full evaluation (exact, slower).
+/// the full evaluation (exact, ~20x slower): a propagation longer than 6 h should build a new
+/// cache (about 4 us) when it leaves the span.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameCache {
     t0: Epoch,
@@ -666,6 +702,32 @@ mod tests {
         let far = t0.plus_seconds(2.0 * 86_400.0);
         assert!(!cache.covers(far));
         assert_eq!(cache.gcrf_to_itrf(far), gcrf_to_itrf(far, &eop));
+    }
+
+    #[test]
+    fn earth_orientation_validation() {
+        let ok = EarthOrientation {
+            ut1_utc_s: -0.4,
+            xp_rad: 1e-6,
+            yp_rad: -1e-6,
+        };
+        assert_eq!(ok.validated(), Ok(ok));
+        let nan = EarthOrientation {
+            xp_rad: f64::NAN,
+            ..ok
+        };
+        assert_eq!(nan.validated(), Err(AstroError::NonFinite("xp_rad")));
+        let big = EarthOrientation {
+            ut1_utc_s: 1.5,
+            ..ok
+        };
+        assert!(matches!(
+            big.validated(),
+            Err(AstroError::OutOfRange {
+                what: "ut1_utc_s",
+                ..
+            })
+        ));
     }
 
     #[test]
