@@ -581,11 +581,12 @@ impl Scenario {
 
         let o = &self.filter.orbit;
         let p = "filter.orbit";
-        check(
-            !o.force_model.trim().is_empty(),
-            &format!("{p}.force_model"),
-            "must list at least the gravity model, e.g. \"egm96:18,sun,moon,drag,srp\"",
-        )?;
+        if let Err(e) = astro::forces::parse_force_list(&o.force_model) {
+            return Err(SimError::InvalidField {
+                field: format!("{p}.force_model"),
+                reason: format!("{e} (expected e.g. \"egm96:18,sun,moon,drag,srp\")"),
+            });
+        }
         open_closed(&format!("{p}.step_s"), o.step_s, 0.0, 600.0)?;
         non_negative(&format!("{p}.q_accel_m2_s3"), o.q_accel_m2_s3)?;
         open_closed(&format!("{p}.r_position_m"), o.r_position_m, 0.0, 10_000.0)?;

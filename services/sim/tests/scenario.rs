@@ -166,6 +166,23 @@ fn out_of_range_values_name_their_field() {
             "case {to}"
         );
     }
+    // A force list astro cannot parse is refused, naming the field.
+    let (field, _) = invalid_field(&seam_with(
+        "force_model = \"egm96:18,sun,moon,drag,srp\"",
+        "force_model = \"egm96:18,sun,jupiter\"",
+    ));
+    assert_eq!(field, "filter.orbit.force_model");
+    // A malformed epoch is refused, naming the field.
+    let (field, _) = invalid_field(&seam_with(
+        "epoch_utc = \"2026-03-20T00:00:00Z\"",
+        "epoch_utc = \"2026-02-30T00:00:00Z\"",
+    ));
+    assert_eq!(field, "epoch_utc");
+    let (field, reason) = invalid_field(&seam_with(
+        "epoch_utc = \"2026-03-20T00:00:00Z\"",
+        "epoch_utc = \"2031-03-20T00:00:00Z\"",
+    ));
+    assert_eq!(field, "epoch_utc", "{reason}");
     // The Display form is "field: reason", as an operator would read it.
     let err = Scenario::from_toml_str(&seam_with("altitude_km = 600.0", "altitude_km = 50.0"))
         .expect_err("invalid");
