@@ -691,6 +691,7 @@ mod tests {
                 worst = worst.max(err);
             }
         }
+        eprintln!("FrameCache vs full: worst {:.2e} mas", worst / ARCSEC_TO_RAD * 1e3);
         assert!(
             worst < 0.1e-3 * ARCSEC_TO_RAD,
             "worst {} mas",
