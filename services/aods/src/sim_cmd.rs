@@ -84,9 +84,6 @@ fn print_human(summary: &Summary) {
     line("position error", &summary.position_error_m, "m");
     line("velocity error", &summary.velocity_error_m_s, "m/s");
     println!("gps duty {:.4}", summary.gps_duty);
-    if !summary.stubs.is_empty() {
-        println!("STUB stages: {}", summary.stubs.join(", "));
-    }
 }
 
 /// Entry point; returns a one-line error message on failure.

@@ -18,17 +18,19 @@
 //! are plain numbers that cross the bus unchanged, so the multi-process run reproduces this one
 //! bit for bit.
 //!
-//! **STUBS** (marked in their modules): [`world`] until `sim`'s world lands, [`orbit`] until
-//! `orbit-ukf` lands, and the attitude filter's reference vectors (taken from the stub world).
+//! The attitude filter starts once the orbit stage has its first estimate (its reference
+//! vectors need a position): with the receiver powered at the start this is the first fix,
+//! 35-50 s in.
 
 pub mod orbit;
 pub mod record;
+pub mod references;
 pub mod stats;
 pub mod world;
 
 use astro::time::Epoch;
 use attitude_ukf::{AttitudeConfig, AttitudeUkf, Measurements, StepReport, UpdateOutcome};
-use nalgebra::{Matrix3, Quaternion, Vector3};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use prefilter::{Prefilter, PrefilterConfig, PrefilterCounters, SunSensorMount};
 use serde::Serialize;
 use sim::Scenario;
@@ -151,8 +153,11 @@ impl RunSpec {
         convergence_s: f64,
     ) -> Self {
         sensors.apply(&mut scenario);
+        if let Some(seed) = seed {
+            scenario.seed = seed;
+        }
         Self {
-            seed: seed.unwrap_or(scenario.seed),
+            seed: scenario.seed,
             duration_s: duration_s.unwrap_or(scenario.duration_s),
             sensors,
             convergence_s,
@@ -240,6 +245,8 @@ pub struct RunCounters {
     pub steps: u64,
     /// Sun vectors the prefilter produced.
     pub sun_vectors: u64,
+    /// Valid star-tracker solutions that reached the prefilter: frame, boom.
+    pub star_tracker_samples: [u64; 2],
     /// Sun readings withheld in eclipse, with too little current or degenerate geometry.
     pub sun_withheld: u64,
     /// Single inputs rejected as NaN, Inf or out of range by the prefilter.
@@ -250,8 +257,12 @@ pub struct RunCounters {
     pub attitude_updates_gated: u64,
     /// Attitude samples refused as invalid.
     pub attitude_updates_invalid: u64,
-    /// GPS fixes delivered to the orbit stage.
-    pub gps_fixes: u64,
+    /// GPS fixes used by the orbit filter (the first one initialises it).
+    pub gps_fixes_used: u64,
+    /// GPS fixes rejected by the orbit filter's NIS gate.
+    pub gps_fixes_gated: u64,
+    /// GPS fixes refused by the orbit filter's checks.
+    pub gps_fixes_refused: u64,
 }
 
 /// The JSON summary of one run (`aods sim --json`).
@@ -279,6 +290,9 @@ pub struct Summary {
     pub attitude_error_eclipse_deg: ErrorStats,
     /// Body-rate error magnitude, deg/s.
     pub rate_error_deg_s: ErrorStats,
+    /// Angle between the prefilter's Max Current sun vector and the true Sun direction, deg
+    /// (every sun vector produced after convergence: albedo, noise and quantisation).
+    pub sun_vector_error_deg: ErrorStats,
     /// Magnetometer-bias error magnitude, nT.
     #[serde(rename = "mag_bias_error_nT")]
     pub mag_bias_error_nt: ErrorStats,
@@ -286,8 +300,10 @@ pub struct Summary {
     pub position_error_m: ErrorStats,
     /// Velocity error magnitude, m/s.
     pub velocity_error_m_s: ErrorStats,
-    /// Fraction of the run with the GPS receiver powered.
+    /// Fraction of the run's steps with the GPS receiver powered.
     pub gps_duty: f64,
+    /// Duty cycle as the GPS scheduler accounts it (commanded on-time over elapsed time).
+    pub gps_scheduler_duty: f64,
     /// Mean attitude NEES (3 dof) after convergence.
     pub attitude_nees: MeanStat,
     /// Mean orbit NEES (6 dof) after convergence.
@@ -296,8 +312,8 @@ pub struct Summary {
     pub attitude_nis: AttitudeNis,
     /// Counters.
     pub counters: RunCounters,
-    /// Pieces of the engine that are still stand-ins (empty when every stage is real).
-    pub stubs: Vec<&'static str>,
+    /// Mean NIS of the accepted GPS fixes after convergence (6 dof).
+    pub orbit_nis: MeanStat,
 }
 
 /// Statistics collected over a run.
@@ -307,12 +323,14 @@ struct Collector {
     attitude_sunlit: ErrorSeries,
     attitude_eclipse: ErrorSeries,
     rate: ErrorSeries,
+    sun_vector: ErrorSeries,
     mag_bias: ErrorSeries,
     position: ErrorSeries,
     velocity: ErrorSeries,
     attitude_nees: MeanStat,
     orbit_nees: MeanStat,
     nis: AttitudeNis,
+    orbit_nis: MeanStat,
     gps_on_steps: u64,
 }
 
@@ -323,6 +341,7 @@ impl Collector {
             attitude_sunlit: ErrorSeries::with_capacity(steps),
             attitude_eclipse: ErrorSeries::with_capacity(steps),
             rate: ErrorSeries::with_capacity(steps),
+            sun_vector: ErrorSeries::with_capacity(steps),
             mag_bias: ErrorSeries::with_capacity(steps),
             position: ErrorSeries::with_capacity(steps),
             velocity: ErrorSeries::with_capacity(steps),
@@ -333,11 +352,18 @@ impl Collector {
                 mag: MeanStat::new(3),
                 star_tracker: MeanStat::new(3),
             },
+            orbit_nis: MeanStat::new(6),
             gps_on_steps: 0,
         }
     }
 
-    fn add(&mut self, record: &StepRecord, report: &StepReport, converged: bool) {
+    fn add(
+        &mut self,
+        record: &StepRecord,
+        report: &StepReport,
+        orbit_nis: Option<f64>,
+        converged: bool,
+    ) {
         self.gps_on_steps += u64::from(record.gps_power_on);
         if !converged {
             return;
@@ -352,6 +378,7 @@ impl Collector {
             |est: [f64; 3], truth: [f64; 3]| (Vector3::from(est) - Vector3::from(truth)).norm();
         self.rate
             .push(norm(record.omega_est_deg_s, record.omega_true_deg_s));
+        self.sun_vector.push(record.sun_vector_error_deg);
         self.mag_bias
             .push(norm(record.mag_bias_est_nt, record.mag_bias_true_nt));
         self.position.push(record.position_error_m);
@@ -368,6 +395,7 @@ impl Collector {
         self.nis
             .star_tracker
             .push(accepted_nis(&report.star_tracker));
+        self.orbit_nis.push(orbit_nis.unwrap_or(f64::NAN));
     }
 }
 
@@ -376,17 +404,36 @@ impl Collector {
 pub struct Engine {
     spec: RunSpec,
     epoch: Epoch,
-    world: world::World,
+    world: world::WorldStage,
     prefilter: Prefilter<SUN_SENSOR_COUNT>,
-    attitude: AttitudeUkf,
     orbit: orbit::OrbitStage,
-    gps_power_on: bool,
+    references: references::ReferenceModel,
+    attitude: AttitudeUkf,
+    inertia: Matrix3<f64>,
     attitude_initialised_s: Option<f64>,
     counters: RunCounters,
 }
 
-fn vector_error_norm(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    (a - b).norm()
+/// What one step produced besides its record.
+#[derive(Clone, Debug, Default)]
+pub struct StepExtras {
+    /// The attitude filter's report.
+    pub attitude: StepReport,
+    /// NIS of the GPS fix used in this step.
+    pub orbit_nis: Option<f64>,
+}
+
+/// Gravity-gradient torque on the spacecraft, body axes, N m: `3 mu / |r|^5 (r_b x I r_b)`
+/// with `r_b` the position in body axes (Wertz 1978, eq. 17-32; point-mass Earth). The attitude
+/// filter's known torque, from its own attitude estimate and the orbit estimate: at 600 km it
+/// is about 5e-7 N m for SEAM's booms, ten times the scenario's torque noise.
+pub fn gravity_gradient_torque_nm(
+    q_body_from_eci: &UnitQuaternion<f64>,
+    r_eci_m: &Vector3<f64>,
+    inertia_kg_m2: &Matrix3<f64>,
+) -> Vector3<f64> {
+    let r_body = q_body_from_eci * r_eci_m;
+    r_body.cross(&(inertia_kg_m2 * r_body)) * (3.0 * GM_EARTH / r_body.norm().powi(5))
 }
 
 fn sigmas(cov: &Matrix3<f64>) -> [f64; 3] {
@@ -400,19 +447,19 @@ impl Engine {
     /// A message naming the stage whose configuration was refused.
     pub fn new(spec: RunSpec) -> Result<Self, String> {
         let scenario = &spec.scenario;
-        let epoch =
-            Epoch::from_utc_iso(&scenario.epoch_utc).map_err(|e| format!("epoch_utc: {e:?}"))?;
+        let epoch = scenario.epoch().map_err(|e| e.to_string())?;
         let prefilter =
             Prefilter::new(prefilter_config(scenario)).map_err(|e| format!("prefilter: {e}"))?;
         let attitude = AttitudeUkf::new(&attitude_config(scenario))
             .map_err(|e| format!("attitude filter: {e}"))?;
         Ok(Self {
             epoch,
-            world: world::World::new(scenario, spec.seed)?,
+            world: world::WorldStage::new(scenario)?,
             prefilter,
+            orbit: orbit::OrbitStage::new(scenario, epoch)?,
+            references: references::ReferenceModel::new(scenario)?,
             attitude,
-            orbit: orbit::OrbitStage::new(scenario),
-            gps_power_on: scenario.sensors.gps.initially_powered,
+            inertia: Matrix3::from(scenario.spacecraft.inertia_kg_m2).transpose(),
             attitude_initialised_s: None,
             counters: RunCounters::default(),
             spec,
@@ -428,21 +475,33 @@ impl Engine {
     ///
     /// # Errors
     /// A message if a stage fails in a way the run cannot continue from.
-    pub fn step(&mut self, k: u64) -> Result<(StepRecord, StepReport), String> {
+    pub fn step(&mut self, k: u64) -> Result<(StepRecord, StepExtras), String> {
         let t_s = k as f64 * self.spec.step_s;
         let t = self.epoch.plus_seconds(t_s);
         self.counters.steps += 1;
-        // 1. World, with the rail as commanded at the previous step.
-        let sample = self.world.step(t, self.gps_power_on);
+        // 1. World and acquisition (the rail as commanded at the previous step).
+        let sample = self.world.step(t)?;
         // 2. Prefilter.
         let before = *self.prefilter.counters();
         let pre = self.prefilter.process(&sample.attitude);
+        for (count, q) in self
+            .counters
+            .star_tracker_samples
+            .iter_mut()
+            .zip(&sample.attitude.star_tracker_q_wxyz)
+        {
+            *count += u64::from(q.is_some());
+        }
         self.count_prefilter(&before);
-        // 3. Orbit stage.
-        self.counters.gps_fixes += u64::from(sample.gps.is_some());
-        let orbit_estimate = self.orbit.step(t_s, sample.gps.as_ref())?;
-        self.gps_power_on = self.orbit.gps_power_command(t_s);
-        // 4. Attitude filter (the boom tracker only when the frame tracker gave nothing).
+        // 3. Orbit stage; its power command takes effect now, for the next step's samples.
+        let orbit_step = self.orbit.step(t, sample.gps.as_ref())?;
+        self.world.set_gps_power(orbit_step.power_on);
+        let fixes = self.orbit.fixes();
+        self.counters.gps_fixes_used = fixes.used;
+        self.counters.gps_fixes_gated = fixes.gated;
+        self.counters.gps_fixes_refused = fixes.refused;
+        // 4. Attitude filter, once a position is known. The filter holds one star-tracker
+        // noise model (the frame tracker's): the boom tracker is used when the frame gave none.
         let star_tracker = pre.star_trackers[0]
             .and_then(Result::ok)
             .or_else(|| pre.star_trackers[1].and_then(Result::ok))
@@ -455,27 +514,39 @@ impl Engine {
             mag_body_nt: pre.mag.and_then(Result::ok).map(|m| m.field_body_nt),
             star_tracker,
         };
-        let refs = sample.references;
-        let report = if self.attitude.is_initialised() {
-            self.attitude
-                .step(t, &Vector3::zeros(), &measurements, &refs)
-                .map_err(|e| format!("attitude filter at t = {t_s} s: {e}"))?
-        } else {
-            if self.attitude.initialise(t, &measurements, &refs).is_ok() {
+        let orbit_now = self
+            .orbit
+            .last_output()
+            .map(|o| (o.extrapolate(t), o.covariance));
+        let mut report = StepReport::default();
+        if let Some(((r_est, _), _)) = &orbit_now {
+            let refs = self.references.evaluate(t, r_est)?;
+            if self.attitude.is_initialised() {
+                let torque = self.attitude.estimate().map_or_else(Vector3::zeros, |est| {
+                    gravity_gradient_torque_nm(&est.q_body_from_eci, r_est, &self.inertia)
+                });
+                report = self
+                    .attitude
+                    .step(t, &torque, &measurements, &refs)
+                    .map_err(|e| format!("attitude filter at t = {t_s} s: {e}"))?;
+            } else if self.attitude.initialise(t, &measurements, &refs).is_ok() {
                 self.attitude_initialised_s = Some(t_s);
             }
-            StepReport::default()
-        };
+        }
         self.count_attitude(&report);
         // 5. Evaluation.
         let truth = &sample.truth;
+        let sun_true_body = truth.q_body_from_eci * (truth.r_sun_eci_m - truth.r_eci_m);
         let mut record = StepRecord {
             t_s,
+            sun_vector_error_deg: pre.sun.and_then(Result::ok).map_or(f64::NAN, |s| {
+                s.direction_body.angle(&sun_true_body).to_degrees()
+            }),
             lit_fraction: truth.lit_fraction,
-            gps_power_on: truth.gps_power_on,
+            gps_power_on: truth.gps_powered,
             measurements_used: measurements_used(&report),
             q_true_wxyz: quaternion_wxyz(truth.q_body_from_eci.quaternion()),
-            omega_true_deg_s: truth.omega_body_rad_s.map(f64::to_degrees).into(),
+            omega_true_deg_s: truth.w_body_rad_s.map(f64::to_degrees).into(),
             mag_bias_true_nt: truth.mag_bias_nt.into(),
             r_true_m: truth.r_eci_m.into(),
             v_true_m_s: truth.v_eci_m_s.into(),
@@ -502,23 +573,32 @@ impl Engine {
                 sigmas(&est.covariance.fixed_view::<3, 3>(6, 6).into_owned());
             record.attitude_nees = ukf::nees(&error, &p_att).unwrap_or(f64::NAN);
         }
-        if let Some(est) = orbit_estimate {
+        if let Some(((r_est, v_est), covariance)) = orbit_now {
+            record.r_est_m = r_est.into();
+            record.v_est_m_s = v_est.into();
+            record.r_sigma_m = sigmas(&covariance.fixed_view::<3, 3>(0, 0).into_owned());
+            record.v_sigma_m_s = sigmas(&covariance.fixed_view::<3, 3>(3, 3).into_owned());
+            record.position_error_m = (r_est - truth.r_eci_m).norm();
+            record.velocity_error_m_s = (v_est - truth.v_eci_m_s).norm();
+        }
+        // Orbit NEES only where the covariance belongs to the estimate (an output this step).
+        if let Some(output) = orbit_step.output {
             let mut error = nalgebra::SVector::<f64, 6>::zeros();
             error
                 .fixed_rows_mut::<3>(0)
-                .copy_from(&(est.r_eci_m - truth.r_eci_m));
+                .copy_from(&(output.r_eci_m - truth.r_eci_m));
             error
                 .fixed_rows_mut::<3>(3)
-                .copy_from(&(est.v_eci_m_s - truth.v_eci_m_s));
-            record.r_est_m = est.r_eci_m.into();
-            record.v_est_m_s = est.v_eci_m_s.into();
-            record.r_sigma_m = sigmas(&est.covariance.fixed_view::<3, 3>(0, 0).into_owned());
-            record.v_sigma_m_s = sigmas(&est.covariance.fixed_view::<3, 3>(3, 3).into_owned());
-            record.position_error_m = vector_error_norm(&est.r_eci_m, &truth.r_eci_m);
-            record.velocity_error_m_s = vector_error_norm(&est.v_eci_m_s, &truth.v_eci_m_s);
-            record.orbit_nees = ukf::nees(&error, &est.covariance).unwrap_or(f64::NAN);
+                .copy_from(&(output.v_eci_m_s - truth.v_eci_m_s));
+            record.orbit_nees = ukf::nees(&error, &output.covariance).unwrap_or(f64::NAN);
         }
-        Ok((record, report))
+        Ok((
+            record,
+            StepExtras {
+                attitude: report,
+                orbit_nis: orbit_step.nis,
+            },
+        ))
     }
 
     fn count_prefilter(&mut self, before: &PrefilterCounters) {
@@ -585,8 +665,9 @@ pub fn run(
     let steps = engine.step_count();
     let mut collector = Collector::new(usize::try_from(steps).unwrap_or(0));
     for k in 0..steps {
-        let (record, report) = engine.step(k)?;
-        collector.add(&record, &report, record.t_s >= convergence_s);
+        let (record, extras) = engine.step(k)?;
+        let converged = record.t_s >= convergence_s;
+        collector.add(&record, &extras.attitude, extras.orbit_nis, converged);
         if let Some(writer) = csv.as_deref_mut() {
             writer.write(&record)?;
         }
@@ -605,18 +686,46 @@ pub fn run(
         attitude_error_sunlit_deg: collector.attitude_sunlit.stats(),
         attitude_error_eclipse_deg: collector.attitude_eclipse.stats(),
         rate_error_deg_s: collector.rate.stats(),
+        sun_vector_error_deg: collector.sun_vector.stats(),
         mag_bias_error_nt: collector.mag_bias.stats(),
         position_error_m: collector.position.stats(),
         velocity_error_m_s: collector.velocity.stats(),
         gps_duty: collector.gps_on_steps as f64 / steps as f64,
+        gps_scheduler_duty: engine.orbit.duty().duty_cycle,
         attitude_nees: collector.attitude_nees,
         orbit_nees: collector.orbit_nees,
         attitude_nis: collector.nis,
         counters: engine.counters,
-        stubs: vec![
-            "world (sim)",
-            "orbit filter (orbit-ukf)",
-            "attitude reference vectors",
-        ],
+        orbit_nis: collector.orbit_nis,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sensor_lists_parse_and_print_canonically() {
+        let set = SensorSet::parse("st2, sun").expect("valid list");
+        assert_eq!(
+            set,
+            SensorSet {
+                sun: true,
+                mag: false,
+                st1: false,
+                st2: true
+            }
+        );
+        assert_eq!(set.label(), "sun,st2");
+        assert!(SensorSet::parse("sun,sun").is_err());
+        assert!(SensorSet::parse("gyro").is_err());
+        assert!(SensorSet::parse("").is_err());
+    }
+
+    #[test]
+    fn seam_orbit_period_is_96_7_minutes() {
+        let scenario = Scenario::default_seam().expect("built-in scenario");
+        // Thesis 1.2.4: 96.7 min; Kepler with a = 6978.1 km gives 5801 s.
+        assert!((orbital_period_s(&scenario) / 60.0 - 96.7).abs() < 0.05);
+    }
 }

@@ -23,6 +23,8 @@ pub struct StepRecord {
     pub q_true_wxyz: [f64; 4],
     /// Estimated `q_body_from_eci`, `[w, x, y, z]`.
     pub q_est_wxyz: [f64; 4],
+    /// Angle between the prefilter's sun vector (if one was produced) and the true Sun, deg.
+    pub sun_vector_error_deg: f64,
     /// Attitude error angle, deg.
     pub attitude_error_deg: f64,
     /// Attitude error components (body axes, small-angle vector), deg.
@@ -73,6 +75,7 @@ impl Default for StepRecord {
             measurements_used: 0,
             q_true_wxyz: [f64::NAN; 4],
             q_est_wxyz: [f64::NAN; 4],
+            sun_vector_error_deg: f64::NAN,
             attitude_error_deg: f64::NAN,
             attitude_error_body_deg: nan3,
             attitude_sigma_deg: nan3,
@@ -97,7 +100,7 @@ impl Default for StepRecord {
 }
 
 /// Number of CSV columns.
-pub const COLUMN_COUNT: usize = 59;
+pub const COLUMN_COUNT: usize = 60;
 
 impl StepRecord {
     /// The record as (column name, value) pairs: the one place names and values are paired.
@@ -131,6 +134,7 @@ impl StepRecord {
             ("q_est_x", qex),
             ("q_est_y", qey),
             ("q_est_z", qez),
+            ("sun_vector_error_deg", self.sun_vector_error_deg),
             ("attitude_error_deg", self.attitude_error_deg),
             ("attitude_error_x_deg", aex),
             ("attitude_error_y_deg", aey),
@@ -232,5 +236,28 @@ impl CsvWriter {
     /// The I/O error, as a message.
     pub fn finish(mut self) -> Result<(), String> {
         self.out.flush().map_err(|e| format!("CSV flush: {e}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn column_names_are_unique_and_values_follow_them() {
+        let record = StepRecord {
+            t_s: 12.5,
+            position_error_m: 3.25,
+            ..StepRecord::default()
+        };
+        let columns = record.columns();
+        let mut names: Vec<&str> = columns.iter().map(|(n, _)| *n).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), COLUMN_COUNT);
+        let value = |name: &str| columns.iter().find(|(n, _)| *n == name).map(|(_, v)| *v);
+        assert_eq!(value("t_s"), Some(12.5));
+        assert_eq!(value("position_error_m"), Some(3.25));
+        assert!(value("orbit_nees").is_some_and(f64::is_nan));
     }
 }
