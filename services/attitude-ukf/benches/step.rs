@@ -1,1 +1,66 @@
-fn main() {}
+//! Cost of one attitude-filter step: predict 0.5 s (11 simplex points, DP8(7) RK) plus the
+//! star-tracker, magnetometer and Sun updates; and of the prediction alone.
+//! Reference for scale (issue 3): filterpy takes about 8.5 ms for a 9-state simplex step.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::hint::black_box;
+
+use attitude_ukf::{AttitudeConfig, AttitudeUkf};
+use common::{SensorPeriods, SensorTruth, Truth, known_torque};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use nalgebra::{UnitQuaternion, Vector3};
+
+fn bench_step(c: &mut Criterion) {
+    let cfg = AttitudeConfig::seam();
+    let q0 = UnitQuaternion::from_euler_angles(0.5, -0.3, 1.2);
+    let mut truth = Truth::new(
+        &cfg,
+        SensorTruth::matching(&cfg),
+        q0,
+        Vector3::new(0.003, -0.002, 0.0035),
+        11,
+    );
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    filter
+        .initialise_from_star_tracker(truth.epoch(), &truth.star_tracker())
+        .expect("init");
+    let all = SensorPeriods {
+        star_tracker: 1,
+        magnetometer: 1,
+        sun: 1,
+    };
+    // Converge first so the benchmark measures the steady state.
+    for k in 1..=100 {
+        let torque = known_torque(truth.t_s);
+        truth.advance(0.5);
+        let meas = truth.measurements(k, &all);
+        filter
+            .step(truth.epoch(), &torque, &meas, &truth.refs())
+            .expect("step");
+    }
+    let torque = known_torque(truth.t_s);
+    truth.advance(0.5);
+    let (t, meas, refs) = (truth.epoch(), truth.measurements(0, &all), truth.refs());
+    c.bench_function(
+        "attitude step: predict 0.5 s + star tracker + magnetometer + sun",
+        |b| {
+            b.iter_batched_ref(
+                || filter.clone(),
+                |f| black_box(f.step(t, &torque, &meas, &refs)),
+                BatchSize::SmallInput,
+            )
+        },
+    );
+    c.bench_function("attitude predict 0.5 s only", |b| {
+        b.iter_batched_ref(
+            || filter.clone(),
+            |f| black_box(f.predict(t, &torque)),
+            BatchSize::SmallInput,
+        )
+    });
+}
+
+criterion_group!(benches, bench_step);
+criterion_main!(benches);

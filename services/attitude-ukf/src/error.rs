@@ -35,6 +35,8 @@ pub enum AttitudeError {
         /// The configured minimum, degrees.
         min_deg: f64,
     },
+    /// Initialisation needs a star-tracker quaternion or a sun + magnetometer pair.
+    NoInitialisationData,
     /// A predict or update was asked of a filter that has not been initialised.
     NotInitialised,
     /// The requested time is earlier than the filter's time.
@@ -77,6 +79,10 @@ impl fmt::Display for AttitudeError {
             } => write!(
                 f,
                 "observation vectors {separation_deg:.3} deg apart, need at least {min_deg} deg"
+            ),
+            Self::NoInitialisationData => write!(
+                f,
+                "initialisation needs a star-tracker quaternion or a sun + magnetometer pair"
             ),
             Self::NotInitialised => write!(f, "attitude filter not initialised"),
             Self::TimeWentBackwards {

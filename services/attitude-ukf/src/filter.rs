@@ -141,7 +141,8 @@ pub struct Measurements {
     pub sun_body_unit: Option<Vector3<f64>>,
     /// Magnetometer field in body axes, nT (unit vector times the kept magnitude).
     pub mag_body_nt: Option<Vector3<f64>>,
-    /// Star-tracker `q_body_from_eci`, any sign, norm 1 within 1e-3.
+    /// Star-tracker `q_body_from_eci`, any sign, norm 1 within 1e-3 (from the bus's
+    /// scalar-first array `[w, x, y, z]`: `Quaternion::new(w, x, y, z)`).
     pub star_tracker: Option<Quaternion<f64>>,
 }
 
@@ -354,24 +355,31 @@ impl AttitudeUkf {
     }
 
     /// Initialises from whatever is available: the star tracker if it gave a valid sample,
-    /// otherwise QUEST on sun + magnetometer.
+    /// otherwise QUEST on sun + magnetometer. Errors: the QUEST error, or (no sun + magnetometer
+    /// pair) the star tracker's rejection or [`AttitudeError::NoInitialisationData`].
     pub fn initialise(
         &mut self,
         t: Epoch,
         measurements: &Measurements,
         refs: &ReferenceVectors,
     ) -> Result<InitSource, AttitudeError> {
-        if let Some(q) = &measurements.star_tracker
-            && self.initialise_from_star_tracker(t, q).is_ok()
-        {
+        let star_tracker = measurements
+            .star_tracker
+            .map(|q| self.initialise_from_star_tracker(t, &q));
+        if let Some(Ok(())) = star_tracker {
             return Ok(InitSource::StarTracker);
         }
-        match (&measurements.sun_body_unit, &measurements.mag_body_nt) {
-            (Some(s), Some(m)) => {
+        match (
+            &measurements.sun_body_unit,
+            &measurements.mag_body_nt,
+            star_tracker,
+        ) {
+            (Some(s), Some(m), _) => {
                 self.initialise_from_vectors(t, s, m, refs)?;
                 Ok(InitSource::Quest)
             }
-            _ => Err(AttitudeError::NotInitialised),
+            (_, _, Some(Err(e))) => Err(e),
+            _ => Err(AttitudeError::NoInitialisationData),
         }
     }
 
@@ -488,12 +496,16 @@ impl AttitudeUkf {
         match report {
             Ok(report) => {
                 counters.accepted += 1;
+                // Multiplicative reset: fold dp into q_ref, keep P. On the (unreachable in
+                // practice: P was just repaired by the engine) failure of set_state, dp stays
+                // in the state, consistent with the unchanged q_ref.
                 let mut x = *running.engine.state();
                 let dp = x.fixed_rows::<3>(0).into_owned();
-                running.q_ref = quaternion_from_grp(&dp) * running.q_ref;
+                let new_ref = quaternion_from_grp(&dp) * running.q_ref;
                 x.fixed_rows_mut::<3>(0).fill(0.0);
                 let p = *running.engine.covariance();
                 running.engine.set_state(x, p)?;
+                running.q_ref = new_ref;
                 Ok(UpdateOutcome::Accepted { nis: report.nis })
             }
             Err(UkfError::InnovationGated { nis, threshold }) => {

@@ -159,7 +159,7 @@ impl Truth {
 
     /// The samples due at step `k` of a run with sensor periods given in steps (0 = never).
     pub fn measurements(&mut self, k: u64, periods: &SensorPeriods) -> Measurements {
-        let due = |p: u64| p != 0 && k % p == 0;
+        let due = |p: u64| p != 0 && k.is_multiple_of(p);
         Measurements {
             star_tracker: due(periods.star_tracker).then(|| self.star_tracker()),
             mag_body_nt: due(periods.magnetometer).then(|| self.magnetometer()),
