@@ -1,0 +1,231 @@
+//! Robustness of the orbit filter: NaN/Inf and absurd fixes, a 5 km outlier, time going
+//! backwards or jumping, a non-positive-definite initial covariance, the frame conversion of a
+//! noise-free fix, and the state at requested times before and after the epoch.
+
+mod common;
+
+use astro::forces::ForceModel;
+use common::*;
+use nalgebra::{SMatrix, SVector, Vector3};
+use orbit_ukf::{GpsMeasurement, OrbitError, OrbitUkf, position_sigma_3d_m};
+use ukf::UkfError;
+
+const Q_PSD: f64 = 1e-8;
+
+/// A filter that has converged on 10 fixes, its truth, and a noise-free receiver.
+fn converged() -> (OrbitUkf, Truth, Receiver) {
+    let t0 = t0();
+    let mut truth = Truth::new(
+        ForceModel::new(&filter_forces()).expect("forces"),
+        t0,
+        seam_initial_state(),
+    );
+    let mut receiver = Receiver::new(7, GPS_SIGMA_POSITION_M, GPS_SIGMA_VELOCITY_M_S);
+    let mut filter = OrbitUkf::from_first_fix(
+        &filter_config(filter_forces(), Q_PSD),
+        &receiver.fix(t0, &truth.state),
+        1.0,
+    )
+    .expect("filter");
+    for k in 1..=10 {
+        let t = t0.plus_seconds(f64::from(k));
+        truth.advance_to(t);
+        filter
+            .update_gps(&receiver.fix(t, &truth.state))
+            .expect("fix");
+    }
+    (filter, truth, Receiver::new(8, 1e-9, 1e-12))
+}
+
+fn snapshot(f: &OrbitUkf) -> (SVector<f64, 6>, SMatrix<f64, 6, 6>, astro::time::Epoch) {
+    (*f.state(), *f.covariance(), f.epoch())
+}
+
+#[test]
+fn non_finite_and_absurd_fixes_are_rejected_with_state_unchanged() {
+    let (mut f, mut truth, mut rx) = converged();
+    let t = f.epoch().plus_seconds(1.0);
+    truth.advance_to(t);
+    let good = rx.fix(t, &truth.state);
+    let before = snapshot(&f);
+    let mut bad_fixes = Vec::new();
+    for i in 0..3 {
+        for value in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut fix = good;
+            fix.r_ecef_m[i] = value;
+            bad_fixes.push(fix);
+            let mut fix = good;
+            fix.v_ecef_m_s[i] = value;
+            bad_fixes.push(fix);
+        }
+    }
+    bad_fixes.push(GpsMeasurement {
+        gps_time_s: f64::NAN,
+        ..good
+    });
+    for fix in &bad_fixes {
+        assert_eq!(
+            f.update_gps(fix),
+            Err(OrbitError::NonFiniteInput { what: "GPS fix" })
+        );
+    }
+    assert_eq!(f.stats().rejected_non_finite, bad_fixes.len() as u64);
+    // Absurd but finite: the Moon's distance, the Earth's centre, 100 km/s.
+    for fix in [
+        GpsMeasurement {
+            r_ecef_m: good.r_ecef_m * 55.0,
+            ..good
+        },
+        GpsMeasurement {
+            r_ecef_m: Vector3::zeros(),
+            ..good
+        },
+        GpsMeasurement {
+            v_ecef_m_s: good.v_ecef_m_s.normalize() * 1e5,
+            ..good
+        },
+    ] {
+        assert!(matches!(
+            f.update_gps(&fix),
+            Err(OrbitError::ImplausibleFix { .. })
+        ));
+    }
+    assert_eq!(f.stats().rejected_implausible, 3);
+    assert_eq!(snapshot(&f), before);
+    // The good fix is still accepted afterwards.
+    f.update_gps(&good).expect("good fix accepted");
+}
+
+#[test]
+fn five_km_outlier_is_gated_and_leaves_a_pure_prediction() {
+    let (mut f, mut truth, mut rx) = converged();
+    let t = f.epoch().plus_seconds(1.0);
+    truth.advance_to(t);
+    let mut fix = rx.fix(t, &truth.state);
+    fix.r_ecef_m += Vector3::new(3.0e3, 4.0e3, 0.0); // 5 km
+    let (x_pred, p_pred) = f.estimate_at(t).expect("prediction");
+    let gated_before = f.engine_stats().rejected_gate;
+    match f.update_gps(&fix) {
+        Err(OrbitError::Gated { nis, threshold }) => assert!(nis > threshold, "{nis} {threshold}"),
+        other => panic!("expected a gate rejection, got {other:?}"),
+    }
+    assert_eq!(f.engine_stats().rejected_gate, gated_before + 1);
+    // The filter is now the pure prediction to the fix time (bit-identical: same computation).
+    assert_eq!(f.epoch(), t);
+    assert_eq!(*f.state(), x_pred);
+    assert_eq!(*f.covariance(), p_pred);
+}
+
+#[test]
+fn time_backwards_and_jumps_are_rejected() {
+    let (mut f, mut truth, mut rx) = converged();
+    let before = snapshot(&f);
+    let earlier = f.epoch().plus_seconds(-5.0);
+    let old_fix = rx.fix(earlier, &truth.state);
+    assert!(
+        matches!(f.update_gps(&old_fix), Err(OrbitError::TimeBackwards { dt_s }) if (dt_s + 5.0).abs() < 1e-6)
+    );
+    assert!(matches!(
+        f.predict_to(earlier),
+        Err(OrbitError::TimeBackwards { .. })
+    ));
+    let far = f.epoch().plus_seconds(7.0 * 3600.0);
+    truth.advance_to(far);
+    assert!(
+        matches!(f.update_gps(&rx.fix(far, &truth.state)), Err(OrbitError::TimeJump { max_s, .. }) if max_s == 6.0 * 3600.0)
+    );
+    assert!(matches!(
+        f.estimate_at(far),
+        Err(OrbitError::TimeJump { .. })
+    ));
+    assert_eq!(f.stats().rejected_time, 3);
+    assert_eq!(snapshot(&f), before);
+}
+
+#[test]
+fn non_positive_definite_initial_covariance_and_bad_config_are_refused() {
+    let config = filter_config(filter_forces(), Q_PSD);
+    let mut p0 = SMatrix::<f64, 6, 6>::identity();
+    p0[(0, 1)] = 2.0;
+    p0[(1, 0)] = 2.0;
+    assert_eq!(
+        OrbitUkf::new(&config, t0(), seam_initial_state(), p0).err(),
+        Some(OrbitError::Ukf(UkfError::CovarianceNotPositiveDefinite))
+    );
+    let mut bad = config.clone();
+    bad.gps_sigma_position_m = 0.0;
+    assert_eq!(
+        OrbitUkf::new(&bad, t0(), seam_initial_state(), SMatrix::identity()).err(),
+        Some(OrbitError::InvalidConfig {
+            field: "gps_sigma_position_m"
+        })
+    );
+    let mut bad = config;
+    bad.gate_probability = 1.0;
+    assert_eq!(
+        OrbitUkf::new(&bad, t0(), seam_initial_state(), SMatrix::identity()).err(),
+        Some(OrbitError::InvalidConfig {
+            field: "gate_probability"
+        })
+    );
+}
+
+#[test]
+fn noise_free_fix_converts_back_to_the_gcrf_truth() {
+    // Receiver ECEF (state_gcrf_to_itrf) and filter GCRF (state_itrf_to_gcrf) are inverse
+    // frame chains: the round trip through a GPS-seconds time tag (f64 resolution 2.4e-7 s at
+    // 1.4e9 s, i.e. 2 mm along track) must return the truth to 1 cm and 1e-5 m/s.
+    let truth = seam_initial_state();
+    let mut rx = Receiver::new(1, 1e-12, 1e-15);
+    let f = OrbitUkf::from_first_fix(
+        &filter_config(filter_forces(), Q_PSD),
+        &rx.fix(t0(), &truth),
+        1.0,
+    )
+    .expect("filter");
+    let error = f.state() - truth;
+    assert!(
+        error.fixed_rows::<3>(0).norm() < 1e-2,
+        "position {}",
+        error.fixed_rows::<3>(0).norm()
+    );
+    assert!(
+        error.fixed_rows::<3>(3).norm() < 1e-5,
+        "velocity {}",
+        error.fixed_rows::<3>(3).norm()
+    );
+    // R in GCRF keeps the ECEF variances (a rotation) plus the small w x r coupling.
+    let p = f.covariance();
+    assert!((p.fixed_view::<3, 3>(0, 0).trace() - 3.0 * GPS_SIGMA_POSITION_M.powi(2)).abs() < 1e-6);
+}
+
+#[test]
+fn estimate_at_any_time_before_and_after_the_epoch() {
+    let (f, mut truth, _) = converged();
+    let before = snapshot(&f);
+    // Forward 10 min: the prediction follows the (same-model) truth to within a few sigma and
+    // its sigma has grown; the filter itself is unchanged.
+    let later = f.epoch().plus_seconds(600.0);
+    let (x_later, p_later) = f.estimate_at(later).expect("forward");
+    truth.advance_to(later);
+    let error = position_error_m(&x_later, &truth.state);
+    let sigma_later = position_sigma_3d_m(&p_later);
+    assert!(sigma_later > position_sigma_3d_m(f.covariance()));
+    assert!(
+        error < 5.0 * sigma_later,
+        "error {error} m vs sigma {sigma_later} m"
+    );
+    assert_eq!(snapshot(&f), before);
+    // Backward 10 min then forward again returns to the epoch state (RK7(8) at 60 s: below a
+    // millimetre per orbit, REFERENCE.md section 5; 1 cm allows for the round trip).
+    let earlier = f.epoch().plus_seconds(-600.0);
+    let (x_earlier, p_earlier) = f.estimate_at(earlier).expect("backward");
+    assert!(position_sigma_3d_m(&p_earlier) > position_sigma_3d_m(f.covariance()));
+    let mut g = OrbitUkf::new(f.config(), earlier, x_earlier, p_earlier).expect("filter");
+    g.predict_to(before.2).expect("forward again");
+    assert!(
+        position_error_m(g.state(), &before.0) < 1e-2,
+        "{}",
+        position_error_m(g.state(), &before.0)
+    );
+}
