@@ -1,10 +1,558 @@
-//! `aods run`: not implemented yet (owner: see the issues).
+//! `aods run`: the five services as separate processes over iceoryx2.
+//!
+//! 1. Loads and validates the scenario: an invalid one is refused (message naming the field)
+//!    before anything starts.
+//! 2. Opens its own node in a fresh domain (`run<pid>` unless `--domain`), as the lockstep
+//!    recorder stage (truth and estimates, evaluation only), then spawns `aods-sim`,
+//!    `aods-sensor-acquisition`, `aods-prefilter`, `aods-orbit-ukf` and `aods-attitude-ukf`
+//!    from the directory of this executable.
+//! 3. Supervises them: a child that dies is restarted (at most [`MAX_RESTARTS`] times in all),
+//!    as systemd's `Restart=on-failure` does on the OBC; the others keep running and pick up the
+//!    new instance.
+//! 4. After the final step: SIGTERM to every child, reap (SIGKILL after
+//!    [`SHUTDOWN_GRACE`]), clean the domain, and check that no node and no file of the domain
+//!    is left in `/dev/shm` or iceoryx2's directory.
+//! 5. Prints the summary (the `aods sim` keys) on stdout, as JSON with `--json`; progress on
+//!    stderr.
+
+use crate::engine::stats::{ErrorSeries, ErrorStats};
+use bus::process::{node_census, send_terminate, sibling_binary};
+use bus::{Domain, ServiceArgs, StageShell, StepReport, Subscriber, Timing};
+use ipc_types::{AttitudeEstimate, Health, OrbitEstimate, Stage, Truth};
+use nalgebra::{UnitQuaternion, Vector3};
+use std::collections::BTreeMap;
+use std::os::unix::process::CommandExt;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Restarts of crashed children allowed per run before the run is abandoned.
+pub const MAX_RESTARTS: u64 = 5;
+/// Time a child gets to exit after SIGTERM before it is SIGKILLed.
+pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
+/// Interval at which the supervisor checks its children.
+const SUPERVISION_PERIOD: Duration = Duration::from_millis(20);
+/// Lit fraction at or above which a step counts as sunlit (as `aods sim`).
+const SUNLIT_MIN_LIT_FRACTION: f64 = 0.99;
+/// Lit fraction at or below which a step counts as eclipse (as `aods sim`).
+const ECLIPSE_MAX_LIT_FRACTION: f64 = 0.01;
+/// The child processes, in start order (producers after consumers, so nobody misses step 0;
+/// the simulator also waits for every consumer's ready report).
+const SERVICES: [Stage; 5] = [
+    Stage::Acquisition,
+    Stage::Prefilter,
+    Stage::OrbitUkf,
+    Stage::AttitudeUkf,
+    Stage::Sim,
+];
 
 /// Arguments of `aods run`.
 #[derive(Debug, clap::Args)]
-pub struct RunArgs {}
+pub struct RunArgs {
+    /// Compiled-in scenario name or a scenario TOML file.
+    #[arg(long, default_value = "seam")]
+    pub scenario: String,
+    /// Run length in orbital periods (default: the scenario's duration).
+    #[arg(long)]
+    pub duration_orbits: Option<f64>,
+    /// Noise seed (default: the scenario's seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Real-time pacing instead of the deterministic lockstep.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Speed-up of real time (simulated seconds per wall-clock second).
+    #[arg(long, requires = "realtime", default_value_t = 1.0)]
+    pub speed: f64,
+    /// Statistics start this long after the epoch, s (filter convergence).
+    #[arg(long, default_value_t = 1800.0)]
+    pub convergence_s: f64,
+    /// Directory for summary.json (created if missing).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// iceoryx2 domain of the run (default: `run<pid>`, unique per run).
+    #[arg(long)]
+    pub domain: Option<String>,
+    /// Lockstep: wall time after which a silent stage is declared absent, ms.
+    #[arg(long, default_value_t = 2000)]
+    pub stage_timeout_ms: u64,
+}
+
+/// One child process and how it is restarted.
+#[derive(Debug)]
+struct Service {
+    stage: Stage,
+    binary: PathBuf,
+    child: Child,
+}
+
+/// The supervised children, shared between the recorder (main thread) and the supervisor.
+#[derive(Debug)]
+struct Supervisor {
+    services: Mutex<Vec<Service>>,
+    stopping: AtomicBool,
+    restarts: AtomicU64,
+    failed: Mutex<Option<String>>,
+    args: Vec<String>,
+}
+
+impl Supervisor {
+    fn spawn(binary: &PathBuf, args: &[String]) -> Result<Child, String> {
+        let mut command = Command::new(binary);
+        // Own process group: a Ctrl-C at the terminal reaches `aods run` only, which then
+        // shuts the children down in order instead of racing their restarts.
+        command
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .process_group(0);
+        if std::env::var_os("RUST_LOG").is_none() {
+            command.env("RUST_LOG", "warn");
+        }
+        command
+            .spawn()
+            .map_err(|e| format!("starting {}: {e}", binary.display()))
+    }
+
+    /// Checks every child once; restarts the dead ones while the run is not stopping.
+    fn supervise(&self) {
+        let Ok(mut services) = self.services.lock() else {
+            return;
+        };
+        for service in services.iter_mut() {
+            let Ok(Some(status)) = service.child.try_wait() else {
+                continue;
+            };
+            if self.stopping.load(Ordering::SeqCst) {
+                continue;
+            }
+            let restarts = self.restarts.fetch_add(1, Ordering::SeqCst) + 1;
+            eprintln!(
+                "aods run: {} (pid {}) exited ({status}); restarting ({restarts}/{MAX_RESTARTS})",
+                service.stage.binary_name(),
+                service.child.id()
+            );
+            let respawned = if restarts <= MAX_RESTARTS {
+                Self::spawn(&service.binary, &self.args)
+            } else {
+                Err(format!("more than {MAX_RESTARTS} restarts"))
+            };
+            match respawned {
+                Ok(child) => {
+                    eprintln!(
+                        "aods run: restarted {} pid {}",
+                        service.stage.binary_name(),
+                        child.id()
+                    );
+                    service.child = child;
+                }
+                Err(e) => {
+                    if let Ok(mut failed) = self.failed.lock() {
+                        failed.get_or_insert(e);
+                    }
+                    // Wake the recorder's run loop, which then shuts the run down.
+                    let _ = send_terminate(std::process::id());
+                    return;
+                }
+            }
+        }
+    }
+
+    fn pids(&self) -> BTreeMap<String, u32> {
+        self.services
+            .lock()
+            .map(|s| {
+                s.iter()
+                    .map(|s| (s.stage.binary_name().to_string(), s.child.id()))
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
+    /// SIGTERM to every child, wait, SIGKILL what is left, reap all. Returns the children
+    /// that had to be killed.
+    fn shut_down(&self) -> Vec<String> {
+        self.stopping.store(true, Ordering::SeqCst);
+        let Ok(mut services) = self.services.lock() else {
+            return vec!["supervisor lock poisoned".to_string()];
+        };
+        for service in services.iter_mut() {
+            if matches!(service.child.try_wait(), Ok(None)) {
+                let _ = send_terminate(service.child.id());
+            }
+        }
+        let deadline = Instant::now() + SHUTDOWN_GRACE;
+        let mut killed = Vec::new();
+        for service in services.iter_mut() {
+            loop {
+                match service.child.try_wait() {
+                    Ok(Some(_)) | Err(_) => break,
+                    Ok(None) if Instant::now() >= deadline => {
+                        let _ = service.child.kill();
+                        let _ = service.child.wait();
+                        killed.push(service.stage.binary_name().to_string());
+                        break;
+                    }
+                    Ok(None) => std::thread::sleep(SUPERVISION_PERIOD),
+                }
+            }
+        }
+        killed
+    }
+}
+
+/// Evaluation of the estimates against the truth, step by step.
+#[derive(Debug)]
+struct Recorder {
+    epoch_ns: i64,
+    convergence_s: f64,
+    truth: BTreeMap<i64, Truth>,
+    attitude: ErrorSeries,
+    attitude_sunlit: ErrorSeries,
+    attitude_eclipse: ErrorSeries,
+    rate: ErrorSeries,
+    mag_bias: ErrorSeries,
+    position: ErrorSeries,
+    velocity: ErrorSeries,
+    steps: u64,
+    gps_on_steps: u64,
+    attitude_estimates: u64,
+    attitude_stale: u64,
+    orbit_estimates: u64,
+    orbit_stale: u64,
+    attitude_publishers: Vec<u64>,
+    health: BTreeMap<u8, Health>,
+}
+
+fn quaternion(wxyz: &[f64; 4]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        wxyz[0], wxyz[1], wxyz[2], wxyz[3],
+    ))
+}
+
+impl Recorder {
+    fn converged(&self, t_ns: i64) -> bool {
+        (t_ns - self.epoch_ns) as f64 * 1e-9 >= self.convergence_s
+    }
+
+    fn truth(&mut self, t_ns: i64, truth: Truth) {
+        self.steps += 1;
+        self.gps_on_steps += u64::from(truth.gps_power_on != 0);
+        self.truth.insert(t_ns, truth);
+    }
+
+    fn attitude(&mut self, t_ns: i64, producer: u64, est: &AttitudeEstimate) {
+        self.attitude_estimates += 1;
+        self.attitude_stale += u64::from(est.stale != 0);
+        if !self.attitude_publishers.contains(&producer) {
+            self.attitude_publishers.push(producer);
+        }
+        let Some(truth) = self.truth.get(&t_ns).copied() else {
+            return;
+        };
+        if !self.converged(t_ns) {
+            return;
+        }
+        let error_deg = quaternion(&truth.q_body_from_eci_wxyz)
+            .angle_to(&quaternion(&est.q_body_from_eci_wxyz))
+            .to_degrees();
+        self.attitude.push(error_deg);
+        if truth.lit_fraction >= SUNLIT_MIN_LIT_FRACTION {
+            self.attitude_sunlit.push(error_deg);
+        } else if truth.lit_fraction <= ECLIPSE_MAX_LIT_FRACTION {
+            self.attitude_eclipse.push(error_deg);
+        }
+        let rate = Vector3::from(est.omega_body_rad_s) - Vector3::from(truth.omega_body_rad_s);
+        self.rate.push(rate.norm().to_degrees());
+        let bias = Vector3::from(est.mag_bias_body_nT) - Vector3::from(truth.mag_bias_body_nT);
+        self.mag_bias.push(bias.norm());
+    }
+
+    fn orbit(&mut self, t_ns: i64, est: &OrbitEstimate) {
+        self.orbit_estimates += 1;
+        self.orbit_stale += u64::from(est.stale != 0);
+        let Some(truth) = self.truth.get(&t_ns).copied() else {
+            return;
+        };
+        if !self.converged(t_ns) {
+            return;
+        }
+        let dr = Vector3::from(est.r_eci_m) - Vector3::from(truth.r_eci_m);
+        let dv = Vector3::from(est.v_eci_m_s) - Vector3::from(truth.v_eci_m_s);
+        self.position.push(dr.norm());
+        self.velocity.push(dv.norm());
+    }
+}
+
+fn stats_json(s: ErrorStats) -> serde_json::Value {
+    serde_json::json!({ "count": s.count, "rms": s.rms, "p95": s.p95, "max": s.max })
+}
+
+fn health_json(h: &Health) -> serde_json::Value {
+    serde_json::json!({
+        "accepted": h.accepted,
+        "rejected_non_finite": h.rejected_non_finite,
+        "rejected_duplicate": h.rejected_duplicate,
+        "rejected_time_backwards": h.rejected_time_backwards,
+        "upstream_restarts": h.upstream_restarts,
+        "stale_steps": h.stale_steps,
+    })
+}
 
 /// Entry point; returns a one-line error message on failure.
-pub fn main(_args: RunArgs) -> Result<(), String> {
-    Err("not implemented yet".to_string())
+pub fn main(args: RunArgs) -> Result<(), String> {
+    // 1. Validate everything before anything starts.
+    let scenario = sim::Scenario::load(&args.scenario).map_err(|e| format!("--scenario: {e}"))?;
+    let epoch = scenario.epoch().map_err(|e| format!("--scenario: {e}"))?;
+    let duration_s = match args.duration_orbits {
+        Some(n) if n.is_finite() && n > 0.0 => n * crate::engine::orbital_period_s(&scenario),
+        Some(n) => return Err(format!("--duration-orbits: {n} must be a positive number")),
+        None => scenario.duration_s,
+    };
+    if !(args.speed.is_finite() && args.speed > 0.0) {
+        return Err(format!("--speed: {} must be a positive number", args.speed));
+    }
+    if !(args.convergence_s.is_finite() && args.convergence_s >= 0.0) {
+        return Err(format!(
+            "--convergence-s: {} must be >= 0",
+            args.convergence_s
+        ));
+    }
+    let seed = args.seed.unwrap_or(scenario.seed);
+    let domain_name = args
+        .domain
+        .clone()
+        .unwrap_or_else(|| format!("run{}", std::process::id()));
+    let domain = Domain::new(&domain_name).map_err(|e| e.to_string())?;
+    let binaries = SERVICES
+        .iter()
+        .map(|s| sibling_binary(s.binary_name()).map(|b| (*s, b)))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
+    let service_args = ServiceArgs {
+        domain: domain_name.clone(),
+        timing: if args.realtime {
+            Timing::Realtime { speed: args.speed }
+        } else {
+            Timing::Lockstep {
+                stage_timeout: Duration::from_millis(args.stage_timeout_ms),
+            }
+        },
+        scenario: Some(PathBuf::from(&args.scenario)),
+        seed: Some(seed),
+        duration_s: Some(duration_s),
+        replay: None,
+    };
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
+    }
+
+    // 2. The recorder's node first, then the children.
+    let shell = StageShell::open(Stage::Recorder, &service_args).map_err(|e| e.to_string())?;
+    let truth_in: Subscriber<Truth> = shell.bus().subscriber().map_err(|e| e.to_string())?;
+    let attitude_in: Subscriber<AttitudeEstimate> =
+        shell.bus().subscriber().map_err(|e| e.to_string())?;
+    let orbit_in: Subscriber<OrbitEstimate> =
+        shell.bus().subscriber().map_err(|e| e.to_string())?;
+    let health_in: Subscriber<Health> = shell.bus().subscriber().map_err(|e| e.to_string())?;
+    let child_args = service_args.to_args();
+    let mut services: Vec<Service> = Vec::new();
+    for (stage, binary) in binaries {
+        let child = match Supervisor::spawn(&binary, &child_args) {
+            Ok(child) => child,
+            Err(e) => {
+                for started in &mut services {
+                    let _ = started.child.kill();
+                    let _ = started.child.wait();
+                }
+                return Err(e);
+            }
+        };
+        eprintln!(
+            "aods run: started {} pid {}",
+            stage.binary_name(),
+            child.id()
+        );
+        services.push(Service {
+            stage,
+            binary,
+            child,
+        });
+    }
+    let supervisor = Arc::new(Supervisor {
+        services: Mutex::new(services),
+        stopping: AtomicBool::new(false),
+        restarts: AtomicU64::new(0),
+        failed: Mutex::new(None),
+        args: child_args,
+    });
+    let watcher = {
+        let supervisor = Arc::clone(&supervisor);
+        std::thread::spawn(move || {
+            while !supervisor.stopping.load(Ordering::SeqCst) {
+                supervisor.supervise();
+                std::thread::sleep(SUPERVISION_PERIOD);
+            }
+        })
+    };
+    let pids = supervisor.pids();
+    eprintln!(
+        "aods run: domain {domain_name}, {} s, {} ({})",
+        duration_s,
+        if args.realtime {
+            "real time"
+        } else {
+            "lockstep"
+        },
+        scenario.name
+    );
+
+    // 3. Record until the final step.
+    let mut recorder = Recorder {
+        epoch_ns: epoch.tai_ns(),
+        convergence_s: args.convergence_s,
+        truth: BTreeMap::new(),
+        attitude: ErrorSeries::default(),
+        attitude_sunlit: ErrorSeries::default(),
+        attitude_eclipse: ErrorSeries::default(),
+        rate: ErrorSeries::default(),
+        mag_bias: ErrorSeries::default(),
+        position: ErrorSeries::default(),
+        velocity: ErrorSeries::default(),
+        steps: 0,
+        gps_on_steps: 0,
+        attitude_estimates: 0,
+        attitude_stale: 0,
+        orbit_estimates: 0,
+        orbit_stale: 0,
+        attitude_publishers: Vec::new(),
+        health: BTreeMap::new(),
+    };
+    let started = Instant::now();
+    let mut last_progress = Instant::now();
+    let mut completed = false;
+    let result = shell.run_consumer::<bus::BusError>(
+        &[Stage::Sim, Stage::AttitudeUkf, Stage::OrbitUkf],
+        &[&truth_in, &attitude_in, &orbit_in, &health_in],
+        |_, step| {
+            truth_in.drain(|r| recorder.truth(r.header.t_valid_ns, r.payload))?;
+            attitude_in.drain(|r| {
+                recorder.attitude(
+                    r.header.t_valid_ns,
+                    r.header.producer_instance_id,
+                    &r.payload,
+                );
+            })?;
+            orbit_in.drain(|r| recorder.orbit(r.header.t_valid_ns, &r.payload))?;
+            health_in.drain(|r| {
+                recorder.health.insert(r.payload.stage, r.payload);
+            })?;
+            // Truth older than the step is no longer needed (estimates arrive in step order).
+            recorder.truth = recorder.truth.split_off(&step.t_ns);
+            if last_progress.elapsed() > Duration::from_secs(1) || step.final_step != 0 {
+                last_progress = Instant::now();
+                let done_s = (step.t_ns - recorder.epoch_ns) as f64 * 1e-9;
+                eprint!(
+                    "\raods run: {:5.1} % ({done_s:.0} / {duration_s:.0} s)",
+                    100.0 * done_s / duration_s
+                );
+            }
+            completed = step.final_step != 0;
+            Ok(StepReport {
+                finished: completed,
+                ..StepReport::default()
+            })
+        },
+    );
+    eprintln!();
+    let wall_s = started.elapsed().as_secs_f64();
+
+    // 4. Shut down, reap, clean up, check for leaks.
+    let killed = supervisor.shut_down();
+    let _ = watcher.join();
+    let restarts = supervisor.restarts.load(Ordering::SeqCst);
+    let failure = supervisor.failed.lock().ok().and_then(|f| f.clone());
+    drop((truth_in, attitude_in, orbit_in, health_in));
+    let leftovers = clean_domain(&domain);
+    result.map_err(|e| e.to_string())?;
+    if let Some(f) = failure {
+        return Err(format!("a service could not be kept running: {f}"));
+    }
+    if !completed {
+        return Err("interrupted before the final step".to_string());
+    }
+    let leaks = leftovers?;
+
+    // 5. Summary.
+    let summary = serde_json::json!({
+        "scenario": scenario.name,
+        "seed": seed,
+        "duration_s": duration_s,
+        "convergence_s": args.convergence_s,
+        "timing": if args.realtime { format!("realtime x{}", args.speed) } else { "lockstep".to_string() },
+        "attitude_error_deg": stats_json(recorder.attitude.stats()),
+        "attitude_error_sunlit_deg": stats_json(recorder.attitude_sunlit.stats()),
+        "attitude_error_eclipse_deg": stats_json(recorder.attitude_eclipse.stats()),
+        "rate_error_deg_s": stats_json(recorder.rate.stats()),
+        "mag_bias_error_nT": stats_json(recorder.mag_bias.stats()),
+        "position_error_m": stats_json(recorder.position.stats()),
+        "velocity_error_m_s": stats_json(recorder.velocity.stats()),
+        "gps_duty": if recorder.steps > 0 { recorder.gps_on_steps as f64 / recorder.steps as f64 } else { 0.0 },
+        "steps": recorder.steps,
+        "wall_s": wall_s,
+        "domain": domain_name,
+        "processes": pids,
+        "restarts": restarts,
+        "killed_at_shutdown": killed,
+        "leftover_files": leaks,
+        "attitude_estimates": recorder.attitude_estimates,
+        "attitude_estimates_stale": recorder.attitude_stale,
+        "attitude_producer_instances": recorder.attitude_publishers.len(),
+        "orbit_estimates": recorder.orbit_estimates,
+        "orbit_estimates_stale": recorder.orbit_stale,
+        "health": recorder.health.iter().filter_map(|(code, h)| {
+            Stage::from_code(*code).map(|s| (s.binary_name().to_string(), health_json(h)))
+        }).collect::<BTreeMap<_, _>>(),
+        "stubs": ["aods-sim world (analytic stand-in)", "aods-orbit-ukf (fix forwarder)", "aods-attitude-ukf (star-tracker forwarder)"],
+    });
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    if let Some(dir) = &args.out {
+        let path = dir.join("summary.json");
+        std::fs::write(&path, &text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string(&summary).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!("{text}");
+    }
+    if !leaks.is_empty() {
+        return Err(format!("files left in the domain: {leaks:?}"));
+    }
+    Ok(())
+}
+
+/// Removes the resources of dead nodes, retires the domain, and lists what is left.
+fn clean_domain(domain: &Domain) -> Result<Vec<String>, String> {
+    bus::Bus::open("aods-run-cleanup", domain, false)
+        .map(|b| b.cleanup_dead_nodes())
+        .map_err(|e| e.to_string())?;
+    let census = node_census(domain).map_err(|e| e.to_string())?;
+    if census != bus::process::NodeCensus::default() {
+        return Err(format!("nodes left in the domain: {census:?}"));
+    }
+    domain.retire().map_err(|e| e.to_string())?;
+    Ok(domain
+        .leftover_files()
+        .map_err(|e| e.to_string())?
+        .into_iter()
+        .map(|p| p.display().to_string())
+        .collect())
 }

@@ -25,7 +25,7 @@ pub struct GuardCounts {
     pub duplicate: u64,
     /// Samples refused as [`Rejection::TimeBackwards`].
     pub time_backwards: u64,
-    /// Producer restarts seen: a sample from a new instance id after one from another.
+    /// Producer restarts seen: a sample from an instance id not seen before (after the first).
     pub restarts: u64,
 }
 
@@ -42,14 +42,18 @@ impl GuardCounts {
     }
 }
 
+/// Producers tracked at once per input: the live one, a restarted one whose predecessor may
+/// still have samples queued, and a fault injector or test tool.
+const TRACKED_PRODUCERS: usize = 4;
+
 /// Per-input check of the sample header and values: duplicates and reordering (sequence per
-/// producer instance), time going backwards (valid time, across producer restarts, equal
-/// times allowed for samples of one epoch), and non-finite values. A rejected sample leaves
+/// producer instance), time going backwards (valid time, across producers and restarts; equal
+/// times are allowed for samples of one epoch), and non-finite values. A rejected sample leaves
 /// the guard's notion of "latest time" unchanged, so one bad sample cannot poison the next.
 #[derive(Debug, Clone, Default)]
 pub struct InputGuard {
-    producer: Option<u64>,
-    last_sequence: Option<u64>,
+    /// `(producer instance id, last sequence number)`, most recently seen first.
+    producers: [Option<(u64, u64)>; TRACKED_PRODUCERS],
     last_t_valid_ns: Option<i64>,
     counts: GuardCounts,
 }
@@ -60,27 +64,41 @@ impl InputGuard {
         Self::default()
     }
 
+    /// Moves the producer's entry to the front (inserting it, and evicting the least recently
+    /// seen one, if new) and returns its last sequence number, `None` for a new producer.
+    fn producer_entry(&mut self, producer: u64) -> Option<u64> {
+        let found = self
+            .producers
+            .iter()
+            .position(|p| p.is_some_and(|(id, _)| id == producer));
+        match found {
+            Some(i) => {
+                self.producers[..=i].rotate_right(1);
+                self.producers[0].map(|(_, seq)| seq)
+            }
+            None => {
+                if self.producers[0].is_some() {
+                    self.counts.restarts += 1;
+                }
+                self.producers.rotate_right(1);
+                self.producers[0] = None;
+                None
+            }
+        }
+    }
+
     /// Checks one received sample; on `Ok` the caller may use it.
     pub fn check<T: AllFinite>(
         &mut self,
         header: &SampleHeader,
         payload: &T,
     ) -> Result<(), Rejection> {
-        if self.producer != Some(header.producer_instance_id) {
-            if self.producer.is_some() {
-                self.counts.restarts += 1;
-            }
-            self.producer = Some(header.producer_instance_id);
-            self.last_sequence = None;
-        }
-        if self
-            .last_sequence
-            .is_some_and(|last| header.sequence <= last)
-        {
+        let last_sequence = self.producer_entry(header.producer_instance_id);
+        if last_sequence.is_some_and(|last| header.sequence <= last) {
             self.counts.duplicate += 1;
             return Err(Rejection::DuplicateSequence);
         }
-        self.last_sequence = Some(header.sequence);
+        self.producers[0] = Some((header.producer_instance_id, header.sequence));
         if self
             .last_t_valid_ns
             .is_some_and(|last| header.t_valid_ns < last)
@@ -171,6 +189,26 @@ mod tests {
         );
         assert_eq!(guard.counts().time_backwards, 2);
         assert_eq!(guard.counts().restarts, 1);
+    }
+
+    #[test]
+    fn tracks_sequences_per_producer_when_two_interleave() {
+        let mut guard = InputGuard::new();
+        assert!(guard.check(&header(1, 0, 100), &GOOD).is_ok());
+        assert!(guard.check(&header(2, 0, 100), &GOOD).is_ok());
+        assert!(guard.check(&header(1, 1, 200), &GOOD).is_ok());
+        // Producer 2 repeats its sequence 0 after producer 1 sent in between.
+        assert_eq!(
+            guard.check(&header(2, 0, 200), &GOOD),
+            Err(Rejection::DuplicateSequence)
+        );
+        assert!(guard.check(&header(2, 1, 200), &GOOD).is_ok());
+        assert_eq!(
+            guard.counts().restarts,
+            1,
+            "one new instance after the first"
+        );
+        assert_eq!(guard.counts().duplicate, 1);
     }
 
     #[test]

@@ -20,6 +20,9 @@ pub struct StepReport {
     pub inputs: GuardCounts,
     /// Steps processed so far with a needed input missing or stale.
     pub stale_steps: u64,
+    /// Leave the run loop once this step is marked (the recorder after the final step; flight
+    /// services never set it and run until SIGTERM).
+    pub finished: bool,
 }
 
 /// One lockstep phase of a consumer: when every present stage of `upstream` marked a step,
@@ -191,7 +194,14 @@ impl StageShell {
                 while let Some(step) = gate.next_ready(Instant::now(), &mut absent) {
                     self.log_absent(&mut absent);
                     report = on_step(&self, index, &step)?;
+                    if step.final_step != 0 {
+                        // Final counters reach the recorder before the final marker does.
+                        self.publish_health(report)?;
+                    }
                     self.publish_marker(phase.marks_as, step)?;
+                    if report.finished {
+                        return Ok(Flow::Stop);
+                    }
                 }
                 self.log_absent(&mut absent);
             }

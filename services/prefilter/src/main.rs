@@ -131,6 +131,7 @@ fn run() -> Result<(), String> {
             Ok(StepReport {
                 inputs: guard.counts(),
                 stale_steps,
+                finished: false,
             })
         })
         .map_err(|e| e.to_string())?;

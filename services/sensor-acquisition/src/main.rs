@@ -90,6 +90,7 @@ fn run() -> Result<(), AcquisitionError> {
             Ok(StepReport {
                 inputs: driver.input_counts().plus(command_guard.counts()),
                 stale_steps,
+                finished: false,
             })
         })?;
     tracing::info!(?exit, rejected = ?acquisition.rejected(), "acquisition stopped");

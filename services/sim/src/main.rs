@@ -43,6 +43,7 @@ struct StandInWorld {
     normals_body: [Vector3<f64>; 9],
     i_max_a: f64,
     gps_powered: bool,
+    eop: astro::frames::EarthOrientation,
 }
 
 impl StandInWorld {
@@ -60,6 +61,7 @@ impl StandInWorld {
             normals_body,
             i_max_a: scenario.sensors.sun.i_max_ma * 1e-3,
             gps_powered: scenario.sensors.gps.initially_powered,
+            eop: scenario.earth_orientation(),
         }
     }
 
@@ -125,11 +127,16 @@ fn publish_step(
         ports.star_tracker.send(t_ns, published_ns, &raw)?;
     }
     if world.gps_powered {
-        // STAND-IN: no Earth rotation, the "ECEF" fix is the inertial state.
+        let (r_ecef, v_ecef) = astro::frames::state_gcrf_to_itrf(
+            t,
+            &world.eop,
+            &Vector3::from(truth.r_eci_m),
+            &Vector3::from(truth.v_eci_m_s),
+        );
         let fix = RawGpsFix {
             valid: 1,
-            r_ecef_m: truth.r_eci_m,
-            v_ecef_m_s: truth.v_eci_m_s,
+            r_ecef_m: r_ecef.into(),
+            v_ecef_m_s: v_ecef.into(),
             gps_time_s: t.gps_seconds(),
         };
         ports.gps.send(t_ns, published_ns, &fix)?;
@@ -145,9 +152,10 @@ fn run() -> Result<(), String> {
         .as_ref()
         .map_or_else(|| "seam".to_string(), |p| p.display().to_string());
     let scenario = sim::Scenario::load(&scenario_name).map_err(|e| e.to_string())?;
-    let epoch = Epoch::from_utc_iso(&scenario.epoch_utc).map_err(|e| format!("{e:?}"))?;
+    let epoch = scenario.epoch().map_err(|e| e.to_string())?;
     let duration_s = args.duration_s.unwrap_or(scenario.duration_s);
-    let last_step = (duration_s / STEP_S).ceil() as u64;
+    // Steps 0..=last_step: the last lands on or before the duration (as the in-process engine).
+    let last_step = (duration_s / STEP_S).floor() as u64;
 
     let shell = StageShell::open(Stage::Sim, &args).map_err(|e| e.to_string())?;
     let bus = shell.bus();
