@@ -1,5 +1,7 @@
 //! Geocentric position of the Moon, GCRF, metres.
 //!
+//! - [`position_almanac`]: the Astronomical Almanac's six-term series (Vallado 2013
+//!   Algorithm 31), 0.3 deg; reproduces Vallado's Example 5-3.
 //! - [`position_low`]: Montenbruck & Gill (2000) eq. 3.47-3.48, a 14 + 9 + 9 term series in the
 //!   ecliptic and equinox of J2000 (Brown's theory as condensed by Van Flandern & Pulkkinen
 //!   1979 class), rotated by the J2000 obliquity and the frame bias to GCRF. Montenbruck & Gill
@@ -70,6 +72,46 @@ fn low_series_ecliptic_j2000_m(t: f64) -> Vector3<f64> {
     let (sl, cl) = lambda.sin_cos();
     let (sb, cb) = beta.sin_cos();
     Vector3::new(cb * cl, cb * sl, sb) * (r_km * 1e3)
+}
+
+/// The Astronomical Almanac's low-precision Moon (Vallado 2013 Algorithm 31) in the mean
+/// equator and equinox of date, metres, for Julian centuries TDB `t`.
+fn almanac_series_mod_m(t: f64) -> Vector3<f64> {
+    let sin_deg = |c0: f64, c1: f64| (c0 + c1 * t).to_radians().sin();
+    let cos_deg = |c0: f64, c1: f64| (c0 + c1 * t).to_radians().cos();
+    let lambda = (218.32 + 481_267.881_3 * t + 6.29 * sin_deg(134.9, 477_198.85)
+        - 1.27 * sin_deg(259.2, -413_335.38)
+        + 0.66 * sin_deg(235.7, 890_534.23)
+        + 0.21 * sin_deg(269.9, 954_397.70)
+        - 0.19 * sin_deg(357.5, 35_999.05)
+        - 0.11 * sin_deg(186.6, 966_404.05))
+    .to_radians();
+    let phi = (5.13 * sin_deg(93.3, 483_202.03) + 0.28 * sin_deg(228.2, 960_400.87)
+        - 0.28 * sin_deg(318.3, 6_003.18)
+        - 0.17 * sin_deg(217.6, -407_332.20))
+    .to_radians();
+    let parallax = (0.950_8
+        + 0.051_8 * cos_deg(134.9, 477_198.85)
+        + 0.009_5 * cos_deg(259.2, -413_335.38)
+        + 0.007_8 * cos_deg(235.7, 890_534.23)
+        + 0.002_8 * cos_deg(269.9, 954_397.70))
+    .to_radians();
+    let eps = (23.439_291 - 0.013_004_2 * t).to_radians();
+    // Vallado uses the WGS-84 equatorial radius for the parallax-to-distance conversion.
+    let r = crate::constants::WGS84_A_M / parallax.sin();
+    let (sl, cl) = lambda.sin_cos();
+    let (sp, cp) = phi.sin_cos();
+    let (se, ce) = eps.sin_cos();
+    Vector3::new(cp * cl, ce * cp * sl - se * sp, se * cp * sl + ce * sp) * r
+}
+
+/// The Astronomical Almanac's low-precision Moon (Vallado 2013 Algorithm 31), GCRF, m: the
+/// cheapest series, the one Vallado's Example 5-3 uses. The Almanac states 0.3 deg in
+/// longitude, 0.2 deg in latitude and 0.2 Earth radii in distance; measured against DE421
+/// at 120 epochs over 2000-2035 (test `moon_against_de421`): 0.25 deg and 892 km. Prefer
+/// [`position_low`] (four times more accurate) unless the textbook reference is wanted.
+pub fn position_almanac(t: Epoch) -> Vector3<f64> {
+    gcrf_to_mod(t.tt_centuries()).transpose() * almanac_series_mod_m(t.tdb_centuries())
 }
 
 /// Low-precision Moon (Montenbruck & Gill 2000 eq. 3.47-3.48), GCRF, m. See the module
@@ -350,16 +392,24 @@ mod tests {
 
     #[test]
     fn vallado_example_5_3() {
-        // Vallado (2013) Example 5-3: 1994-04-28 00:00 TDB, r_MOD = (-134240.626, -311571.590,
-        // -126693.785) km from the Almanac's 0.3 deg / 1275 km series (Vallado Algorithm 31),
-        // a coarser series than either of ours: both must lie within its stated error.
-        let t = Epoch::from_utc_iso("1994-04-27T23:58:59.816Z").expect("valid"); // TDB - UTC = 60.184 s
+        // Vallado (2013) Example 5-3: 1994-04-28 00:00 TDB (T_TDB = (2449470.5 - 2451545) /
+        // 36525), Algorithm 31: r_MOD = (-134240.626, -311571.590, -126693.785) km.
+        // Tolerance 1 m: Vallado prints metres.
+        let r = almanac_series_mod_m((2_449_470.5 - 2_451_545.0) / 36_525.0);
         let expected = Vector3::new(-134_240.626e3, -311_571.590e3, -126_693.785e3);
+        assert!((r - expected).amax() < 1.0, "{r:?}");
+        // Through the public function (TDB - UTC = 60.184 s + 1 ms periodic: ~1 m of motion)
+        // and the MOD -> GCRF -> MOD round trip.
+        let t = Epoch::from_utc_iso("1994-04-27T23:58:59.816Z").expect("valid");
+        let r_mod = gcrf_to_mod(t.tt_centuries()) * position_almanac(t);
+        assert!((r_mod - expected).amax() < 5.0, "{r_mod:?}");
+        // Our two better series lie within the Almanac series' stated 0.3 deg / 0.2 Earth
+        // radii of it (they are 0.11 deg from it here, and within 4' of DE421 themselves).
         for r in [position_low(t), position_high(t)] {
             let r_mod = gcrf_to_mod(t.tt_centuries()) * r;
             assert!(r_mod.angle(&expected) < 0.3_f64.to_radians(), "{r_mod:?}");
             assert!(
-                (r_mod.norm() - expected.norm()).abs() < 1_275e3,
+                (r_mod.norm() - expected.norm()).abs() < 0.2 * 6_378.137e3,
                 "{r_mod:?}"
             );
         }

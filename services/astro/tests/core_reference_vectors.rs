@@ -216,6 +216,21 @@ fn moon_against_de421() {
     let rows = rows();
     let (low_angle, low_dist) = worst_errors(&rows, moon::position_low, |r| r.moon_m);
     let (high_angle, high_dist) = worst_errors(&rows, moon::position_high, |r| r.moon_m);
+    let (almanac_angle, almanac_dist) = worst_errors(&rows, moon::position_almanac, |r| r.moon_m);
+    eprintln!(
+        "Moon vs DE421: almanac {:.3} deg {:.0} km",
+        almanac_angle / 3_600.0,
+        almanac_dist / 1e3
+    );
+    // The Almanac's stated accuracy: 0.3 deg (longitude; latitude 0.2 deg) and 0.2 Earth radii.
+    assert!(
+        almanac_angle < 0.3 * 3_600.0,
+        "almanac Moon {almanac_angle}\""
+    );
+    assert!(
+        almanac_dist < 0.2 * 6_378.137e3,
+        "almanac Moon distance {almanac_dist} m"
+    );
     eprintln!(
         "Moon vs DE421: low {:.2}' {:.0} km, high {high_angle:.2}\" {:.2} km",
         low_angle / 60.0,
