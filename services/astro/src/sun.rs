@@ -376,7 +376,10 @@ pub fn position_high(t: Epoch) -> Vector3<f64> {
     gcrf_to_mod(tt).transpose() * r_mod
 }
 
-/// Positions of a body (any `fn(Epoch) -> Vector3<f64>`, e.g. [`position_high`] or
+/// A body's geocentric GCRF position (m) as a function of time, e.g. [`position_high`].
+pub type BodyPosition = fn(Epoch) -> Vector3<f64>;
+
+/// Positions of a body (any [`BodyPosition`], e.g. [`position_high`] or
 /// [`crate::moon::position_high`]) tabulated at construction on a regular grid and
 /// interpolated by the centred three-point (quadratic) formula, so that a force model pays
 /// ~10 ns instead of the series' microseconds per evaluation. Allocates only in `new`.
@@ -389,7 +392,7 @@ pub fn position_high(t: Epoch) -> Vector3<f64> {
 /// function is evaluated directly.
 #[derive(Clone, Debug)]
 pub struct EphemerisTable {
-    body: fn(Epoch) -> Vector3<f64>,
+    body: BodyPosition,
     start: Epoch,
     step_s: f64,
     samples: Vec<Vector3<f64>>,
@@ -406,7 +409,7 @@ impl EphemerisTable {
     /// [`AstroError::NonFinite`] for a non-finite step, [`AstroError::OutOfRange`] for a step
     /// <= 0, `end` before `start`, or more than [`EphemerisTable::MAX_SAMPLES`] samples.
     pub fn new(
-        body: fn(Epoch) -> Vector3<f64>,
+        body: BodyPosition,
         start: Epoch,
         end: Epoch,
         step_s: f64,
@@ -493,7 +496,7 @@ mod tests {
         // 0.8 km; asserted with 50 % margin over 10 days sampled every 433 s.
         let start = Epoch::from_utc_iso("2026-03-20T00:00:00Z").expect("valid");
         let end = start.plus_seconds(10.0 * 86_400.0);
-        let cases: [(fn(Epoch) -> Vector3<f64>, f64, f64); 2] = [
+        let cases: [(BodyPosition, f64, f64); 2] = [
             (crate::moon::position_high, 3_600.0, 45.0),
             (position_high, 21_600.0, 1_200.0),
         ];
