@@ -41,7 +41,14 @@ fn default_scenario_all_sensors_meets_the_requirement_lines() {
     );
     // Issue 4: attitude error RMS under 0.1 deg and position RMS under 1 km (after the stated
     // convergence time), 3 orbits, all sensors.
-    assert!(attitude_rms < 0.1, "attitude RMS {attitude_rms} deg");
+    assert!(
+        attitude_rms < 0.1,
+        "attitude RMS {attitude_rms} deg (sunlit {} deg, eclipse {} deg; Max Current sun-vector \
+         error RMS {} deg against the scenario's r_sun_rad)",
+        number(&summary, &["attitude_error_sunlit_deg", "rms"]),
+        number(&summary, &["attitude_error_eclipse_deg", "rms"]),
+        number(&summary, &["sun_vector_error_deg", "rms"]),
+    );
     assert!(position_rms < 1000.0, "position RMS {position_rms} m");
     for key in [
         "seed",
