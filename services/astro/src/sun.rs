@@ -12,6 +12,8 @@
 //!   rotated from the mean ecliptic of date by the IAU 2006 mean obliquity and IAU 2006
 //!   precession to GCRF. Promised 2 arcsec and 1e-6 AU (150 km) over 1950-2050; measured
 //!   against DE421 over 2000-2035: 0.12" and 4.6e-7 AU.
+//! - [`EphemerisTable`]: either body's positions tabulated once and interpolated (~25 ns), for
+//!   force models that evaluate the ephemeris at every integrator stage.
 
 use crate::AstroError;
 use crate::constants::{ARCSEC_TO_RAD, AU_M};
