@@ -8,7 +8,10 @@ ephemeris, GCRF) + (21 h - 12 h) * 15 deg/h. Circular speed sqrt(GM / a) with EG
 satkit (PyPI `satkit` + `satkit-data`, run offline) propagates it for one day with matched models:
   case "egm96_18x18":          EGM96 gravity to degree and order 18, nothing else;
   case "egm96_18x18_sun_moon": the same plus Sun and Moon point-mass third bodies;
-both with solid tides, relativity, drag and SRP switched off, and its adaptive RKV9(8) at
+  case "egm96_18x18_sun_moon_srp": the same plus cannonball solar radiation pressure with
+    Cr A/m = 1.3 * 0.039 m^2 / 4 kg (the default 3U of astro::forces) and satkit's conical
+    Earth shadow (Montenbruck and Gill sec. 3.4.2);
+all with solid tides, relativity, drag and SRP switched off, and its adaptive RKV9(8) at
 rel/abs tolerance 1e-14/1e-6 (millimetre-level integration error). satkit rotates GCRF <-> ITRF
 with IAU-2006/2000A and its EOP table; the EOP values it uses at the epoch are written out so the
 Rust side can use the same UT1-UTC and polar motion (held constant over the day).
@@ -19,7 +22,7 @@ finals2000A.all, e.g. the one skyfield-data ships):
     cp $(python3 -c 'import satkit_data,os;print(os.path.dirname(satkit_data.__file__))')/data/* /tmp/satkit_data/
     cp $(python3 -c 'import skyfield_data,os;print(os.path.dirname(skyfield_data.__file__))')/data/finals2000A.all /tmp/satkit_data/
     SATKIT_OFFLINE=1 SATKIT_DATA=/tmp/satkit_data python3 scripts/gen_propagation_vectors.py
-Writes services/astro/testdata/prop_seam_satkit.json.
+Writes services/astro/testdata/prop_seam_satkit.json (about 20 s).
 """
 import json
 import math
@@ -39,6 +42,9 @@ GM = 3.986004415e14  # EGM96
 R_EQ = 6378137.0  # WGS-84 equatorial radius: "600 km" above it
 DURATION_S = 86400.0
 OUTPUT_EVERY_S = 3600.0
+SRP_CR = 1.3
+SRP_AREA_M2 = 0.039
+SRP_MASS_KG = 4.0
 
 
 def initial_state(t):
@@ -61,7 +67,11 @@ def main():
     eop = sk.frametransform.earth_orientation_params(t0)
     arcsec = math.pi / (180.0 * 3600.0)
     cases = []
-    for name, third_bodies in [("egm96_18x18", False), ("egm96_18x18_sun_moon", True)]:
+    for name, third_bodies, cr_a_over_m in [
+        ("egm96_18x18", False, 0.0),
+        ("egm96_18x18_sun_moon", True, 0.0),
+        ("egm96_18x18_sun_moon_srp", True, SRP_CR * SRP_AREA_M2 / SRP_MASS_KG),
+    ]:
         settings = sk.propsettings(
             gravity_model=sk.gravmodel.egm96,
             gravity_degree=18,
@@ -78,10 +88,17 @@ def main():
         n_out = int(DURATION_S / OUTPUT_EVERY_S)
         for k in range(1, n_out + 1):
             dt = k * OUTPUT_EVERY_S
-            res = sk.propagate(np.concatenate([r0, v0]), t0, duration_secs=dt, propsettings=settings)
+            extra = {}
+            if cr_a_over_m > 0.0:
+                extra["satproperties"] = sk.satproperties(cdaoverm=0.0, craoverm=cr_a_over_m)
+            res = sk.propagate(np.concatenate([r0, v0]), t0, duration_secs=dt, propsettings=settings, **extra)
             x = np.asarray(res.state)
             states.append({"t_s": dt, "eci_m": list(map(float, x[:3])), "eci_m_s": list(map(float, x[3:6]))})
-        cases.append({"name": name, "gravity_degree": 18, "sun": third_bodies, "moon": third_bodies, "states": states})
+        case = {"name": name, "gravity_degree": 18, "sun": third_bodies, "moon": third_bodies}
+        if cr_a_over_m > 0.0:
+            case["srp"] = {"cr": SRP_CR, "area_m2": SRP_AREA_M2, "mass_kg": SRP_MASS_KG, "shadow": "conical"}
+        case["states"] = states
+        cases.append(case)
     doc = {
         "generator": "scripts/gen_propagation_vectors.py",
         "packages": {"satkit": version("satkit"), "satkit-data": version("satkit-data"), "numpy": version("numpy")},

@@ -14,7 +14,9 @@
 //! lets UT1-UTC drift by the length of day (0.9 ms over the day: 0.4 m of ground track, far
 //! less in the orbit).
 
-use astro::forces::{EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel};
+use astro::forces::{
+    EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel, ShadowModel, Srp,
+};
 use astro::frames::EarthOrientation;
 use astro::integrators::{AdaptiveOptions, Tableau, propagate_adaptive, propagate_fixed};
 use astro::time::Epoch;
@@ -83,9 +85,18 @@ fn max_difference(
     (dr_max, dv_max)
 }
 
-fn config(doc: &Value, sun_moon: bool, precision: EphemerisPrecision) -> ForceModelConfig {
+/// The model matching `case`, with the Sun and Moon series of `precision`; `third_bodies`
+/// overrides the case's Sun/Moon flags (to show the comparison is sensitive to them).
+fn config(
+    doc: &Value,
+    case: &Value,
+    third_bodies: bool,
+    precision: EphemerisPrecision,
+) -> ForceModelConfig {
     let eop = &doc["eop_at_epoch"];
-    let body = sun_moon.then_some(precision);
+    let body = third_bodies.then_some(precision);
+    let srp = &case["srp"];
+    let number = |v: &Value| v.as_f64().expect("number");
     ForceModelConfig {
         gravity: GravityModel::Egm96 {
             degree: 18,
@@ -94,8 +105,19 @@ fn config(doc: &Value, sun_moon: bool, precision: EphemerisPrecision) -> ForceMo
         sun: body,
         moon: body,
         drag: None,
-        srp: None,
-        mass_kg: 4.0,
+        srp: (!srp.is_null()).then(|| {
+            assert_eq!(srp["shadow"].as_str(), Some("conical"));
+            Srp {
+                cr: number(&srp["cr"]),
+                area_m2: number(&srp["area_m2"]),
+                shadow: ShadowModel::Conical,
+            }
+        }),
+        mass_kg: if srp.is_null() {
+            4.0
+        } else {
+            number(&srp["mass_kg"])
+        },
         eop: EarthOrientation {
             ut1_utc_s: eop["ut1_utc_s"].as_f64().expect("ut1"),
             xp_rad: eop["xp_rad"].as_f64().expect("xp"),
@@ -105,18 +127,24 @@ fn config(doc: &Value, sun_moon: bool, precision: EphemerisPrecision) -> ForceMo
 }
 
 /// Issue 2: after one day the difference to satkit with matched models is stated and must be
-/// 10 m or better, first with 18x18 gravity alone, then with the Sun and Moon.
-/// Measured (printed with --nocapture): 1.2 mm (gravity only) and 2.8 mm (with Sun and Moon)
-/// for both tableaus at 30 s and for adaptive DP8(7) at rel_tol 1e-13 (the truth's setting).
-/// We hold it to 1 cm: our integration error at 30 s is < 0.3 mm
-/// (tests/propagation_twobody.rs), satkit's < 0.04 mm, and the model differences listed above
-/// (1 mas of frame, the ephemeris series, LOD) are each expected in the millimetre range.
+/// 10 m or better: with 18x18 gravity alone, with the Sun and Moon, and with SRP on top.
+/// Measured (printed with --nocapture), the same for both tableaus at 30 s and for adaptive
+/// DP8(7) at rel_tol 1e-13 (the truth's setting):
+/// - gravity only: 1.2 mm; with Sun and Moon: 2.8 mm. Held to 1 cm: our integration error at
+///   30 s is < 0.3 mm (tests/propagation_twobody.rs), satkit's < 0.04 mm, and the model
+///   differences listed above (1 mas of frame, the ephemeris series, LOD) are each expected
+///   in the millimetre range.
+/// - with SRP (15.2 m effect over the day, 30 eclipse passages): 6.9 cm, of which at most
+///   2 mm is our 30 s integration through the shadow edges (1 s steps give 7.1 cm). The rest
+///   is the shadow model: along the orbit our conical penumbra (eclipse.rs) is about 0.01
+///   brighter than satkit's `shadowfunc` during the 14 s passages, and with our cylindrical
+///   shadow instead the difference drops to 1.5 cm. Held to 10 cm.
 #[test]
 fn one_day_seam_orbit_matches_satkit() {
     let doc: Value = serde_json::from_str(VECTORS).expect("valid JSON");
     for case in doc["cases"].as_array().expect("cases") {
         let sun_moon = case["sun"].as_bool().expect("sun flag");
-        let cfg = config(&doc, sun_moon, EphemerisPrecision::High);
+        let cfg = config(&doc, case, sun_moon, EphemerisPrecision::High);
         for how in [
             Integration::Fixed {
                 tab: Tableau::Dp87,
@@ -136,25 +164,27 @@ fn one_day_seam_orbit_matches_satkit() {
                 "{} {how:?}: max |dr| = {dr:.4} m, max |dv| = {dv:.2e} m/s over 1 day",
                 case["name"]
             );
-            assert!(dr < 0.01, "{}: {dr} m", case["name"]);
-            // 1 cm of position error in LEO comes with about n * 1 cm = 1e-5 m/s of velocity.
-            assert!(dv < 1e-5, "{}: {dv} m/s", case["name"]);
+            let limit_m = if case["srp"].is_null() { 0.01 } else { 0.1 };
+            assert!(dr < limit_m, "{}: {dr} m", case["name"]);
+            // A position error dr in LEO comes with about n dr = 1.1e-3 dr of velocity error.
+            assert!(dv < 1.1e-3 * limit_m, "{}: {dv} m/s", case["name"]);
         }
     }
 }
 
 /// The comparison sees the third bodies: leaving the Sun and Moon out moves the result by
 /// more than 100 m from satkit's Sun+Moon run (their one-day effect on this orbit, 127 m in the
-/// vectors), and the flight (low-precision) ephemerides stay within 10 m of it.
+/// vectors), and the flight (low-precision) ephemerides stay within 10 m of it (measured
+/// 0.2 m). Likewise for SRP.
 #[test]
-fn comparison_is_sensitive_to_third_bodies() {
+fn comparison_is_sensitive_to_third_bodies_and_srp() {
     let doc: Value = serde_json::from_str(VECTORS).expect("valid JSON");
     let case = &doc["cases"][1];
     assert_eq!(case["sun"].as_bool(), Some(true));
     let (dr_none, _) = max_difference(
         &doc,
         case,
-        &config(&doc, false, EphemerisPrecision::High),
+        &config(&doc, case, false, EphemerisPrecision::High),
         Integration::Fixed {
             tab: Tableau::Dp87,
             step_s: 30.0,
@@ -163,7 +193,7 @@ fn comparison_is_sensitive_to_third_bodies() {
     let (dr_low, _) = max_difference(
         &doc,
         case,
-        &config(&doc, true, EphemerisPrecision::Low),
+        &config(&doc, case, true, EphemerisPrecision::Low),
         Integration::Fixed {
             tab: Tableau::Dp87,
             step_s: 30.0,
@@ -174,4 +204,15 @@ fn comparison_is_sensitive_to_third_bodies() {
     );
     assert!(dr_none > 100.0, "{dr_none} m");
     assert!(dr_low < 10.0, "{dr_low} m");
+    // And it sees SRP: without it, the SRP case is more than 10 m away (15.2 m in the vectors).
+    let srp_case = &doc["cases"][2];
+    let mut no_srp = config(&doc, srp_case, true, EphemerisPrecision::High);
+    assert!(no_srp.srp.take().is_some());
+    let fixed = Integration::Fixed {
+        tab: Tableau::Dp87,
+        step_s: 30.0,
+    };
+    let (dr_no_srp, _) = max_difference(&doc, srp_case, &no_srp, fixed);
+    println!("SRP case: without SRP {dr_no_srp:.1} m");
+    assert!(dr_no_srp > 10.0, "{dr_no_srp} m");
 }
