@@ -417,3 +417,69 @@ fn invalid_config_is_refused_naming_the_field() {
         })
     ));
 }
+
+#[test]
+fn mean_nees_over_25_seeded_runs_is_inside_the_95_percent_band() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let cfg = config();
+    let sensors = SensorTruth::matching(&cfg);
+    const RUNS: usize = 25;
+    let mut nees_sum = 0.0;
+    let mut attitude_nees_sum = 0.0;
+    for run_index in 0..RUNS {
+        // Random truth attitude and tumble for each run (seeded), QUEST initialisation.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + run_index as u64);
+        let mut normal3 = || Vector3::from_fn(|_, _| StandardNormal.sample(&mut rng));
+        let q0 = UnitQuaternion::from_scaled_axis(normal3() * 2.0);
+        let w0: Vector3<f64> = normal3() * 0.003;
+        let mut truth = Truth::new(&cfg, sensors, q0, w0, 2000 + run_index as u64);
+        let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+        let periods = SensorPeriods {
+            star_tracker: 0,
+            ..ALL_SENSORS
+        };
+        let first = truth.measurements(0, &periods);
+        assert_eq!(
+            filter.initialise(truth.epoch(), &first, &truth.refs()),
+            Ok(InitSource::Quest)
+        );
+        run(&mut filter, &mut truth, 600, &ALL_SENSORS); // 300 s, all sensors after the start
+        let est = filter.estimate().expect("initialised");
+        let mut error = nalgebra::SVector::<f64, 9>::zeros();
+        error
+            .fixed_rows_mut::<3>(0)
+            .copy_from(&attitude_ukf::quaternion::attitude_residual(
+                &truth.q,
+                &est.q_body_from_eci,
+            ));
+        error
+            .fixed_rows_mut::<3>(3)
+            .copy_from(&(truth.w - est.omega_body_rad_s));
+        error
+            .fixed_rows_mut::<3>(6)
+            .copy_from(&(sensors.mag_bias_nt - est.mag_bias_nt));
+        nees_sum += ukf::nees(&error, &est.covariance).expect("nees");
+        let e3 = error.fixed_rows::<3>(0).into_owned();
+        attitude_nees_sum +=
+            ukf::nees(&e3, &est.covariance.fixed_view::<3, 3>(0, 0).into_owned()).expect("nees");
+    }
+    let mean = nees_sum / RUNS as f64;
+    let mean_attitude = attitude_nees_sum / RUNS as f64;
+    let (lo, hi) = ukf::nees_band(9, RUNS, 0.95).expect("band");
+    let (lo3, hi3) = ukf::nees_band(3, RUNS, 0.95).expect("band");
+    println!(
+        "mean NEES over {RUNS} runs after 300 s: 9-state {mean:.3} (95 % band [{lo:.3}, {hi:.3}]), \
+         attitude {mean_attitude:.3} (band [{lo3:.3}, {hi3:.3}])"
+    );
+    // A consistent filter's mean NEES lies in the chi-square band (REFERENCE.md section 8;
+    // Bar-Shalom et al. 2001, 5.4.2): the covariance neither over- nor under-states the error.
+    assert!(
+        mean > lo && mean < hi,
+        "9-state mean NEES {mean} outside [{lo}, {hi}]"
+    );
+    assert!(
+        mean_attitude > lo3 && mean_attitude < hi3,
+        "attitude mean NEES {mean_attitude}"
+    );
+}
