@@ -1,1 +1,211 @@
-//! System tests: spawn the real binaries.
+//! System tests: spawn the real binaries (`aods` and the five services) from the cargo target
+//! directory, each run in an iceoryx2 domain of its own, one at a time; every child is reaped
+//! and every test checks that nothing of its domain is left behind.
+//!
+//! This library is the harness; the tests are in `tests/system.rs`.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::sync::{Mutex, MutexGuard, OnceLock};
+use std::time::{Duration, Instant};
+
+/// The binaries a run needs.
+pub const BINARIES: [&str; 6] = [
+    "aods",
+    "aods-sim",
+    "aods-sensor-acquisition",
+    "aods-prefilter",
+    "aods-attitude-ukf",
+    "aods-orbit-ukf",
+];
+
+/// Serialises the system tests (they share two CPU cores and measure process counts).
+pub fn serial() -> MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// The directory holding the binaries (`target/<profile>/`, the parent of this test's `deps/`).
+/// Builds them with `cargo build --bins` if one is missing; panics with the reason otherwise.
+pub fn bin_dir() -> PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let exe = std::env::current_exe().expect("the test knows its own path");
+        let dir = exe
+            .parent()
+            .and_then(Path::parent)
+            .expect("tests run from target/<profile>/deps")
+            .to_path_buf();
+        let missing = || BINARIES.iter().any(|b| !dir.join(b).is_file());
+        if missing() {
+            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
+            let mut build = Command::new(cargo);
+            build.args(["build", "--bins"]);
+            if dir.file_name().is_some_and(|n| n == "release") {
+                build.arg("--release");
+            }
+            let status = build.status().expect("cargo can be started");
+            assert!(status.success(), "`cargo build --bins` failed: {status}");
+            assert!(
+                !missing(),
+                "binaries {BINARIES:?} still missing in {} after `cargo build --bins`",
+                dir.display()
+            );
+        }
+        dir
+    })
+    .clone()
+}
+
+/// A domain name unique to this test process and tag.
+pub fn unique_domain(tag: &str) -> String {
+    format!("st{tag}{}", std::process::id())
+}
+
+/// A running `aods run` whose stderr lines are collected as they arrive.
+#[derive(Debug)]
+pub struct AodsRun {
+    child: Child,
+    lines: Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl AodsRun {
+    /// Starts `aods run ARGS` with stdout and stderr captured.
+    pub fn start(args: &[&str]) -> AodsRun {
+        let mut child = Command::new(bin_dir().join("aods"))
+            .arg("run")
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("aods can be started");
+        let stderr = child.stderr.take().expect("stderr is piped");
+        let (tx, lines) = channel();
+        std::thread::spawn(move || {
+            // Progress lines end in '\r', the others in '\n': a line ends at either.
+            let mut reader = BufReader::new(stderr);
+            let mut line = Vec::new();
+            loop {
+                let Ok(chunk) = reader.fill_buf() else { return };
+                if chunk.is_empty() {
+                    return;
+                }
+                let n = chunk.len();
+                for &byte in chunk {
+                    if byte == b'\r' || byte == b'\n' {
+                        let text = String::from_utf8_lossy(&line).trim().to_string();
+                        line.clear();
+                        if !text.is_empty() && tx.send(text).is_err() {
+                            return;
+                        }
+                    } else {
+                        line.push(byte);
+                    }
+                }
+                reader.consume(n);
+            }
+        });
+        AodsRun {
+            child,
+            lines,
+            seen: Vec::new(),
+        }
+    }
+
+    /// The pid of `aods run` itself.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Waits (at most `timeout`) for a stderr line containing `needle`; returns it.
+    pub fn wait_for_line(&mut self, needle: &str, timeout: Duration) -> Option<String> {
+        if let Some(l) = self.seen.iter().find(|l| l.contains(needle)) {
+            return Some(l.clone());
+        }
+        let deadline = Instant::now() + timeout;
+        while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+            match self.lines.recv_timeout(left) {
+                Ok(line) => {
+                    self.seen.push(line.clone());
+                    if line.contains(needle) {
+                        return Some(line);
+                    }
+                }
+                Err(_) => return None,
+            }
+        }
+        None
+    }
+
+    /// Waits for the exit (killing it after `timeout`), returns status, stdout and all stderr.
+    pub fn finish(mut self, timeout: Duration) -> (ExitStatus, String, Vec<String>) {
+        let deadline = Instant::now() + timeout;
+        let status = loop {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                break status;
+            }
+            if Instant::now() > deadline {
+                let _ = self.child.kill();
+                let status = self.child.wait().expect("aods can be reaped");
+                panic!(
+                    "aods run did not finish within {timeout:?} ({status}); stderr: {:?}",
+                    self.seen
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let mut stdout = String::new();
+        if let Some(mut out) = self.child.stdout.take() {
+            let _ = std::io::Read::read_to_string(&mut out, &mut stdout);
+        }
+        while let Ok(line) = self.lines.recv_timeout(Duration::from_millis(200)) {
+            self.seen.push(line);
+        }
+        (status, stdout, self.seen)
+    }
+}
+
+/// The pid in a line `aods run: started|restarted NAME pid N`.
+pub fn pid_in(line: &str) -> Option<u32> {
+    line.rsplit_once("pid ")
+        .and_then(|(_, p)| p.trim().parse().ok())
+}
+
+/// Whether process `pid` exists (zombies included: they are not reaped).
+pub fn process_exists(pid: u32) -> bool {
+    Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// Asserts that no file and no node of `domain` is left.
+pub fn assert_domain_clean(domain: &str) {
+    let domain = bus::Domain::new(domain).expect("valid domain");
+    let files = domain
+        .leftover_files()
+        .expect("scan of /dev/shm and the iceoryx2 directory");
+    assert!(files.is_empty(), "files left by the run: {files:?}");
+    let census = bus::process::node_census(&domain).expect("node census");
+    assert_eq!(
+        census,
+        bus::process::NodeCensus::default(),
+        "nodes left by the run"
+    );
+}
+
+/// Processes whose command line mentions `needle` (e.g. a domain name).
+pub fn processes_mentioning(needle: &str) -> Vec<u32> {
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter_map(|e| e.file_name().to_str().and_then(|n| n.parse::<u32>().ok()))
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).contains(needle))
+        })
+        .collect()
+}

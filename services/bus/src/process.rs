@@ -17,6 +17,15 @@ pub fn send_terminate(pid: u32) -> Result<(), BusError> {
         .map_err(|e| BusError::Signal(format!("SIGTERM to {pid}: {e:?}")))
 }
 
+/// Sends SIGKILL to process `pid` (fault injection in the system tests: a crash).
+pub fn send_kill(pid: u32) -> Result<(), BusError> {
+    let raw =
+        i32::try_from(pid).map_err(|_| BusError::Signal(format!("pid {pid} out of range")))?;
+    Process::from_pid(PosixPid::new(raw))
+        .send_signal(Signal::Kill)
+        .map_err(|e| BusError::Signal(format!("SIGKILL to {pid}: {e:?}")))
+}
+
 /// The executable `name` in the directory of the running executable (where cargo puts all
 /// binaries of a workspace, and where an installation puts the AODS services).
 pub fn sibling_binary(name: &str) -> Result<PathBuf, BusError> {

@@ -1,0 +1,241 @@
+//! System tests of `aods run`: the real binaries as separate processes over iceoryx2.
+//!
+//! Each test runs in its own iceoryx2 domain, the tests run one at a time ([`serial`]), every
+//! child is reaped by `aods run` (checked: no pid survives) and nothing of the domain is left
+//! in `/dev/shm` or iceoryx2's directory (checked).
+
+use aods_system_tests::{
+    AodsRun, assert_domain_clean, pid_in, process_exists, processes_mentioning, serial,
+    unique_domain,
+};
+use bus::{Bus, Domain, Publisher, Subscriber};
+use ipc_types::{RawMagnetometer, SampleHeader, Truth};
+use serde_json::Value;
+use std::collections::BTreeSet;
+use std::time::Duration;
+
+/// A 1-orbit lockstep run takes about 2 s here; generous for a loaded 2-core machine.
+const RUN_TIMEOUT: Duration = Duration::from_secs(60);
+
+fn summary(stdout: &str) -> Value {
+    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("summary JSON ({e}): {stdout}"))
+}
+
+fn started_pids(stderr: &[String]) -> Vec<u32> {
+    stderr
+        .iter()
+        .filter(|l| l.contains(" started ") || l.contains(" restarted "))
+        .filter_map(|l| pid_in(l))
+        .collect()
+}
+
+fn health<'a>(s: &'a Value, service: &str, counter: &str) -> &'a Value {
+    &s["health"][service][counter]
+}
+
+#[test]
+fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
+    let _serial = serial();
+    let domain = unique_domain("orbit");
+    let run = AodsRun::start(&["--duration-orbits", "1", "--json", "--domain", &domain]);
+    let aods_pid = run.pid();
+    let (status, stdout, stderr) = run.finish(RUN_TIMEOUT);
+    assert!(
+        status.success(),
+        "aods run failed: {status}; stderr: {stderr:?}"
+    );
+    let s = summary(&stdout);
+
+    // Five services, each its own OS process, none of them `aods` itself.
+    let pids: BTreeSet<u64> = s["processes"]
+        .as_object()
+        .expect("processes map")
+        .values()
+        .filter_map(Value::as_u64)
+        .collect();
+    assert_eq!(pids.len(), 5, "{}", s["processes"]);
+    assert!(!pids.contains(&u64::from(aods_pid)));
+    // Every step of the orbit reached the recorder: floor(T / 1 s) + 1 steps.
+    let duration_s = s["duration_s"].as_f64().expect("duration_s");
+    assert_eq!(s["steps"].as_u64(), Some(duration_s.floor() as u64 + 1));
+    assert_eq!(s["attitude_estimates"], s["steps"]);
+    assert_eq!(s["restarts"].as_u64(), Some(0));
+    // The bounds of `aods sim` (issue 4): attitude RMS < 0.1 deg, position RMS < 1 km. With
+    // the stand-in world and the forwarding filters (reported under "stubs") these hold
+    // trivially; they become a real check when the world and the filters are the real ones.
+    let attitude_rms = s["attitude_error_deg"]["rms"]
+        .as_f64()
+        .expect("attitude rms");
+    let position_rms = s["position_error_m"]["rms"].as_f64().expect("position rms");
+    assert!(attitude_rms < 0.1, "attitude RMS {attitude_rms} deg");
+    assert!(position_rms < 1000.0, "position RMS {position_rms} m");
+    // No input was rejected on a clean run.
+    for service in [
+        "aods-sensor-acquisition",
+        "aods-prefilter",
+        "aods-attitude-ukf",
+        "aods-orbit-ukf",
+    ] {
+        for counter in [
+            "rejected_non_finite",
+            "rejected_duplicate",
+            "rejected_time_backwards",
+        ] {
+            assert_eq!(
+                health(&s, service, counter).as_u64(),
+                Some(0),
+                "{service} {counter}"
+            );
+        }
+    }
+    for pid in started_pids(&stderr) {
+        assert!(!process_exists(pid), "service pid {pid} survived the run");
+    }
+    assert_domain_clean(&domain);
+}
+
+#[test]
+fn killed_prefilter_is_restarted_and_the_attitude_filter_keeps_going() {
+    let _serial = serial();
+    let domain = unique_domain("kill");
+    let mut run = AodsRun::start(&[
+        "--duration-orbits",
+        "1",
+        "--json",
+        "--domain",
+        &domain,
+        "--stage-timeout-ms",
+        "300",
+    ]);
+    let line = run
+        .wait_for_line("started aods-prefilter", Duration::from_secs(20))
+        .expect("the prefilter starts");
+    let prefilter = pid_in(&line).expect("a pid in the start line");
+    // Mid-run: well after the first steps (progress is reported at least once a second).
+    run.wait_for_line("%", Duration::from_secs(20))
+        .expect("the run progresses");
+    bus::process::send_kill(prefilter).expect("SIGKILL the prefilter");
+    let restarted = run
+        .wait_for_line("restarted aods-prefilter", Duration::from_secs(20))
+        .expect("aods run restarts the prefilter");
+    assert_ne!(pid_in(&restarted), Some(prefilter));
+    let (status, stdout, stderr) = run.finish(RUN_TIMEOUT);
+    assert!(
+        status.success(),
+        "aods run failed: {status}; stderr: {stderr:?}"
+    );
+    let s = summary(&stdout);
+    assert_eq!(s["restarts"].as_u64(), Some(1));
+    // The attitude filter published at every step, through the outage, as one instance...
+    assert_eq!(s["attitude_estimates"], s["steps"]);
+    assert_eq!(s["attitude_producer_instances"].as_u64(), Some(1));
+    // ... and picked up the prefilter's new instance on its inputs.
+    let restarts_seen = health(&s, "aods-attitude-ukf", "upstream_restarts").as_u64();
+    assert!(restarts_seen.is_some_and(|n| n >= 1), "{}", s["health"]);
+    for pid in started_pids(&stderr) {
+        assert!(!process_exists(pid), "pid {pid} survived the run");
+    }
+    assert_domain_clean(&domain);
+}
+
+#[test]
+fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
+    let _serial = serial();
+    let domain_name = unique_domain("bad");
+    let mut run = AodsRun::start(&["--duration-orbits", "1", "--json", "--domain", &domain_name]);
+    run.wait_for_line("started aods-sim", Duration::from_secs(20))
+        .expect("the simulator starts");
+    {
+        // A fault injector on the raw magnetometer topic, next to the simulator.
+        let domain = Domain::new(&domain_name).expect("valid domain");
+        let injector = Bus::open("fault-injector", &domain, false).expect("injector node");
+        let truth: Subscriber<Truth> = injector.subscriber().expect("truth subscriber");
+        let mut raw: Publisher<RawMagnetometer> = injector.publisher().expect("raw publisher");
+        // The third truth sample: the simulator published step 2, so acquisition has
+        // accepted magnetometer samples (steps 0 and 1) and a time-0 sample goes backwards.
+        let mut truths = 0;
+        let now_ns = loop {
+            if let Some(t) = truth.try_receive().expect("receive truth") {
+                truths += 1;
+                if truths == 3 {
+                    break t.header.t_valid_ns;
+                }
+            } else {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        };
+        let nan = RawMagnetometer {
+            b_body_nT: [f64::NAN, 0.0, 0.0],
+        };
+        let good = RawMagnetometer {
+            b_body_nT: [20_000.0, 0.0, 30_000.0],
+        };
+        // Far in the future, so only the NaN can be the reason.
+        let header = SampleHeader {
+            sequence: 5,
+            t_valid_ns: now_ns + 1_000_000_000_000_000,
+            t_published_ns: now_ns,
+            producer_instance_id: injector.instance_id(),
+        };
+        raw.send_with_header(header, &nan).expect("NaN frame");
+        raw.send_with_header(header, &nan)
+            .expect("duplicate sequence number");
+        let backwards = SampleHeader {
+            sequence: 6,
+            t_valid_ns: 0,
+            ..header
+        };
+        raw.send_with_header(backwards, &good)
+            .expect("time going backwards");
+    }
+    let (status, stdout, stderr) = run.finish(RUN_TIMEOUT);
+    assert!(
+        status.success(),
+        "aods run failed: {status}; stderr: {stderr:?}"
+    );
+    let s = summary(&stdout);
+    let counter = |c: &str| health(&s, "aods-sensor-acquisition", c).as_u64();
+    assert_eq!(counter("rejected_non_finite"), Some(1), "{}", s["health"]);
+    assert_eq!(counter("rejected_duplicate"), Some(1), "{}", s["health"]);
+    assert_eq!(
+        counter("rejected_time_backwards"),
+        Some(1),
+        "{}",
+        s["health"]
+    );
+    // The receiver kept running: every step was processed downstream.
+    assert_eq!(s["attitude_estimates"], s["steps"]);
+    assert_domain_clean(&domain_name);
+}
+
+#[test]
+fn invalid_scenario_file_is_refused_before_anything_starts() {
+    let _serial = serial();
+    let domain = unique_domain("bad_scenario");
+    let seam =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/seam.toml");
+    let text = std::fs::read_to_string(&seam).expect("the default scenario is readable");
+    let line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("altitude_km"))
+        .expect("the default scenario sets orbit.altitude_km");
+    let bad = text.replace(line, "altitude_km = -5.0");
+    let path = std::env::temp_dir().join(format!("{domain}.toml"));
+    std::fs::write(&path, bad).expect("temporary scenario written");
+    let path_text = path.display().to_string();
+    let run = AodsRun::start(&["--scenario", &path_text, "--domain", &domain, "--json"]);
+    let (status, stdout, stderr) = run.finish(RUN_TIMEOUT);
+    let _ = std::fs::remove_file(&path);
+    assert!(!status.success(), "an invalid scenario must fail");
+    assert!(
+        stderr.iter().any(|l| l.contains("orbit.altitude_km")),
+        "the message names the field: {stderr:?}"
+    );
+    assert!(stdout.trim().is_empty(), "no summary: {stdout}");
+    assert!(
+        started_pids(&stderr).is_empty(),
+        "nothing started: {stderr:?}"
+    );
+    assert!(processes_mentioning(&domain).is_empty());
+    assert_domain_clean(&domain);
+}
