@@ -187,7 +187,8 @@ impl Epoch {
     }
 
     /// Parses an ISO-8601 UTC timestamp `YYYY-MM-DDTHH:MM:SS[.fffffffff][Z]` (a space may replace
-    /// `T`; fractions up to 9 digits are exact, more digits are rounded to the nanosecond;
+    /// `T`; fractions up to 9 digits are exact, further digits are ignored (truncation to the
+    /// nanosecond);
     /// `23:59:60` is accepted only on a day that ends with a leap second).
     ///
     /// # Errors
@@ -230,21 +231,14 @@ impl Epoch {
             }
             let frac = &body[20..];
             let mut scale = NS_PER_S / 10;
-            let mut round_up = false;
             for (i, &c) in frac.iter().enumerate() {
                 if !c.is_ascii_digit() {
                     return Err(bad());
                 }
-                let d = i64::from(c - b'0');
                 if i < 9 {
-                    frac_ns += d * scale;
+                    frac_ns += i64::from(c - b'0') * scale;
                     scale /= 10;
-                } else if i == 9 {
-                    round_up = d >= 5;
                 }
-            }
-            if round_up {
-                frac_ns += 1;
             }
         }
         Self::from_utc_parts(
