@@ -214,6 +214,7 @@ impl ForceModel {
             geopotential,
             harris_priester,
             sun_precision,
+            // Any epoch will do: the first `environment` call outside its span rebuilds it.
             cache: Cell::new(TimeCache::new(
                 Epoch::J2000,
                 cfg.eop,
