@@ -187,9 +187,8 @@ impl Epoch {
     }
 
     /// Parses an ISO-8601 UTC timestamp `YYYY-MM-DDTHH:MM:SS[.fffffffff][Z]` (a space may replace
-    /// `T`; fractions up to 9 digits are exact, further digits are ignored (truncation to the
-    /// nanosecond);
-    /// `23:59:60` is accepted only on a day that ends with a leap second).
+    /// `T`; fractions up to 9 digits are exact, further digits are ignored, i.e. truncated to
+    /// the nanosecond; `23:59:60` is accepted only on a day that ends with a leap second).
     ///
     /// # Errors
     /// [`AstroError::BadTimeString`] for any malformed string, and for a well-formed string
@@ -625,6 +624,13 @@ mod tests {
         assert_eq!(
             utc("2026-03-20T00:00:00").to_utc_iso(),
             "2026-03-20T00:00:00.000Z"
+        );
+        // Digits past the nanosecond are truncated, never carried into the next minute.
+        assert_eq!(
+            utc("2026-03-20T00:00:59.9999999999Z")
+                .to_utc_calendar()
+                .nanosecond,
+            999_999_999
         );
         assert_eq!(
             utc("2026-03-20 00:00:00.123456789Z").tai_ns() % 1_000_000_000,
