@@ -18,7 +18,9 @@
 //! - W: polar motion (xp, yp) and the TIO locator s' = -47 uas T (SOFA `pom00`, `sp00`).
 //!
 //! Total error of the celestial-to-terrestrial rotation against IAU 2006/2000A is about 1 mas
-//! (3 cm at GPS altitude, 2 cm at LEO), given the same UT1-UTC and polar motion; the celestial
+//! (3 cm at GPS altitude, 2 cm at LEO), given the same UT1-UTC and polar motion (measured
+//! against skyfield's IAU 2006/2000A ITRS rotation at 120 epochs over 2000-2035: 0.72 mas,
+//! test `gcrf_to_itrf_matches_skyfield`); the celestial
 //! pole offsets dX, dY (< 0.3 mas) are not modelled. The velocity transform adds w x r with
 //! the constant ERA rate and neglects the length-of-day excess (< 2e-5 m/s in LEO) and the
 //! slow motion of the celestial pole (< 1e-11 rad/s, < 1e-4 m/s in LEO), as Vallado (2013)
