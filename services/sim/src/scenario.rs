@@ -520,10 +520,11 @@ impl Scenario {
 
     fn validate_truth(&self) -> Result<(), SimError> {
         let t = &self.truth;
+        let max = astro::gravity::MAX_DEGREE;
         check(
-            (36..=70).contains(&t.gravity_degree),
+            (36..=max).contains(&t.gravity_degree),
             "truth.gravity_degree",
-            "must be in [36, 70] (the truth must be richer than the filter's 18x18)",
+            &format!("must be in [36, {max}] (the truth must be richer than the filter's 18x18)"),
         )?;
         closed("truth.f107_sfu", t.f107_sfu, 65.0, 300.0)?;
         open_closed("truth.rel_tol", t.rel_tol, 1e-15, 1e-6)?;

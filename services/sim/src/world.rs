@@ -217,6 +217,16 @@ impl World {
         self.sun_sensors.as_ref().map(|s| &s.sensor)
     }
 
+    /// A star tracker (its mounting `q_sensor_from_body`: the noise is anisotropic in sensor
+    /// axes, so a filter's R in body axes is the sensor-axes R rotated by it), if enabled.
+    pub fn star_tracker(&self, id: StarTrackerId) -> Option<&StarTracker> {
+        match id {
+            StarTrackerId::Frame => self.star_tracker_frame.as_ref(),
+            StarTrackerId::Boom => self.star_tracker_boom.as_ref(),
+        }
+        .map(|s| &s.sensor)
+    }
+
     /// The GPS power command, effective now (see [`GpsReceiver::set_power`]).
     pub fn set_gps_power(&mut self, on: bool) {
         self.gps.set_power(self.now(), on);

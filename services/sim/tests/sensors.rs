@@ -94,10 +94,10 @@ fn magnetometer_noise_and_bias_have_configured_statistics() {
         }
         assert_eq!(f.saturated, [false; 3]);
     }
-    for i in 0..3 {
+    for (i, axis_err) in err.iter().enumerate() {
         assert_normal_stats(
             &format!("mag axis {i}"),
-            &err[i],
+            axis_err,
             cfg.bias_nt[i],
             cfg.noise_sigma_nt,
         );

@@ -1,7 +1,9 @@
 //! Truth dynamics: initial orbit, agreement with an independent propagator (satkit) and with
 //! astro's fixed-step propagation of the same force model, and torque-free conservation.
 
-use astro::forces::{EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel};
+use astro::forces::{
+    EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel, ShadowModel, Srp,
+};
 use astro::frames::EarthOrientation;
 use astro::integrators::{AdaptiveOptions, Tableau, propagate_fixed};
 use astro::time::Epoch;
@@ -61,10 +63,12 @@ fn initial_orbit_is_the_seam_orbit() {
 }
 
 /// The 13-state truth, with all disturbance torques on, reproduces satkit's orbit when given
-/// satkit's force model (EGM96 18x18, Sun and Moon point masses) and initial state.
-/// astro's own 6-state comparison measured 1.2 mm / 2.8 mm after a day with these vectors;
-/// the truth integrates the attitude in the same adaptive steps, which changes the step
-/// sequence but not the accuracy: we hold it to the same 1 cm over the first 6 hours.
+/// satkit's force model (EGM96 18x18, Sun and Moon point masses, and SRP with the conical
+/// shadow where the vector file has that case) and initial state. astro's own 6-state
+/// comparison measured 1.2 mm / 2.8 mm after a day; the truth integrates the attitude in the
+/// same adaptive steps, which changes the step sequence but not the accuracy. Measured over the
+/// first 6 hours: 0.20 mm (gravity), 0.48 mm (+ Sun, Moon), 5.6 mm (+ SRP, where the two
+/// programs' solar-pressure constants and shadow geometry differ slightly); held to 1 cm.
 #[test]
 fn truth_orbit_matches_satkit_with_matched_forces() {
     let doc: Value = serde_json::from_str(SATKIT).expect("json");
@@ -80,6 +84,22 @@ fn truth_orbit_matches_satkit_with_matched_forces() {
             .as_bool()
             .expect("flag")
             .then_some(EphemerisPrecision::High);
+        // A case with SRP carries its parameters (satkit's conical shadow, as the truth's).
+        let srp = case.get("srp").map(|p| {
+            assert_eq!(
+                p["shadow"].as_str(),
+                Some("conical"),
+                "the truth's shadow model"
+            );
+            Srp {
+                cr: p["cr"].as_f64().expect("cr"),
+                area_m2: p["area_m2"].as_f64().expect("area"),
+                shadow: ShadowModel::Conical,
+            }
+        });
+        let mass_kg = case
+            .get("srp")
+            .map_or(4.0, |p| p["mass_kg"].as_f64().expect("mass"));
         let forces = ForceModelConfig {
             gravity: GravityModel::Egm96 {
                 degree: 18,
@@ -88,8 +108,8 @@ fn truth_orbit_matches_satkit_with_matched_forces() {
             sun: body,
             moon: body,
             drag: None,
-            srp: None,
-            mass_kg: 4.0,
+            srp,
+            mass_kg,
             eop,
         };
         let initial = TruthState {
@@ -115,6 +135,7 @@ fn truth_orbit_matches_satkit_with_matched_forces() {
             truth.advance_to(t).expect("propagates");
             let x = truth.state();
             worst = worst.max((x.r_eci_m - vec3(&s["eci_m"])).norm());
+            // 1e-5 m/s: the velocity counterpart of 1 cm at orbital rate (1.1e-3 rad/s).
             assert!((x.v_eci_m_s - vec3(&s["eci_m_s"])).norm() < 1e-5);
         }
         println!(
