@@ -39,7 +39,9 @@ pub const EARTH_ROTATION_RATE_RAD_S: f64 = 7.292115146706979e-5;
 
 /// Earth orientation parameters that are not predictable by theory (IERS Bulletin A/B).
 /// The rotation functions take them as given: check external input with
-/// [`EarthOrientation::validated`] (a NaN here would give a NaN matrix).
+/// [`EarthOrientation::validated`] (a NaN here would give a NaN matrix). Held constant, UT1-UTC
+/// drifts by the excess length of day (|LOD| < 3 ms/day recently): a value a day old rotates the
+/// frame by up to ~45 mas (1.5 m at LEO), so refresh it daily for sub-metre work.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EarthOrientation {
     /// UT1 - UTC, seconds (|value| < 0.9 s).
@@ -693,7 +695,10 @@ mod tests {
                 worst = worst.max(err);
             }
         }
-        eprintln!("FrameCache vs full: worst {:.2e} mas", worst / ARCSEC_TO_RAD * 1e3);
+        eprintln!(
+            "FrameCache vs full: worst {:.2e} mas",
+            worst / ARCSEC_TO_RAD * 1e3
+        );
         assert!(
             worst < 0.1e-3 * ARCSEC_TO_RAD,
             "worst {} mas",
