@@ -18,7 +18,8 @@ pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
 /// WGS-84 semi-minor axis, m, b = a (1 - f).
 pub const WGS84_B_M: f64 = WGS84_A_M * (1.0 - WGS84_F);
 
-/// Earth's gravitational parameter, m^3/s^2 (WGS-84 / IERS 2010; the thesis's 398600.4418 km^3/s^2).
+/// Earth's gravitational parameter, m^3/s^2 (WGS-84 / IERS 2010; the thesis's
+/// 398600.4418 km^3/s^2).
 pub const GM_EARTH_M3_S2: f64 = 3.986_004_418e14;
 /// The Sun's gravitational parameter, m^3/s^2 (DE421 value, Folkner et al. 2008).
 pub const GM_SUN_M3_S2: f64 = 1.327_124_400_409_44e20;

@@ -99,9 +99,10 @@ mod tests {
     #[test]
     fn penumbra_is_monotonic_and_brackets_the_cylinder_edge() {
         // Sweep outwards across the shadow edge (at asin(R_E / r) = 1.152 rad from the anti-Sun
-        // point for 600 km) from 1.10 to 1.20 rad in 1e-5 rad steps (70 m along track): the lit fraction never decreases, passes through the penumbra
-        // (strictly between 0 and 1 at some samples), and the cylinder edge lies inside the
-        // penumbra: conical is 0 (umbra) or 1 only where cylindrical agrees.
+        // point for 600 km) from 1.10 to 1.20 rad in 1e-5 rad steps (70 m along track): the
+        // lit fraction never decreases, passes through the penumbra (strictly between 0 and 1
+        // at some samples), and the cylinder edge lies inside the penumbra: conical is 0
+        // (umbra) or 1 only where cylindrical agrees.
         let mut previous = 0.0;
         let mut penumbra_samples = 0;
         assert_eq!(lit_fraction_conical(&sat_at(1.10), &sun()), 0.0);

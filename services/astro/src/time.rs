@@ -684,7 +684,8 @@ mod tests {
         let t = Epoch::from_utc_calendar(2004, 4, 6, 7, 51, 28.386_009).expect("valid");
         assert!((t.jd_tt() - 2_453_101.828_154_745).abs() < 1e-8);
         assert!((t.tt_centuries() - 0.042_623_631_9).abs() < 1e-10);
-        // JD_UTC = 2453101.5 + 28288.386009 s / 86400 s; Vallado: UT1-UTC = -0.4399619 s gives JD_UT1 2453101.827406783.
+        // JD_UTC = 2453101.5 + 28288.386009 s / 86400 s; Vallado: UT1-UTC = -0.4399619 s
+        // gives JD_UT1 = 2453101.827406783.
         assert!((t.jd_utc() - 2_453_101.827_411_875).abs() < 1e-8);
         assert!((t.jd_ut1(-0.439_961_9) - 2_453_101.827_406_783).abs() < 1e-8);
         // TDB differs from TT by less than 1.7 ms (the amplitude of the annual term).

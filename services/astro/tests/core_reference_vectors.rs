@@ -3,9 +3,9 @@
 //! `testdata/core_ephemeris_frames.csv` was written by `scripts/gen_core_vectors.py vectors`
 //! with skyfield 1.55, skyfield-data 7.0.0 (JPL DE421) and numpy 2.4.6 (the versions are in
 //! the file's header): 120 epochs spread over 2000-2035 with, for each, skyfield's TT,
-//! TDB - TT and UT1-UTC, the geometric geocentric Sun and Moon (DE421, ICRF axes), its GCRS -> ITRS rotation
-//! (IAU 2006/2000A, GAST) without and with polar motion (finals2000A.all from skyfield-data),
-//! and its IAU 2000B nutation angles.
+//! TDB - TT and UT1-UTC, the geometric geocentric Sun and Moon (DE421, ICRF axes), its
+//! GCRS -> ITRS rotation (IAU 2006/2000A, GAST) without and with polar motion
+//! (finals2000A.all from skyfield-data), and its IAU 2000B nutation angles.
 
 use astro::constants::{ARCSEC_TO_RAD, AU_M};
 use astro::frames::{EarthOrientation, FrameCache, gcrf_to_itrf, nutation_iau2000b};
