@@ -5,10 +5,7 @@
 //!
 //! Run: `cargo bench -p orbit-ukf --bench orbit_step`.
 
-use astro::forces::{
-    AtmosphereModel, Drag, EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel,
-    ShadowModel, Srp,
-};
+use astro::forces::ForceModel;
 use astro::frames::{EarthOrientation, state_gcrf_to_itrf};
 use astro::integrators::{Tableau, propagate_fixed};
 use astro::time::Epoch;
@@ -20,53 +17,19 @@ use std::time::{Duration, Instant};
 
 const STEPS: usize = 1440; // one day of 60 s steps
 
-fn forces() -> ForceModelConfig {
-    ForceModelConfig {
-        gravity: GravityModel::Egm96 {
-            degree: 18,
-            order: 18,
-        },
-        sun: Some(EphemerisPrecision::Low),
-        moon: Some(EphemerisPrecision::Low),
-        drag: Some(Drag {
-            cd: 2.2,
-            area_m2: 0.039,
-            atmosphere: AtmosphereModel::Us76,
-        }),
-        srp: Some(Srp {
-            cr: 1.3,
-            area_m2: 0.039,
-            shadow: ShadowModel::Cylindrical,
-        }),
-        mass_kg: 4.0,
-        eop: EarthOrientation {
-            ut1_utc_s: 0.05,
-            xp_rad: 1e-6,
-            yp_rad: 2e-6,
-        },
-    }
-}
-
 fn config() -> OrbitUkfConfig {
-    OrbitUkfConfig {
-        forces: forces(),
-        tableau: Tableau::Rkf78,
-        max_step_s: 60.0,
-        process_noise_psd_m2_s3: 1e-8,
-        gps_sigma_position_m: 10.0,
-        gps_sigma_velocity_m_s: 0.05,
-        gate_probability: 0.9999,
-        max_time_jump_s: 21_600.0,
-        fix_radius_range_m: [6.3e6, 8.0e6],
-        fix_max_speed_m_s: 9_000.0,
-    }
+    OrbitUkfConfig::seam(EarthOrientation {
+        ut1_utc_s: 0.05,
+        xp_rad: 1e-6,
+        yp_rad: 2e-6,
+    })
 }
 
 /// Noise-free fixes every 60 s along the filter's own force model (a circular 600 km polar
 /// orbit), so every update is accepted.
 fn fixes(t0: Epoch) -> Vec<GpsMeasurement> {
-    let model = ForceModel::new(&forces()).expect("forces");
-    let eop = forces().eop;
+    let model = ForceModel::new(&config().forces).expect("forces");
+    let eop = config().forces.eop;
     let v = (3.986_004_418e14f64 / 6_978_137.0).sqrt();
     let mut x = SVector::<f64, 6>::new(6_978_137.0, 0.0, 0.0, 0.0, v * 0.1, v * 0.995);
     let mut f = |t: f64, s: &SVector<f64, 6>| {

@@ -30,7 +30,10 @@
 //! to `R = J R_e J^T` (the polar-motion rotation inside `[w x]`, below 1e-6 rad, is neglected).
 
 use crate::OrbitError;
-use astro::forces::{ForceModel, ForceModelConfig};
+use astro::forces::{
+    AtmosphereModel, DEFAULT_AREA_M2, DEFAULT_CD, DEFAULT_CR, DEFAULT_MASS_KG, Drag,
+    EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel, ShadowModel, Srp,
+};
 use astro::frames::{
     EARTH_ROTATION_RATE_RAD_S, EarthOrientation, itrf_to_gcrf, state_itrf_to_gcrf,
 };
@@ -74,6 +77,47 @@ pub struct OrbitUkfConfig {
 }
 
 impl OrbitUkfConfig {
+    /// The SEAM configuration (thesis section 3.2 with REFERENCE.md sections 1 and 5):
+    /// EGM96 18x18, low-precision Sun and Moon, US76 drag (Cd 2.2) and SRP (Cr 1.3, cylindrical
+    /// shadow) on a 4 kg 3U of 0.039 m^2 mean cross-section; RKF7(8) at 60 s; process-noise
+    /// PSD 1e-8 m^2/s^3 (an unmodelled acceleration of about 4e-6 m/s^2, the 18x18 truncation
+    /// at 600 km, correlated over a few hundred seconds: q ~ sigma_a^2 * 2 tau); GPS 10 m and
+    /// 0.05 m/s per axis (LEO kinematic fix); gate at 0.9999; at most 6 h between fixes or
+    /// requests; plausible fixes between 6300 and 8000 km radius and below 9 km/s.
+    pub fn seam(eop: EarthOrientation) -> Self {
+        Self {
+            forces: ForceModelConfig {
+                gravity: GravityModel::Egm96 {
+                    degree: 18,
+                    order: 18,
+                },
+                sun: Some(EphemerisPrecision::Low),
+                moon: Some(EphemerisPrecision::Low),
+                drag: Some(Drag {
+                    cd: DEFAULT_CD,
+                    area_m2: DEFAULT_AREA_M2,
+                    atmosphere: AtmosphereModel::Us76,
+                }),
+                srp: Some(Srp {
+                    cr: DEFAULT_CR,
+                    area_m2: DEFAULT_AREA_M2,
+                    shadow: ShadowModel::Cylindrical,
+                }),
+                mass_kg: DEFAULT_MASS_KG,
+                eop,
+            },
+            tableau: Tableau::Rkf78,
+            max_step_s: 60.0,
+            process_noise_psd_m2_s3: 1e-8,
+            gps_sigma_position_m: 10.0,
+            gps_sigma_velocity_m_s: 0.05,
+            gate_probability: 0.9999,
+            max_time_jump_s: 6.0 * 3600.0,
+            fix_radius_range_m: [6.3e6, 8.0e6],
+            fix_max_speed_m_s: 9_000.0,
+        }
+    }
+
     /// Validates the numeric fields; names the first bad one.
     fn validate(&self) -> Result<(), OrbitError> {
         let positive = [

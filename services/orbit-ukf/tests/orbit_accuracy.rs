@@ -11,6 +11,7 @@ use orbit_ukf::{
     GpsScheduler, OrbitUkf, PowerCommand, PowerPolicy, ReceiverConfig, SchedulerConfig,
     position_sigma_3d_m,
 };
+use ukf::nees;
 
 const DAY_S: f64 = 86_400.0;
 /// Error statistics start after the filter has seen this much time (s).
@@ -26,6 +27,7 @@ struct DayResult {
     windows: u64,
     fixes: u64,
     max_sigma_m: f64,
+    mean_nees: f64,
 }
 
 fn receiver_config() -> ReceiverConfig {
@@ -70,6 +72,7 @@ fn run_day(policy: PowerPolicy, seed: u64) -> DayResult {
     let mut t = t0;
     let mut next_grid = t0.plus_seconds(60.0);
     let mut window_fixes: Vec<Epoch> = Vec::new();
+    let mut nees_sum = 0.0;
     let (mut sum_sq, mut samples, mut max_m, mut max_sigma_m, mut fixes) =
         (0.0, 0usize, 0.0f64, 0.0f64, 0u64);
     while t < end {
@@ -121,9 +124,13 @@ fn run_day(policy: PowerPolicy, seed: u64) -> DayResult {
             samples += 1;
             max_m = max_m.max(error);
             max_sigma_m = max_sigma_m.max(position_sigma_3d_m(filter.covariance()));
+            nees_sum += nees(&(filter.state() - truth.state), filter.covariance())
+                .expect("positive definite");
         }
     }
-    scheduler.step(end, Some(0.0)).expect("final scheduler step");
+    scheduler
+        .step(end, Some(0.0))
+        .expect("final scheduler step");
     let report = scheduler.report();
     DayResult {
         rms_m: (sum_sq / samples as f64).sqrt(),
@@ -133,6 +140,7 @@ fn run_day(policy: PowerPolicy, seed: u64) -> DayResult {
         windows: report.windows,
         fixes,
         max_sigma_m,
+        mean_nees: nees_sum / samples as f64,
     }
 }
 
@@ -147,8 +155,8 @@ fn one_day_under_fixed_and_covariance_driven_duty() {
         1,
     );
     println!(
-        "policy (a) 15 min: RMS {:.1} m, max {:.1} m, max 3D sigma {:.1} m, duty {:.4}, {:.4} W h/orbit, {} windows, {} fixes",
-        a.rms_m, a.max_m, a.max_sigma_m, a.duty, a.energy_wh, a.windows, a.fixes
+        "policy (a) 15 min: RMS {:.1} m, max {:.1} m, max 3D sigma {:.1} m, time-mean NEES {:.2}, duty {:.4}, {:.4} W h/orbit, {} windows, {} fixes",
+        a.rms_m, a.max_m, a.max_sigma_m, a.mean_nees, a.duty, a.energy_wh, a.windows, a.fixes
     );
     // (b) power on when the predicted 3D sigma would exceed 200 m; 10 fixes per window.
     let b = run_day(
@@ -160,8 +168,8 @@ fn one_day_under_fixed_and_covariance_driven_duty() {
         2,
     );
     println!(
-        "policy (b) 200 m: RMS {:.1} m, max {:.1} m, max 3D sigma {:.1} m, duty {:.4}, {:.4} W h/orbit, {} windows, {} fixes",
-        b.rms_m, b.max_m, b.max_sigma_m, b.duty, b.energy_wh, b.windows, b.fixes
+        "policy (b) 200 m: RMS {:.1} m, max {:.1} m, max 3D sigma {:.1} m, time-mean NEES {:.2}, duty {:.4}, {:.4} W h/orbit, {} windows, {} fixes",
+        b.rms_m, b.max_m, b.max_sigma_m, b.mean_nees, b.duty, b.energy_wh, b.windows, b.fixes
     );
     // The requirement (1 km) after convergence, for both policies.
     assert!(a.max_m < 1_000.0, "policy (a) max error {} m", a.max_m);

@@ -124,29 +124,10 @@ pub fn position_error_m(estimate: &OrbitState, truth: &OrbitState) -> f64 {
     (estimate.fixed_rows::<3>(0) - truth.fixed_rows::<3>(0)).norm()
 }
 
-/// The thesis's filter force model: EGM96 18x18, Sun and Moon (low-precision series), US76
-/// drag and SRP with a cylindrical shadow; 3U CubeSat of 4 kg, 0.039 m^2.
+/// The thesis's filter force model (`OrbitUkfConfig::seam`): EGM96 18x18, Sun and Moon
+/// (low-precision series), US76 drag and SRP with a cylindrical shadow.
 pub fn filter_forces() -> ForceModelConfig {
-    ForceModelConfig {
-        gravity: GravityModel::Egm96 {
-            degree: 18,
-            order: 18,
-        },
-        sun: Some(EphemerisPrecision::Low),
-        moon: Some(EphemerisPrecision::Low),
-        drag: Some(Drag {
-            cd: 2.2,
-            area_m2: 0.039,
-            atmosphere: AtmosphereModel::Us76,
-        }),
-        srp: Some(Srp {
-            cr: 1.3,
-            area_m2: 0.039,
-            shadow: ShadowModel::Cylindrical,
-        }),
-        mass_kg: 4.0,
-        eop: eop(),
-    }
+    OrbitUkfConfig::seam(eop()).forces
 }
 
 /// A richer truth than the filter's: EGM96 40x40, high-precision Sun and Moon, Harris-Priester
@@ -174,22 +155,17 @@ pub fn truth_forces() -> ForceModelConfig {
     }
 }
 
-/// GPS noise of the simulated receiver and of the filter's R: 10 m and 0.05 m/s per axis.
+/// GPS noise of the simulated receiver, equal to the filter's R in `OrbitUkfConfig::seam`:
+/// 10 m and 0.05 m/s per axis.
 pub const GPS_SIGMA_POSITION_M: f64 = 10.0;
 pub const GPS_SIGMA_VELOCITY_M_S: f64 = 0.05;
 
-/// The filter configuration under test, with the given force model and process noise.
+/// The filter configuration under test: `OrbitUkfConfig::seam` with the given force model and
+/// process noise.
 pub fn filter_config(forces: ForceModelConfig, process_noise_psd_m2_s3: f64) -> OrbitUkfConfig {
     OrbitUkfConfig {
         forces,
-        tableau: Tableau::Rkf78,
-        max_step_s: 60.0,
         process_noise_psd_m2_s3,
-        gps_sigma_position_m: GPS_SIGMA_POSITION_M,
-        gps_sigma_velocity_m_s: GPS_SIGMA_VELOCITY_M_S,
-        gate_probability: 0.9999,
-        max_time_jump_s: 6.0 * 3600.0,
-        fix_radius_range_m: [6.3e6, 8.0e6],
-        fix_max_speed_m_s: 9_000.0,
+        ..OrbitUkfConfig::seam(eop())
     }
 }
