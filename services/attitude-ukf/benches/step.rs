@@ -1,5 +1,6 @@
 //! Cost of one attitude-filter step: predict 0.5 s (11 simplex points, DP8(7) RK) plus the
-//! star-tracker, magnetometer and Sun updates; and of the prediction alone.
+//! star-tracker, magnetometer and Sun updates; of the prediction alone; and of the reference
+//! vectors (low-precision Sun, conical eclipse, full GCRF->ITRF, IGRF degree 13).
 //! Reference for scale (issue 3): filterpy takes about 8.5 ms for a 9-state simplex step.
 
 #[path = "../tests/common/mod.rs"]
@@ -7,6 +8,8 @@ mod common;
 
 use std::hint::black_box;
 
+use astro::frames::EarthOrientation;
+use attitude_ukf::reference::ReferenceModel;
 use attitude_ukf::{AttitudeConfig, AttitudeUkf};
 use common::{SensorPeriods, SensorTruth, Truth, known_torque};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
@@ -59,6 +62,11 @@ fn bench_step(c: &mut Criterion) {
             |f| black_box(f.predict(t, &torque)),
             BatchSize::SmallInput,
         )
+    });
+    let model = ReferenceModel::new(13, EarthOrientation::default()).expect("igrf");
+    let r_eci = truth.position_eci_m();
+    c.bench_function("reference vectors (sun, eclipse, IGRF 13 in GCRF)", |b| {
+        b.iter(|| black_box(model.evaluate(black_box(t), black_box(&r_eci))))
     });
 }
 

@@ -572,14 +572,45 @@ impl AttitudeUkf {
         })
     }
 
-    /// Star-tracker update: the measurement is `attitude_residual(q_meas, q_ref)` (GRP, rad)
-    /// and each sigma point predicts `attitude_residual(q_i, q_ref)`, which is exactly its own
-    /// `dp`: the update is linear in the state (see [`attitude_residual`]).
+    /// Star-tracker update with the configured noise `star_tracker_sigma_rad` (body axes):
+    /// the measurement is `attitude_residual(q_meas, q_ref)` (GRP, rad) and each sigma point
+    /// predicts `attitude_residual(q_i, q_ref)`, which is exactly its own `dp`: the update is
+    /// linear in the state (see [`attitude_residual`]).
     pub fn update_star_tracker(
         &mut self,
         q_meas: &Quaternion<f64>,
     ) -> Result<UpdateOutcome, AttitudeError> {
-        let q_meas = match check_star_tracker(q_meas) {
+        let r = self.r_star;
+        self.update_star_tracker_with_covariance(q_meas, &r)
+    }
+
+    /// Star-tracker update with an explicit noise covariance `r_body_rad2` (rad^2, body axes),
+    /// for a second tracker whose boresight (and so its weak roll axis) is not body z:
+    /// `R_body = M diag(s_x^2, s_y^2, s_roll^2) M^T` with `M` the tracker-to-body rotation.
+    /// Errors: non-finite, asymmetric (1e-9 relative) or non-positive-diagonal `r_body_rad2`,
+    /// and those of [`AttitudeUkf::update_star_tracker`].
+    pub fn update_star_tracker_with_covariance(
+        &mut self,
+        q_meas: &Quaternion<f64>,
+        r_body_rad2: &Matrix3<f64>,
+    ) -> Result<UpdateOutcome, AttitudeError> {
+        let checked = check_star_tracker(q_meas).and_then(|q| {
+            let scale = r_body_rad2.amax();
+            let valid = r_body_rad2.iter().all(|v| v.is_finite())
+                && r_body_rad2.diagonal().min() > 0.0
+                && (r_body_rad2 - r_body_rad2.transpose()).amax() <= 1e-9 * scale;
+            if valid {
+                Ok(q)
+            } else {
+                Err(AttitudeError::OutOfRange {
+                    what: "star-tracker covariance (finite, symmetric, positive diagonal)",
+                    value: r_body_rad2.diagonal().min(),
+                    min: f64::MIN_POSITIVE,
+                    max: f64::MAX,
+                })
+            }
+        });
+        let q_meas = match checked {
             Ok(q) => q,
             Err(e) => return self.reject(Sensor::StarTracker, e),
         };
@@ -587,8 +618,7 @@ impl AttitudeUkf {
             return Err(AttitudeError::NotInitialised);
         };
         let z = attitude_residual(&q_meas, &running.q_ref);
-        let r = self.r_star;
-        self.update3(Sensor::StarTracker, &z, &r, |chi, _| {
+        self.update3(Sensor::StarTracker, &z, r_body_rad2, |chi, _| {
             chi.fixed_rows::<3>(0).into_owned()
         })
     }

@@ -483,3 +483,47 @@ fn mean_nees_over_25_seeded_runs_is_inside_the_95_percent_band() {
         "attitude mean NEES {mean_attitude}"
     );
 }
+
+#[test]
+fn a_second_tracker_with_its_own_covariance_weights_its_weak_roll_axis() {
+    let cfg = config();
+    let (q0, w0) = true_start();
+    let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 6);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    filter
+        .initialise_from_star_tracker(truth.epoch(), &truth.star_tracker())
+        .expect("init");
+    // A boom tracker looking along body x: 10 arcsec across, 600 arcsec in roll about x.
+    let arcsec = std::f64::consts::PI / (180.0 * 3600.0);
+    let r = nalgebra::Matrix3::from_diagonal(
+        &Vector3::new(600.0, 10.0, 10.0).map(|s| (s * arcsec).powi(2)),
+    );
+    let outcome = filter
+        .update_star_tracker_with_covariance(&truth.star_tracker(), &r)
+        .expect("update");
+    assert!(matches!(outcome, UpdateOutcome::Accepted { .. }));
+    let p = filter.estimate().expect("init").covariance;
+    // The star-tracker update is linear in the state (GRP residual), so the UKF equals the
+    // Kalman filter: posterior sigma = (prior^-2 + meas^-2)^-1/2 per axis, from the 5 deg
+    // (18 000 arcsec) prior, to rounding (1e-6 relative).
+    let sigma_arcsec = Vector3::new(p[(0, 0)], p[(1, 1)], p[(2, 2)]).map(|v| v.sqrt() / arcsec);
+    let prior = cfg.initial_attitude_sigma_rad / arcsec;
+    let expected =
+        Vector3::new(600.0, 10.0, 10.0).map(|m: f64| (prior.powi(-2) + m.powi(-2)).powf(-0.5));
+    println!("posterior attitude sigma {sigma_arcsec:?} arcsec, Kalman {expected:?}");
+    for i in 0..3 {
+        assert!(
+            (sigma_arcsec[i] / expected[i] - 1.0).abs() < 1e-6,
+            "axis {i}"
+        );
+    }
+    // An invalid covariance is refused and counted, the state unchanged.
+    let before = filter.estimate();
+    let bad = nalgebra::Matrix3::new(1e-10, 1e-9, 0.0, 0.0, 1e-10, 0.0, 0.0, 0.0, 1e-10);
+    assert!(matches!(
+        filter.update_star_tracker_with_covariance(&truth.star_tracker(), &bad),
+        Err(AttitudeError::OutOfRange { .. })
+    ));
+    assert_eq!(filter.estimate(), before);
+    assert_eq!(filter.counters().star_tracker.invalid, 1);
+}
