@@ -39,8 +39,8 @@ fn low_series_mod_au(t: f64) -> Vector3<f64> {
 }
 
 /// Low-precision Sun (Astronomical Almanac / Vallado Algorithm 29), GCRF, m. Argument in TT
-/// (Vallado uses UT1 for the mean longitude: the difference, < 3" up to 2035, is inside the
-/// series' error). See the module documentation for the accuracy.
+/// (Vallado uses UT1 for the mean longitude: TT - UT1 < 80 s up to 2035 moves it < 3.5",
+/// inside the series' error). See the module documentation for the accuracy.
 pub fn position_low(t: Epoch) -> Vector3<f64> {
     let tc = t.tt_centuries();
     gcrf_to_mod(tc).transpose() * (low_series_mod_au(tc) * AU_M)
