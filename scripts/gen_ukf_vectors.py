@@ -118,7 +118,7 @@ def main():
                      for d in range(1, 13) for p in (0.95, 0.99, 0.999)],
         "nees_band_95": [{"dim": n, "runs": runs, "low": float(chi2.ppf(0.025, n * runs) / runs),
                           "high": float(chi2.ppf(0.975, n * runs) / runs)}
-                         for n in (3, 6, 9) for runs in (25, 50)],
+                         for n, runs in [(3, 25), (3, 50), (6, 25), (6, 50), (9, 25), (9, 50), (6, 4000)]],
     }
     with open(OUT, "w") as fh:
         json.dump(out, fh, indent=1)

@@ -98,3 +98,38 @@ fn ukf_equals_kalman_filter_on_linear_model_with_both_point_sets() {
     }
     println!("worst relative covariance difference UKF vs KF over 60 steps: {worst:e}");
 }
+
+#[test]
+fn stale_points_do_not_reproduce_the_kalman_filter() {
+    // The REFERENCE.md section 3 trap: updating with the propagated points instead of points
+    // redrawn from the predicted (x, P) leaves Q out of P_zz and P_xz, so the update differs
+    // from the Kalman filter. This guards the redraw in `Ukf::update`: with the stale points
+    // the updated covariance is off by far more than the 1e-9 of the test above.
+    let (f, q, h, r) = model();
+    let p0 = Mat4::from_diagonal(&SVector::<f64, 4>::new(1.0, 1.0, 0.1, 0.1));
+    let points = SigmaPoints::<4, 9>::scaled_symmetric(1.0, 2.0, 0.0).expect("valid");
+    let mut redrawn = Ukf::new(points.clone(), SVector::zeros(), p0).expect("valid");
+    let mut stale = redrawn.clone();
+    let mut chi = stale.draw().expect("PD");
+    let propagate = |c: &mut SMatrix<f64, 4, 9>| -> Result<(), UkfError> {
+        *c = f * *c;
+        Ok(())
+    };
+    redrawn.predict(&q, propagate).expect("predict");
+    stale.predict(&q, propagate).expect("predict");
+    chi = f * chi;
+    let z = measurement(1);
+    let z_points = h * chi;
+    stale
+        .update_with_points(&chi, &z_points, &z, &r, &Gate::disabled())
+        .expect("update");
+    redrawn
+        .update(&z, &r, &Gate::disabled(), |p| h * p)
+        .expect("update");
+    let difference =
+        (stale.covariance() - redrawn.covariance()).amax() / redrawn.covariance().amax();
+    assert!(
+        difference > 1e-3,
+        "stale points should differ from the Kalman filter: {difference:e}"
+    );
+}
