@@ -34,7 +34,8 @@ pub struct AttitudeConfig {
     pub gate_probability: f64,
     /// Centre weight W0 of the spherical simplex sigma points, in [0, 1).
     pub simplex_w0: f64,
-    /// Initial attitude sigma per axis, rad (after TRIAD/QUEST or the star tracker).
+    /// Initial attitude sigma per axis, rad, after a star-tracker initialisation (a QUEST
+    /// initialisation takes its covariance from the observation geometry instead).
     pub initial_attitude_sigma_rad: f64,
     /// Initial body-rate sigma per axis, rad/s (the rate starts at zero: no gyro).
     pub initial_rate_sigma_rad_s: f64,

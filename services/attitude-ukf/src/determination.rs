@@ -298,6 +298,32 @@ mod tests {
     }
 
     #[test]
+    fn covariance_of_orthogonal_observations_is_the_closed_form() {
+        // b1 = x (sigma 0.01), b2 = y (sigma 0.02): information
+        // diag(s2^-2, s1^-2, s1^-2 + s2^-2) (each vector leaves its own axis unobserved).
+        let obs = [
+            VectorObservation {
+                body: Vector3::x(),
+                reference: Vector3::x(),
+                sigma_rad: 0.01,
+            },
+            VectorObservation {
+                body: Vector3::y(),
+                reference: Vector3::y(),
+                sigma_rad: 0.02,
+            },
+        ];
+        let p = vector_observation_covariance(&obs).expect("invertible");
+        let expected = Matrix3::from_diagonal(&Vector3::new(
+            0.02f64.powi(2),
+            0.01f64.powi(2),
+            1.0 / (1e4 + 2.5e3),
+        ));
+        // Inversion of a diagonal 3x3: rounding only.
+        assert!((p - expected).norm() < 1e-18, "{p}");
+    }
+
+    #[test]
     fn nan_is_rejected() {
         let mut obs = observations(&UnitQuaternion::identity());
         obs[1].body.y = f64::NAN;

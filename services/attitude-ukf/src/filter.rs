@@ -47,7 +47,7 @@ use nalgebra::{Matrix3, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3};
 use ukf::{Gate, SigmaPoints, Ukf, UkfError};
 
 use crate::config::AttitudeConfig;
-use crate::determination::{VectorObservation, quest};
+use crate::determination::{VectorObservation, quest, vector_observation_covariance};
 use crate::dynamics::{BodyState, RigidBody, pack_body_state, unpack_body_state};
 use crate::error::AttitudeError;
 use crate::measurement::{
@@ -275,23 +275,31 @@ impl AttitudeUkf {
         })
     }
 
-    fn initial_covariance(&self) -> StateCovariance {
+    /// Initial covariance: `attitude_rad2` for the attitude block, the configured rate and
+    /// bias sigmas on the diagonal of the others.
+    fn initial_covariance(&self, attitude_rad2: &Matrix3<f64>) -> StateCovariance {
         let c = &self.config;
-        let mut diag = ErrorState::zeros();
-        diag.fixed_rows_mut::<3>(0)
-            .fill(c.initial_attitude_sigma_rad.powi(2));
-        diag.fixed_rows_mut::<3>(3)
-            .fill(c.initial_rate_sigma_rad_s.powi(2));
-        diag.fixed_rows_mut::<3>(6)
-            .fill(c.initial_mag_bias_sigma_nt.powi(2));
-        StateCovariance::from_diagonal(&diag)
+        let mut p = StateCovariance::zeros();
+        p.fixed_view_mut::<3, 3>(0, 0).copy_from(attitude_rad2);
+        for i in 3..6 {
+            p[(i, i)] = c.initial_rate_sigma_rad_s.powi(2);
+        }
+        for i in 6..9 {
+            p[(i, i)] = c.initial_mag_bias_sigma_nt.powi(2);
+        }
+        p
     }
 
-    fn start(&mut self, t: Epoch, q: UnitQuaternion<f64>) -> Result<(), AttitudeError> {
+    fn start(
+        &mut self,
+        t: Epoch,
+        q: UnitQuaternion<f64>,
+        attitude_rad2: &Matrix3<f64>,
+    ) -> Result<(), AttitudeError> {
         let engine = Ukf::new(
             self.points.clone(),
             ErrorState::zeros(),
-            self.initial_covariance(),
+            self.initial_covariance(attitude_rad2),
         )?;
         self.running = Some(Running {
             engine,
@@ -309,12 +317,15 @@ impl AttitudeUkf {
         q_meas: &Quaternion<f64>,
     ) -> Result<(), AttitudeError> {
         let q = check_star_tracker(q_meas)?;
-        self.start(t, q)
+        let attitude_rad2 = Matrix3::identity() * self.config.initial_attitude_sigma_rad.powi(2);
+        self.start(t, q, &attitude_rad2)
     }
 
     /// (Re-)initialises by QUEST from a body sun unit vector and a magnetometer vector (nT)
     /// with their reference directions at `t`. The field direction's weight uses the angular
-    /// noise `sqrt(mag_sigma^2 + initial_bias_sigma^2) / |B|` (the bias is still unknown).
+    /// noise `sqrt(mag_sigma^2 + initial_bias_sigma^2) / |B|` (the bias is still unknown); the
+    /// initial attitude covariance is QUEST's, from the same sigmas and the geometry
+    /// ([`vector_observation_covariance`]), not `initial_attitude_sigma_rad`.
     /// Errors: implausible samples, eclipse, degenerate geometry.
     pub fn initialise_from_vectors(
         &mut self,
@@ -336,22 +347,28 @@ impl AttitudeUkf {
         }
         let c = &self.config;
         let mag_sigma_rad = c.mag_sigma_nt.hypot(c.initial_mag_bias_sigma_nt) / mag_body_nt.norm();
-        let q = quest(
-            &[
-                VectorObservation {
-                    body: *sun_body_unit,
-                    reference: refs.sun_eci_unit,
-                    sigma_rad: c.sun_sigma_rad,
-                },
-                VectorObservation {
-                    body: *mag_body_nt,
-                    reference: refs.field_eci_nt,
-                    sigma_rad: mag_sigma_rad,
-                },
-            ],
-            c.min_vector_separation_deg,
+        let observations = [
+            VectorObservation {
+                body: *sun_body_unit,
+                reference: refs.sun_eci_unit,
+                sigma_rad: c.sun_sigma_rad,
+            },
+            VectorObservation {
+                body: *mag_body_nt,
+                reference: refs.field_eci_nt,
+                sigma_rad: mag_sigma_rad,
+            },
+        ];
+        let q = quest(&observations, c.min_vector_separation_deg)?;
+        // The attitude covariance of the QUEST solution from the observation geometry
+        // (Shuster and Oh 1981); the separation check above keeps it invertible.
+        let attitude_rad2 = vector_observation_covariance(&observations).ok_or(
+            AttitudeError::DegenerateGeometry {
+                separation_deg: sun_body_unit.angle(mag_body_nt).to_degrees(),
+                min_deg: c.min_vector_separation_deg,
+            },
         )?;
-        self.start(t, q)
+        self.start(t, q, &attitude_rad2)
     }
 
     /// Initialises from whatever is available: the star tracker if it gave a valid sample,

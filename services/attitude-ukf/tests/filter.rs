@@ -199,8 +199,7 @@ fn magnetometer_bias_is_estimated_within_10_percent_with_all_sensors() {
 
 #[test]
 fn quest_initialisation_recovers_from_180_deg_and_converges_without_star_tracker() {
-    let mut cfg = config();
-    cfg.initial_attitude_sigma_rad = 3f64.to_radians();
+    let cfg = config();
     let sensors = SensorTruth::matching(&cfg);
     // The truth is 180 deg away from the identity a naive filter would start from.
     let q0 = UnitQuaternion::from_scaled_axis(
