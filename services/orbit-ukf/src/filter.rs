@@ -217,9 +217,6 @@ fn propagate_points(
     dt_s: f64,
     chi: &mut SigmaMatrix,
 ) -> Result<(), OrbitError> {
-    if dt_s == 0.0 {
-        return Ok(());
-    }
     let x0 = StackedPoints::from_column_slice(chi.as_slice());
     let mut derivative = |t_s: f64, x: &StackedPoints| {
         let env = forces.environment(epoch.plus_seconds(t_s));
@@ -235,6 +232,25 @@ fn propagate_points(
     };
     let x1 = propagate_fixed(tableau, &mut derivative, 0.0, &x0, dt_s, max_step_s)?;
     chi.copy_from_slice(x1.as_slice());
+    Ok(())
+}
+
+/// Unscented prediction of `filter` from `epoch` by `dt_s` (either sign) with the process
+/// noise of the configuration.
+fn predict_engine(
+    filter: &mut Ukf<6, 13>,
+    forces: &ForceModel,
+    config: &OrbitUkfConfig,
+    epoch: Epoch,
+    dt_s: f64,
+) -> Result<(), OrbitError> {
+    if dt_s == 0.0 {
+        return Ok(());
+    }
+    let q = process_noise(config.process_noise_psd_m2_s3, dt_s);
+    filter.predict(&q, |chi: &mut SigmaMatrix| {
+        propagate_points(forces, config.tableau, config.max_step_s, epoch, dt_s, chi)
+    })?;
     Ok(())
 }
 
@@ -334,15 +350,13 @@ impl OrbitUkf {
     }
 
     fn predict_by(&mut self, dt_s: f64) -> Result<(), OrbitError> {
-        if dt_s == 0.0 {
-            return Ok(());
-        }
-        let q = process_noise(self.config.process_noise_psd_m2_s3, dt_s);
-        let (forces, cfg, epoch) = (&self.forces, &self.config, self.epoch);
-        self.filter.predict(&q, |chi: &mut SigmaMatrix| {
-            propagate_points(forces, cfg.tableau, cfg.max_step_s, epoch, dt_s, chi)
-        })?;
-        Ok(())
+        predict_engine(
+            &mut self.filter,
+            &self.forces,
+            &self.config,
+            self.epoch,
+            dt_s,
+        )
     }
 
     /// State and covariance at any time `t` within `max_time_jump_s` of the epoch, before or
@@ -356,13 +370,7 @@ impl OrbitUkf {
             });
         }
         let mut copy = self.filter.clone();
-        if dt_s != 0.0 {
-            let q = process_noise(self.config.process_noise_psd_m2_s3, dt_s);
-            let (forces, cfg, epoch) = (&self.forces, &self.config, self.epoch);
-            copy.predict(&q, |chi: &mut SigmaMatrix| {
-                propagate_points(forces, cfg.tableau, cfg.max_step_s, epoch, dt_s, chi)
-            })?;
-        }
+        predict_engine(&mut copy, &self.forces, &self.config, self.epoch, dt_s)?;
         Ok((*copy.state(), *copy.covariance()))
     }
 
