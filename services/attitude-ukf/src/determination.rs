@@ -54,7 +54,7 @@ fn check_separation(
 }
 
 /// TRIAD (Black 1964; Shuster and Oh, "Three-axis attitude determination from vector
-/// observations", JGC 4(1), 1981, eqs. 5-8). `b1`/`r1` is the more accurate pair (it is
+/// observations", JGC 4(1), 1981). `b1`/`r1` is the more accurate pair (it is
 /// matched exactly: the Sun), `b2`/`r2` fixes the rotation about it (the magnetic field).
 /// Rejects pairs closer than `min_separation_deg` to parallel or anti-parallel.
 pub fn triad(
@@ -78,7 +78,7 @@ pub fn triad(
     ))
 }
 
-/// QUEST (Shuster and Oh 1981, section III; Markley and Crassidis 2014, section 5.3.3): the
+/// QUEST (Shuster and Oh 1981; Markley and Crassidis 2014, chapter 5): the
 /// quaternion minimising Wahba's loss with weights `1/sigma_i^2`. The maximum eigenvalue of
 /// Davenport's K matrix is found by Newton-Raphson on the characteristic polynomial from
 /// `lambda_0 = sum of weights`; the quaternion is Markley's adjoint form
@@ -164,7 +164,7 @@ pub fn quest(
         })
 }
 
-/// Largest root of Davenport's characteristic equation (Shuster and Oh 1981, eqs. 63-66):
+/// Largest root of Davenport's characteristic equation (Shuster and Oh 1981):
 /// `l^4 - (a + b) l^2 - c l + (a b + c sigma - d) = 0` with `a = sigma^2 - kappa`,
 /// `b = sigma^2 + z.z`, `c = det S + z.S z`, `d = z.S^2 z`, `kappa = tr adj S`, by Newton's method
 /// from 1 (the sum of the normalised weights); 20 iterations bound the loop, convergence to
@@ -204,7 +204,7 @@ fn adjugate(m: &Matrix3<f64>) -> Matrix3<f64> {
 }
 
 /// Attitude error covariance (rad^2, body axes) of a vector-observation solution: the inverse
-/// Fisher information `(sum_i sigma_i^-2 (I - b_i b_i^T))^-1` (Shuster and Oh 1981, eq. 69;
+/// Fisher information `(sum_i sigma_i^-2 (I - b_i b_i^T))^-1` (Shuster and Oh 1981;
 /// REFERENCE.md section 4). `None` if the observations are parallel (singular information).
 pub fn vector_observation_covariance(
     observations: &[VectorObservation; 2],

@@ -57,7 +57,7 @@ impl RigidBody {
     /// The tensor must be finite, symmetric (to 1e-9 relative), positive definite and obey the
     /// triangle inequality of principal moments (each at most the sum of the other two, with a
     /// 1e-9 relative margin), which every physical body satisfies (Markley and Crassidis 2014,
-    /// section 3.3.1).
+    /// chapter 3).
     pub fn new(
         inertia_kg_m2: Matrix3<f64>,
         tableau: Tableau,

@@ -17,7 +17,7 @@
 //! ([`crate::dynamics::RigidBody::propagate`], fixed-step RK7(8) from the astro crate, the
 //! known torque held constant over the interval). The propagated centre point (point 0 of the
 //! simplex set, which sits at the mean) becomes the new `q_ref`, and every point's attitude is
-//! re-expressed as GRP relative to it (Crassidis and Markley 2003, eqs. 38-40). The bias is a
+//! re-expressed as GRP relative to it (the USQUE prediction of Crassidis and Markley 2003). The bias is a
 //! random constant.
 //!
 //! # Process noise (additive, on the error state)
@@ -25,7 +25,7 @@
 //! acceleration noise of spectral density `S_a = I^-1 sigma_L^2 I^-1` (rad^2/s^3). With the
 //! error kinematics `d(dtheta)/dt = -dw - w x dtheta` (left error, `dA/dt = -[w x] A`) and the
 //! `w x dtheta` coupling neglected over a step (`|w| dt << 1`), the discrete covariance over
-//! `dt` is the double integrator's (e.g. Bar-Shalom, Li and Kirubarajan 2001, eq. 6.2.3-9, with
+//! `dt` is the double integrator's (continuous white-noise acceleration model, Bar-Shalom, Li and Kirubarajan 2001, chapter 6, with
 //! the sign of the kinematics):
 //! `Q_pp = S_a dt^3/3`, `Q_pw = -S_a dt^2/2`, `Q_ww = S_a dt`, and `Q_bb = sigma_b^2 dt I` for
 //! a bias random walk `sigma_b` (nT/sqrt(s)).

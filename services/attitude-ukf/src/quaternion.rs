@@ -3,23 +3,23 @@
 //! Convention (workspace contract): `q_body_from_eci` is a Hamilton unit quaternion
 //! (`nalgebra::UnitQuaternion`) with `v_body = q_body_from_eci * v_eci`, so its rotation matrix
 //! is the attitude matrix A of Markley and Crassidis, *Fundamentals of Spacecraft Attitude
-//! Determination and Control* (2014), eq. 2.123 ff., and `dA/dt = -[w x] A` (ibid. eq. 3.21)
+//! Determination and Control* (2014), chapter 2, and `dA/dt = -[w x] A` (ibid. chapter 3)
 //! with `w` the body rate with respect to ECI in body axes, rad/s. On the bus and in CSV files
 //! quaternions are scalar-first `[w, x, y, z]` (this also settles erratum 1 of REFERENCE.md).
 //!
 //! The attitude error is multiplicative and taken on the left, in body axes:
 //! `q_true = dq (x) q_ref`, i.e. `A_true = A(dq) A_ref`. The filter carries `dq` as generalised
 //! Rodrigues parameters (GRP) with `a = 1`, `f = 4` (Crassidis and Markley, "Unscented Filtering
-//! for Spacecraft Attitude Estimation", JGCD 26(4), 2003, eqs. 32-33): `dp = 4 tan(theta/4) e`,
+//! for Spacecraft Attitude Estimation", JGCD 26(4), 2003): `dp = 4 tan(theta/4) e`,
 //! which equals the rotation angle vector `theta e` in radians to first order. The covariance is
 //! therefore in rad^2 and not a quarter of it (erratum 5), and GRP need no guard up to 180 deg.
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
-/// GRP parameter `a` (Crassidis and Markley 2003, eq. 32).
+/// GRP parameter `a` (Crassidis and Markley 2003).
 pub const GRP_A: f64 = 1.0;
 /// GRP parameter `f = 2 (a + 1)`, which makes `dp` equal to the rotation angle vector to first
-/// order (Crassidis and Markley 2003, text after eq. 33).
+/// order (Crassidis and Markley 2003).
 pub const GRP_F: f64 = 2.0 * (GRP_A + 1.0);
 
 /// Cross-product matrix `[v x]`, so that `skew(v) * u = v x u`.
@@ -29,14 +29,14 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Time derivative of an (unnormalised) `q_body_from_eci` for the body rate `w_body_rad_s`:
 /// `dq/dt = -1/2 (0, w) (x) q`, the Hamilton form of `dA/dt = -[w x] A`
-/// (Markley and Crassidis 2014, eq. 3.20 written for the conjugate of their scalar-last
+/// (Markley and Crassidis 2014, chapter 3, written for the conjugate of their scalar-last
 /// quaternion). Returns a quaternion per second.
 pub fn quaternion_rate(q: &Quaternion<f64>, w_body_rad_s: &Vector3<f64>) -> Quaternion<f64> {
     Quaternion::from_parts(0.0, *w_body_rad_s) * *q * -0.5
 }
 
 /// Generalised Rodrigues parameters (`a = 1`, `f = 4`) of an error quaternion:
-/// `dp = f dq_v / (a + dq_w)` (Crassidis and Markley 2003, eq. 32). The sign of `dq` is chosen
+/// `dp = f dq_v / (a + dq_w)` (Crassidis and Markley 2003). The sign of `dq` is chosen
 /// with `dq_w >= 0` (shortest rotation), so `|dp| <= 4` and the map never divides by zero.
 pub fn grp_from_quaternion(dq: &UnitQuaternion<f64>) -> Vector3<f64> {
     let (w, v) = if dq.w >= 0.0 {
@@ -48,7 +48,7 @@ pub fn grp_from_quaternion(dq: &UnitQuaternion<f64>) -> Vector3<f64> {
 }
 
 /// Error quaternion from generalised Rodrigues parameters (`a = 1`, `f = 4`), the inverse of
-/// [`grp_from_quaternion`] (Crassidis and Markley 2003, eq. 33; with `a = 1` it reduces to
+/// [`grp_from_quaternion`] (Crassidis and Markley 2003; with `a = 1` it reduces to
 /// `dq_w = (f^2 - |dp|^2) / (f^2 + |dp|^2)`, `dq_v = 2 f dp / (f^2 + |dp|^2)`), exactly unit.
 pub fn quaternion_from_grp(dp: &Vector3<f64>) -> UnitQuaternion<f64> {
     let p2 = dp.norm_squared();

@@ -124,7 +124,7 @@ impl Truth {
         Vector3::new(u.cos(), u.sin() * ci, u.sin() * si) * self.orbit_radius_m
     }
 
-    /// Axial dipole `B0 (R/r)^3 [3 (m.r) r - m]`, `m = -z` (Wertz 1978, eq. H-16).
+    /// Axial dipole `B0 (R/r)^3 [3 (m.r) r - m]`, `m = -z` (Wertz 1978, appendix H).
     pub fn field_eci_nt(&self) -> Vector3<f64> {
         let r = self.position_eci_m();
         let r_hat = r.normalize();
