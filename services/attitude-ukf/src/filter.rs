@@ -17,16 +17,16 @@
 //! ([`crate::dynamics::RigidBody::propagate`], fixed-step RK7(8) from the astro crate, the
 //! known torque held constant over the interval). The propagated centre point (point 0 of the
 //! simplex set, which sits at the mean) becomes the new `q_ref`, and every point's attitude is
-//! re-expressed as GRP relative to it (the USQUE prediction of Crassidis and Markley 2003). The bias is a
-//! random constant.
+//! re-expressed as GRP relative to it (the USQUE prediction of Crassidis and Markley 2003).
+//! The bias is a random constant.
 //!
 //! # Process noise (additive, on the error state)
 //! White torque noise of density `sigma_L` (N m/sqrt(Hz)) per body axis gives an angular
 //! acceleration noise of spectral density `S_a = I^-1 sigma_L^2 I^-1` (rad^2/s^3). With the
 //! error kinematics `d(dtheta)/dt = -dw - w x dtheta` (left error, `dA/dt = -[w x] A`) and the
 //! `w x dtheta` coupling neglected over a step (`|w| dt << 1`), the discrete covariance over
-//! `dt` is the double integrator's (continuous white-noise acceleration model, Bar-Shalom, Li and Kirubarajan 2001, chapter 6, with
-//! the sign of the kinematics):
+//! `dt` is the double integrator's (continuous white-noise acceleration model, Bar-Shalom, Li
+//! and Kirubarajan 2001, chapter 6, with the sign of the kinematics):
 //! `Q_pp = S_a dt^3/3`, `Q_pw = -S_a dt^2/2`, `Q_ww = S_a dt`, and `Q_bb = sigma_b^2 dt I` for
 //! a bias random walk `sigma_b` (nT/sqrt(s)).
 //!
@@ -34,12 +34,13 @@
 //! Sensors arrive at different rates; [`AttitudeUkf::step`] predicts to the sample time and then
 //! applies, **sequentially**, one 3-dimensional update per sensor that arrived (star tracker,
 //! then magnetometer, then Sun; the star tracker's residual is the GRP of
-//! `q_meas (x) q_ref^-1`, see [`attitude_residual`]): the sensors' noises are independent, so sequential updates
-//! equal the stacked one for a linear model, each gets its own 3-dof NIS gate (a bad sensor is
-//! rejected alone), and the update code stays one fixed size. After every accepted update the
-//! attitude part is folded into the reference, `q_ref <- dq(dp) (x) q_ref`, and `dp` is reset
-//! to zero (USQUE; the covariance is kept, a first-order reset). No sun update in eclipse (lit
-//! fraction below the configured minimum). Measurements with NaN/Inf or absurd values are
+//! `q_meas (x) q_ref^-1`, see [`attitude_residual`]). The sensors' noises are independent, so
+//! sequential updates equal the stacked one for a linear model; each gets its own 3-dof NIS
+//! gate (a bad sensor is rejected alone), and the update code stays one fixed size. After every
+//! accepted update the attitude part is folded into the reference, `q_ref <- dq(dp) (x) q_ref`,
+//! and `dp` is reset to zero (USQUE; the covariance is kept, a first-order reset). No sun
+//! update in eclipse (lit fraction below the configured minimum). Measurements with NaN/Inf or
+//! absurd values are
 //! rejected before they reach the engine, with the state unchanged and a counter incremented.
 
 use astro::time::Epoch;
