@@ -1,7 +1,7 @@
 //! Cost of the astro models on this machine (issue 2): one EGM96 18x18 acceleration, one full
 //! force-model evaluation (environment + acceleration), one IGRF-13 evaluation, one GCRF ->
 //! ITRF rotation (full IAU 2006/2000B and cached), one RK7(8) step of the orbit, and a one-day
-//! propagation (EGM96 18x18, Sun, Moon; DP8(7) at 30 s, and adaptive at rel_tol 1e-13).
+//! propagation (EGM96 18x18, Sun, Moon; DP8(7) at 30 s, and adaptive at rel_tol 1e-11 and 1e-13).
 //!
 //! Run: `cargo bench -p astro --bench models` (add `-- --quick` for a short run).
 
@@ -107,20 +107,24 @@ fn models(c: &mut Criterion) {
     group.bench_function("1 day dp8(7) 30 s (18x18, sun, moon)", |b| {
         b.iter(|| propagate_fixed(Tableau::Dp87, &mut rhs, 0.0, black_box(&x), 86_400.0, 30.0))
     });
-    // The truth's setting: 2.7 mm from satkit after a day (tests/propagation_satkit.rs).
-    let opts = AdaptiveOptions {
-        rel_tol: 1e-13,
-        abs_tol: 0.0,
-        ..AdaptiveOptions::default()
-    };
-    group.bench_function(
-        "1 day dp8(7) adaptive rel_tol 1e-13 (18x18, sun, moon)",
-        |b| {
-            b.iter(|| {
-                propagate_adaptive(Tableau::Dp87, &mut rhs, 0.0, black_box(&x), 86_400.0, &opts)
-            })
-        },
-    );
+    // Adaptive: at rel_tol 1e-11 the final state is 2 mm from satkit's rel 1e-14 run (about
+    // 820 steps), at 1e-13 (the truth's setting in tests/propagation_satkit.rs) 2.7 mm, model
+    // limited (about 1480 steps). Measured once with a scratch run of both tolerances.
+    for rel_tol in [1e-11, 1e-13] {
+        let opts = AdaptiveOptions {
+            rel_tol,
+            abs_tol: 0.0,
+            ..AdaptiveOptions::default()
+        };
+        group.bench_function(
+            format!("1 day dp8(7) adaptive rel_tol {rel_tol:e} (18x18, sun, moon)"),
+            |b| {
+                b.iter(|| {
+                    propagate_adaptive(Tableau::Dp87, &mut rhs, 0.0, black_box(&x), 86_400.0, &opts)
+                })
+            },
+        );
+    }
     group.finish();
 }
 
