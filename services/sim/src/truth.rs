@@ -23,7 +23,7 @@ use astro::forces::{
 use astro::frames::ecef_to_geodetic;
 use astro::gravity::EGM96_GM;
 use astro::igrf::Igrf;
-use astro::integrators::{AdaptiveOptions, Tableau, propagate_adaptive};
+use astro::integrators::{AdaptiveOptions, AdaptiveStats, Tableau, propagate_adaptive};
 use astro::time::Epoch;
 use astro::{AstroError, sun};
 use nalgebra::{Matrix3, Quaternion, SVector, UnitQuaternion, Vector3};
@@ -199,14 +199,7 @@ impl Truth {
 
     /// The current state.
     pub fn state(&self) -> TruthState {
-        let q = Quaternion::from(self.x.fixed_rows::<4>(6).into_owned());
-        TruthState {
-            t: self.time(),
-            r_eci_m: self.x.fixed_rows::<3>(0).into_owned(),
-            v_eci_m_s: self.x.fixed_rows::<3>(3).into_owned(),
-            q_body_from_eci: UnitQuaternion::from_quaternion(q),
-            w_body_rad_s: self.x.fixed_rows::<3>(10).into_owned(),
-        }
+        state_of(self.time(), &self.x)
     }
 
     /// Propagates to `t` (not before the current time).
@@ -215,6 +208,33 @@ impl Truth {
     /// [`SimError::TimeWentBackwards`]; integration failures and environment failures (e.g.
     /// the orbit decayed below the atmosphere table) as [`SimError::Astro`].
     pub fn advance_to(&mut self, t: Epoch) -> Result<(), SimError> {
+        let Some((x, stats)) = self.propagate(t)? else {
+            return Ok(());
+        };
+        self.x = x;
+        self.t_s = t.seconds_since(self.epoch);
+        if stats.last_step_s > 0.0 {
+            self.options.initial_step_s = stats.last_step_s.min(self.options.max_step_s);
+        }
+        Ok(())
+    }
+
+    /// The state at `t` (not before the current time) without moving the truth: the next
+    /// [`Self::advance_to`] continues from the current state as if this was never called, so
+    /// looking at the truth between sample times does not perturb the trajectory.
+    ///
+    /// # Errors
+    /// As [`Self::advance_to`].
+    pub fn state_at(&self, t: Epoch) -> Result<TruthState, SimError> {
+        Ok(match self.propagate(t)? {
+            None => self.state(),
+            Some((x, _)) => state_of(t, &x),
+        })
+    }
+
+    /// Adaptive RK7(8) from the current state to `t`, quaternion renormalised; `None` if `t`
+    /// is the current time.
+    fn propagate(&self, t: Epoch) -> Result<Option<(State, AdaptiveStats)>, SimError> {
         let t1_s = t.seconds_since(self.epoch);
         if t1_s < self.t_s {
             return Err(SimError::TimeWentBackwards {
@@ -223,19 +243,18 @@ impl Truth {
             });
         }
         if t1_s == self.t_s {
-            return Ok(());
+            return Ok(None);
         }
         let mut failure: Option<AstroError> = None;
         let epoch = self.epoch;
-        let (forces, attitude, igrf, atmosphere) =
-            (&self.forces, &self.attitude, &self.igrf, &self.atmosphere);
         let mut f = |t_s: f64, x: &State| -> State {
+            let t = epoch.plus_seconds(t_s);
             match derivative(
-                forces,
-                attitude,
-                igrf,
-                atmosphere,
-                epoch.plus_seconds(t_s),
+                &self.forces,
+                &self.attitude,
+                &self.igrf,
+                &self.atmosphere,
+                t,
                 x,
             ) {
                 Ok(d) => d,
@@ -259,12 +278,20 @@ impl Truth {
         let (mut x, stats) = result?;
         let qn = x.fixed_rows::<4>(6).norm();
         x.fixed_rows_mut::<4>(6).unscale_mut(qn);
-        self.x = x;
-        self.t_s = t1_s;
-        if stats.last_step_s > 0.0 {
-            self.options.initial_step_s = stats.last_step_s.min(self.options.max_step_s);
-        }
-        Ok(())
+        Ok(Some((x, stats)))
+    }
+}
+
+/// The [`TruthState`] of a state vector at `t`.
+fn state_of(t: Epoch, x: &State) -> TruthState {
+    TruthState {
+        t,
+        r_eci_m: x.fixed_rows::<3>(0).into_owned(),
+        v_eci_m_s: x.fixed_rows::<3>(3).into_owned(),
+        q_body_from_eci: UnitQuaternion::from_quaternion(Quaternion::from(
+            x.fixed_rows::<4>(6).into_owned(),
+        )),
+        w_body_rad_s: x.fixed_rows::<3>(10).into_owned(),
     }
 }
 

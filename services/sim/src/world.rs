@@ -4,7 +4,8 @@
 //! `(t_previous, t]` (and at the epoch itself on the first call), each taken at its own
 //! scheduled time with the truth advanced exactly there, in time order (ties: sun sensors,
 //! magnetometer, frame tracker, boom tracker, GPS). Sample schedules: `epoch + k * period`
-//! per sensor, GPS on whole multiples of its period in GPS time once locked.
+//! per sensor, GPS on whole multiples of its period in GPS time once locked. The truth is also
+//! checkpointed every `truth.max_step_s` from the epoch, so it never lags far behind `now`.
 //!
 //! Sensor scenes come from the truth state and the environment models at the sample time:
 //! Sun and Moon (high precision: VSOP87D, Meeus ch. 47), conical Earth shadow, IGRF-14 at
@@ -125,6 +126,9 @@ enum Due {
     StarTrackerFrame,
     StarTrackerBoom,
     Gps,
+    /// Not a sensor: a truth checkpoint, so the truth never rests far behind `now` even when
+    /// no sensor samples.
+    TruthCheckpoint,
 }
 
 /// Truth plus sensors (see the module documentation).
@@ -132,6 +136,7 @@ enum Due {
 pub struct World {
     epoch: Epoch,
     eop: EarthOrientation,
+    now: Epoch,
     truth: Truth,
     frames: FrameCache,
     igrf: Igrf,
@@ -141,6 +146,7 @@ pub struct World {
     star_tracker_frame: Option<Scheduled<StarTracker>>,
     star_tracker_boom: Option<Scheduled<StarTracker>>,
     gps: GpsReceiver,
+    truth_checkpoints: PeriodicSchedule,
     scene: Option<Scene>,
 }
 
@@ -159,6 +165,7 @@ impl World {
         Ok(World {
             epoch,
             eop,
+            now: epoch,
             truth: Truth::new(scenario)?,
             frames: FrameCache::new(epoch, eop),
             igrf: Igrf::new(s.magnetometer.igrf_degree)?,
@@ -188,6 +195,7 @@ impl World {
                 s.star_tracker_boom.period_s,
             ),
             gps: GpsReceiver::new(&s.gps, seed, epoch),
+            truth_checkpoints: PeriodicSchedule::new(epoch, scenario.truth.max_step_s),
             scene: None,
         })
     }
@@ -199,10 +207,10 @@ impl World {
 
     /// The world's current time.
     pub fn now(&self) -> Epoch {
-        self.truth.time()
+        self.now
     }
 
-    /// The truth dynamics.
+    /// The truth dynamics, at the last sample time (see [`Self::step`]).
     pub fn truth(&self) -> &Truth {
         &self.truth
     }
@@ -234,10 +242,17 @@ impl World {
 
     /// When the next sample of any sensor is due.
     pub fn next_sample_time(&self) -> Option<Epoch> {
-        self.next_due().map(|(t, _)| t)
+        self.next_due()
+            .filter(|(_, which)| *which != Due::TruthCheckpoint)
+            .map(|(t, _)| t)
     }
 
     /// Moves the world to `t` and returns the samples that fell due on the way.
+    ///
+    /// The truth is integrated from sample time to sample time only (it rests at the last
+    /// sample time, and [`Self::truth_snapshot`] looks ahead to `now` without moving it), so
+    /// the trajectory and every sample are bit-identical however the caller divides time into
+    /// steps: the in-process engine and the bus process see the same world.
     ///
     /// # Errors
     /// [`SimError::TimeWentBackwards`] if `t` is before [`Self::now`];
@@ -254,17 +269,21 @@ impl World {
         }
         let mut out = StepSamples::new();
         while let Some((t_due, which)) = self.next_due().filter(|(t_due, _)| *t_due <= t) {
+            self.truth.advance_to(t_due)?;
+            if which == Due::TruthCheckpoint {
+                self.truth_checkpoints.advance();
+                continue;
+            }
             if out.is_full() {
                 return Err(SimError::TooManySamples {
                     capacity: MAX_SAMPLES_PER_STEP,
                 });
             }
-            self.truth.advance_to(t_due)?;
             let sample = self.take_sample(t_due, which)?;
             // Cannot fail: fullness was checked above.
             let _ = out.push(sample);
         }
-        self.truth.advance_to(t)?;
+        self.now = t;
         Ok(out)
     }
 
@@ -273,9 +292,9 @@ impl World {
     /// # Errors
     /// Environment model failures (e.g. IGRF outside its altitude or date range).
     pub fn truth_snapshot(&mut self) -> Result<TruthSnapshot, SimError> {
-        let t = self.now();
-        let scene = self.scene_at(t)?;
-        let x = self.truth.state();
+        let t = self.now;
+        let x = self.truth.state_at(t)?;
+        let scene = self.scene_at(t, &x.r_eci_m)?;
         Ok(TruthSnapshot {
             t,
             r_eci_m: x.r_eci_m,
@@ -299,6 +318,7 @@ impl World {
             (due(&self.star_tracker_frame), Due::StarTrackerFrame),
             (due(&self.star_tracker_boom), Due::StarTrackerBoom),
             (self.gps.next_fix_time(), Due::Gps),
+            (Some(self.truth_checkpoints.next()), Due::TruthCheckpoint),
         ]
         .into_iter()
         .filter_map(|(t, which)| t.map(|t| (t, which)))
@@ -306,15 +326,14 @@ impl World {
         .min_by_key(|(t, _)| *t)
     }
 
-    /// The environment at `t` (computed once per distinct time).
-    fn scene_at(&mut self, t: Epoch) -> Result<Scene, SimError> {
+    /// The environment at `t` for a satellite at `r` (computed once per distinct time).
+    fn scene_at(&mut self, t: Epoch, r: &Vector3<f64>) -> Result<Scene, SimError> {
         if let Some(scene) = self.scene.filter(|s| s.t == t) {
             return Ok(scene);
         }
         if !self.frames.covers(t) {
             self.frames = FrameCache::new(t, self.eop);
         }
-        let r = self.truth.state().r_eci_m;
         let r_sun_eci_m = sun::position_high(t);
         let m = self.frames.gcrf_to_itrf(t);
         let b_ecef = self.igrf.field_ecef(t, &(m * r))?;
@@ -322,7 +341,7 @@ impl World {
             t,
             r_sun_eci_m,
             r_moon_eci_m: moon::position_high(t),
-            lit_fraction: lit_fraction_conical(&r, &r_sun_eci_m),
+            lit_fraction: lit_fraction_conical(r, &r_sun_eci_m),
             b_eci_nt: m.transpose() * b_ecef,
         };
         self.scene = Some(scene);
@@ -331,7 +350,7 @@ impl World {
 
     fn take_sample(&mut self, t: Epoch, which: Due) -> Result<SensorSample, SimError> {
         let x = self.truth.state();
-        let scene = self.scene_at(t)?;
+        let scene = self.scene_at(t, &x.r_eci_m)?;
         let star_scene = StarTrackerScene {
             q_body_from_eci: x.q_body_from_eci,
             w_body_rad_s: x.w_body_rad_s,
@@ -339,8 +358,8 @@ impl World {
             r_sun_eci_m: scene.r_sun_eci_m,
             r_moon_eci_m: scene.r_moon_eci_m,
         };
-        // `next_due` only names a sensor that exists, so the `None` arms are unreachable;
-        // they report the inconsistency instead of panicking.
+        // `next_due` only names a sensor that exists and `step` handles checkpoints itself, so
+        // the error arms are unreachable; they report the inconsistency instead of panicking.
         let missing = SimError::Internal("a sample fell due for an absent sensor");
         let sample = match which {
             Due::Sun => {
@@ -377,6 +396,7 @@ impl World {
                 let (r_ecef, v_ecef) = state_gcrf_to_itrf(t, &self.eop, &x.r_eci_m, &x.v_eci_m_s);
                 SensorSample::Gps(self.gps.fix(&r_ecef, &v_ecef).ok_or(missing)?)
             }
+            Due::TruthCheckpoint => return Err(missing),
         };
         Ok(sample)
     }

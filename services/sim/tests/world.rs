@@ -258,3 +258,76 @@ fn check_outputs_against_truth(sc: &Scenario) -> [usize; 4] {
     }
     checked
 }
+
+/// The samples do not depend on how the caller divides time: 1 s steps, irregular 0.37 s
+/// steps with a truth snapshot after each, and 10 s strides give bit-identical samples and the
+/// same final truth (the truth is integrated between sample times only).
+#[test]
+fn samples_do_not_depend_on_the_step_pattern() {
+    let sc = seam();
+    let end = 60.0;
+    let collect = |times: &[f64], peek: bool| {
+        let mut world = World::new(&sc).expect("world");
+        let t0 = world.epoch();
+        let mut out = Vec::new();
+        for &dt in times {
+            out.extend(world.step(t0.plus_seconds(dt)).expect("step"));
+            if peek {
+                world.truth_snapshot().expect("snapshot");
+            }
+        }
+        (out, world.truth_snapshot().expect("snapshot"))
+    };
+    let ones: Vec<f64> = (0..=60).map(f64::from).collect();
+    let mut irregular: Vec<f64> = (0..)
+        .map(|k| f64::from(k) * 0.37)
+        .take_while(|t| *t < end)
+        .collect();
+    irregular.push(end);
+    let strides: Vec<f64> = (0..=6).map(|k| f64::from(k) * 10.0).collect();
+    let (a, truth_a) = collect(&ones, false);
+    let (b, truth_b) = collect(&irregular, true);
+    let (c, truth_c) = collect(&strides, false);
+    assert!(a.len() > 200);
+    assert_eq!(a, b);
+    assert_eq!(a, c);
+    assert_eq!(truth_a, truth_b);
+    assert_eq!(truth_a, truth_c);
+}
+
+/// With every sensor disabled and the GPS off the truth still advances on its checkpoints:
+/// a snapshot after 600 s equals the one of the full world (same trajectory).
+#[test]
+fn the_truth_advances_without_sensors() {
+    let sc = seam();
+    let mut quiet = sc.clone();
+    quiet.sensors.sun.enabled = false;
+    quiet.sensors.magnetometer.enabled = false;
+    quiet.sensors.star_tracker_frame.enabled = false;
+    quiet.sensors.star_tracker_boom.enabled = false;
+    quiet.sensors.gps.enabled = false;
+    let mut world = World::new(&quiet).expect("world");
+    let t_end = world.epoch().plus_seconds(600.0);
+    assert!(world.step(t_end).expect("step").is_empty());
+    assert_eq!(world.next_sample_time(), None);
+    assert_eq!(
+        world.truth().time(),
+        t_end,
+        "checkpoints every truth.max_step_s"
+    );
+    let full_truth = {
+        let mut full = World::new(&sc).expect("world");
+        run(&mut full, 600);
+        full.truth_snapshot().expect("snapshot")
+    };
+    let quiet_truth = world.truth_snapshot().expect("snapshot");
+    // Different checkpoint sequences (1 s vs 10 s): the same trajectory to the adaptive
+    // integrator's tolerance; 1 mm and 1e-9 rad are far above it and far below any sensor.
+    assert!((quiet_truth.r_eci_m - full_truth.r_eci_m).norm() < 1e-3);
+    assert!(
+        quiet_truth
+            .q_body_from_eci
+            .angle_to(&full_truth.q_body_from_eci)
+            < 1e-9
+    );
+}
