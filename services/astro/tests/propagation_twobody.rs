@@ -78,15 +78,18 @@ fn pos_err(a: &State, b: &State) -> f64 {
 }
 
 /// Issue 2: DP8(7) at 30 s over 10 days within 1 mm of Kepler; energy and angular momentum
-/// conserved. RKF7(8) at the same step is reported and held to 1 m (its error constants
-/// are larger; REFERENCE.md 5 expects DP8(7) 10-30x more accurate at equal cost).
+/// conserved. RKF7(8) at the same step is held to the same 1 mm. Measured: DP8(7) 0.28 mm,
+/// RKF7(8) 0.16 mm. At 30 s both sit on the accumulated-rounding floor: in a scan of steps
+/// (15, 30, 60, 120 s) DP8(7) gave 0.58 mm, 0.28 mm, 0.63 mm, 0.22 m and RKF7(8) 0.09 mm,
+/// 0.16 mm, 3.0 mm, 1.47 m, i.e. truncation (scaling as h^8) only takes over above 60 s, where
+/// DP8(7) is 5-7x more accurate.
 #[test]
 fn ten_days_at_30_s_matches_kepler() {
     let x0 = leo_state();
     let t1 = 10.0 * 86_400.0;
     let truth = kepler(GM, &x0, t1);
     let (e0, h0) = energy_and_momentum(GM, &x0);
-    for (tab, limit_m) in [(Tableau::Dp87, 1e-3), (Tableau::Rkf78, 1.0)] {
+    for tab in [Tableau::Dp87, Tableau::Rkf78] {
         let x = propagate_fixed(tab, &mut two_body(GM), 0.0, &x0, t1, 30.0).expect("valid");
         let err = pos_err(&x, &truth);
         let (e1, h1) = energy_and_momentum(GM, &x);
@@ -95,7 +98,7 @@ fn ten_days_at_30_s_matches_kepler() {
         println!(
             "{tab:?} 10 d at 30 s: |dr| = {err:.3e} m, |dE/E| = {de:.3e}, |dh|/|h| = {dh:.3e}"
         );
-        assert!(err < limit_m, "{tab:?}: {err} m");
+        assert!(err < 1e-3, "{tab:?}: {err} m");
         // An along-track error dr over 10 days comes with a relative energy error of about
         // (2/3) dr / (r * n * t) ~ dr * 1.1e-14 per metre; 1e-11 allows a 1 m class error and
         // still catches any secular drift from a wrong coefficient (which shows up at >1e-8).
