@@ -232,3 +232,75 @@ fn disturbance_torques_change_the_momentum_by_a_plausible_amount() {
     println!("|dH| over one orbit with disturbances: {dh:.3e} N m s");
     assert!(dh > 1e-7 && dh < 5.8e-4, "{dh}");
 }
+
+/// Gravity-gradient pitch libration: with the minor axis (body x) along nadir and body y along
+/// the negative orbit normal, a small pitch offset oscillates at
+/// w_p = n sqrt(3 (I_roll - I_yaw) / I_pitch) (Hughes 1986, "Spacecraft Attitude Dynamics",
+/// sec. 9.3; Wertz 1978, sec. 18.3), here roll = body z, yaw = body x, pitch = body y:
+/// w_p = 1.351 n. Residual dipole and centre-of-pressure arm are zeroed so that gravity
+/// gradient is the only torque. The measured period (mean of upward zero crossings over 3
+/// orbits) must match to 0.5 %: the 5 deg amplitude lengthens it by about (2 theta)^2 / 16 =
+/// 0.2 %, and J2 and the small osculating eccentricity perturb the orbit rate by < 0.3 %.
+/// Measured: +0.13 %.
+#[test]
+fn gravity_gradient_pitch_libration_has_the_textbook_period() {
+    let mut scenario = Scenario::default_seam().expect("valid");
+    scenario.spacecraft.residual_dipole_a_m2 = [0.0; 3];
+    scenario.spacecraft.cp_offset_m = [0.0; 3];
+    let epoch = scenario.epoch().expect("epoch");
+    let (r, v) = initial_orbit(&scenario, epoch);
+    let a = scenario.semi_major_axis_m();
+    let n = (astro::gravity::EGM96_GM / (a * a * a)).sqrt();
+    // LVLH: z nadir, y negative orbit normal, x = y x z (along track).
+    let z_l = -r.normalize();
+    let y_l = -r.cross(&v).normalize();
+    let x_l = y_l.cross(&z_l);
+    // Body x = nadir, body y = y_l, body z = -x_l; then a 5 deg pitch about body y.
+    let a_lvlh = Matrix3::from_rows(&[z_l.transpose(), y_l.transpose(), (-x_l).transpose()]);
+    let q_aligned = UnitQuaternion::from_matrix(&a_lvlh);
+    let pitch0 = 5f64.to_radians();
+    let q0 = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), pitch0) * q_aligned;
+    let qc = q0.coords; // nalgebra order x, y, z, w
+    scenario.initial_attitude.q_body_from_eci = [qc[3], qc[0], qc[1], qc[2]];
+    // The LVLH frame turns at n about the orbit normal = -body y.
+    let w0 = Vector3::new(0.0, -n, 0.0);
+    scenario.initial_attitude.w_body_deg_s = [w0.x, w0.y, w0.z].map(f64::to_degrees);
+    let mut truth = Truth::new(&scenario).expect("truth");
+
+    let inertia = scenario.spacecraft.inertia_kg_m2;
+    let (i_yaw, i_pitch, i_roll) = (inertia[0][0], inertia[1][1], inertia[2][2]);
+    let w_p = n * (3.0 * (i_roll - i_yaw) / i_pitch).sqrt();
+    let expected_period = core::f64::consts::TAU / w_p;
+
+    let t_orbit = core::f64::consts::TAU / n;
+    let dt = 10.0;
+    let mut crossings = Vec::new();
+    let mut previous: Option<(f64, f64)> = None;
+    for k in 1..=((3.0 * t_orbit / dt) as usize) {
+        let t_s = k as f64 * dt;
+        truth
+            .advance_to(epoch.plus_seconds(t_s))
+            .expect("propagates");
+        let s = truth.state();
+        let z_l = -s.r_eci_m.normalize();
+        let y_l = -s.r_eci_m.cross(&s.v_eci_m_s).normalize();
+        let x_l = y_l.cross(&z_l);
+        let body_x = s.q_body_from_eci.inverse() * Vector3::x();
+        let pitch = body_x.dot(&x_l).atan2(body_x.dot(&z_l));
+        if let Some((t_prev, p_prev)) = previous
+            && p_prev < 0.0
+            && pitch >= 0.0
+        {
+            crossings.push(t_prev + dt * (-p_prev) / (pitch - p_prev));
+        }
+        previous = Some((t_s, pitch));
+    }
+    assert!(crossings.len() >= 3, "{crossings:?}");
+    let measured = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    println!(
+        "pitch libration period: measured {measured:.1} s, textbook {expected_period:.1} s \
+         ({:+.3} %)",
+        (measured / expected_period - 1.0) * 100.0
+    );
+    assert!((measured / expected_period - 1.0).abs() < 0.005);
+}
