@@ -526,3 +526,53 @@ fn a_second_tracker_with_its_own_covariance_weights_its_weak_roll_axis() {
     assert_eq!(filter.estimate(), before);
     assert_eq!(filter.counters().star_tracker.invalid, 1);
 }
+
+#[test]
+fn initialisation_needs_a_star_tracker_or_a_vector_pair() {
+    let cfg = config();
+    let (q0, w0) = true_start();
+    let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 8);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let t = truth.epoch();
+    let refs = truth.refs();
+    let sun_only = Measurements {
+        sun_body_unit: Some(truth.sun()),
+        ..Default::default()
+    };
+    assert_eq!(
+        filter.initialise(t, &sun_only, &refs),
+        Err(AttitudeError::NoInitialisationData)
+    );
+    let bad_tracker = Measurements {
+        star_tracker: Some(Quaternion::new(f64::NAN, 0.0, 0.0, 0.0)),
+        ..Default::default()
+    };
+    assert!(matches!(
+        filter.initialise(t, &bad_tracker, &refs),
+        Err(AttitudeError::NonFinite(_))
+    ));
+    // A bad tracker sample with a good vector pair falls back to QUEST.
+    let fallback = Measurements {
+        mag_body_nt: Some(truth.magnetometer()),
+        ..sun_only
+    };
+    let fallback = Measurements {
+        star_tracker: bad_tracker.star_tracker,
+        ..fallback
+    };
+    assert_eq!(
+        filter.initialise(t, &fallback, &refs),
+        Ok(InitSource::Quest)
+    );
+    assert!(filter.is_initialised());
+    // QUEST refuses a pair closer than min_vector_separation_deg (sun along the field).
+    let mut parallel = refs;
+    parallel.sun_eci_unit = refs.field_eci_nt.normalize();
+    let mut fresh = AttitudeUkf::new(&cfg).expect("valid config");
+    let along_field = truth.q * parallel.sun_eci_unit;
+    assert!(matches!(
+        fresh.initialise_from_vectors(t, &along_field, &truth.magnetometer(), &parallel),
+        Err(AttitudeError::DegenerateGeometry { .. })
+    ));
+    assert!(!fresh.is_initialised());
+}
