@@ -95,5 +95,18 @@ fn orbit_step(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, orbit_step);
+/// The prediction alone: `estimate_at(epoch + 60 s)` (a copy of the engine, 13 points through
+/// one 60 s RK7(8) step). The update's share is the difference to `orbit_step`.
+fn orbit_predict(c: &mut Criterion) {
+    let t0 = Epoch::from_utc_iso("2026-03-20T00:00:00Z").expect("valid date");
+    let fixes = fixes(t0);
+    let filter = OrbitUkf::from_first_fix(&config(), &fixes[0], 1.0).expect("filter");
+    let t = t0.plus_seconds(60.0);
+    c.bench_function(
+        "orbit predict: 60 s, 13 points (18x18, Sun, Moon, drag, SRP)",
+        |b| b.iter(|| black_box(filter.estimate_at(black_box(t)).expect("estimate"))),
+    );
+}
+
+criterion_group!(benches, orbit_step, orbit_predict);
 criterion_main!(benches);

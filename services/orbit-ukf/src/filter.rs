@@ -24,19 +24,18 @@
 //! # Measurement
 //!
 //! The receiver's ECEF (ITRF) fix `(r_e, v_e)` at GPS time `t` becomes
-//! `r = A r_e`, `v = A v_e + A [w x] r_e` (A = ITRF -> GCRF, w = Earth rate; Vallado 2013
-//! eq. 3-80 via `astro::frames::state_itrf_to_gcrf`); `h(x) = x`. The ECEF covariance
-//! `R_e = diag(sr^2 I3, sv^2 I3)` is mapped with the Jacobian `J = [[A, 0], [A [w x], A]]`
-//! to `R = J R_e J^T` (the polar-motion rotation inside `[w x]`, below 1e-6 rad, is neglected).
+//! `r = A r_e`, `v = A (v_e + W [w x] W^T r_e)` (A = ITRF -> GCRF, W = polar motion,
+//! w = Earth rate in TIRS; Vallado 2013 eq. 3-80, the chain of
+//! `astro::frames::state_itrf_to_gcrf` with one full frame evaluation); `h(x) = x`. The ECEF
+//! covariance `R_e = diag(sr^2 I3, sv^2 I3)` is mapped with the (exact, the map is linear)
+//! Jacobian `J = [[A, 0], [A W [w x] W^T, A]]` to `R = J R_e J^T`.
 
 use crate::OrbitError;
 use astro::forces::{
     AtmosphereModel, DEFAULT_AREA_M2, DEFAULT_CD, DEFAULT_CR, DEFAULT_MASS_KG, Drag,
     EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel, ShadowModel, Srp,
 };
-use astro::frames::{
-    EARTH_ROTATION_RATE_RAD_S, EarthOrientation, itrf_to_gcrf, state_itrf_to_gcrf,
-};
+use astro::frames::{EARTH_ROTATION_RATE_RAD_S, EarthOrientation, itrf_to_gcrf, polar_motion};
 use astro::integrators::{Tableau, propagate_fixed};
 use astro::time::Epoch;
 use nalgebra::{SMatrix, SVector, Vector3};
@@ -415,7 +414,14 @@ fn measurement_in_gcrf(
         return Err(OrbitError::NonFiniteInput { what: "GPS fix" });
     }
     let t = Epoch::from_gps_seconds(fix.gps_time_s);
-    let (r, v) = state_itrf_to_gcrf(t, eop, &fix.r_ecef_m, &fix.v_ecef_m_s);
+    // One full frame evaluation serves the state and its Jacobian: with A = ITRF -> GCRF and
+    // W = polar motion (TIRS -> ITRF), r = A r_e and v = A (v_e + W (w x W^T r_e)), the same
+    // chain as astro::frames::state_itrf_to_gcrf (Vallado 2013 eq. 3-80).
+    let a = itrf_to_gcrf(t, eop);
+    let w = polar_motion(t, eop);
+    let omega = Vector3::new(0.0, 0.0, EARTH_ROTATION_RATE_RAD_S);
+    let r = a * fix.r_ecef_m;
+    let v = a * (fix.v_ecef_m_s + w * omega.cross(&(w.transpose() * fix.r_ecef_m)));
     let (radius_m, speed_m_s) = (r.norm(), v.norm());
     let [r_min, r_max] = config.fix_radius_range_m;
     if !(r_min..=r_max).contains(&radius_m) || speed_m_s > config.fix_max_speed_m_s {
@@ -424,9 +430,7 @@ fn measurement_in_gcrf(
             speed_m_s,
         });
     }
-    let a = itrf_to_gcrf(t, eop);
-    let omega = Vector3::new(0.0, 0.0, EARTH_ROTATION_RATE_RAD_S);
-    let coupling = a * omega.cross_matrix();
+    let coupling = a * w * omega.cross_matrix() * w.transpose();
     let mut jacobian = OrbitCovariance::zeros();
     jacobian.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
     jacobian.fixed_view_mut::<3, 3>(3, 3).copy_from(&a);
