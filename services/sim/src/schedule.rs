@@ -30,4 +30,24 @@ impl PeriodicSchedule {
     pub fn advance(&mut self) {
         self.k += 1;
     }
+
+    /// How many samples (not yet taken) fall at or before `t`.
+    pub fn count_due_by(&self, t: Epoch) -> u64 {
+        let at = |k: u64| self.start.plus_seconds(k as f64 * self.period_s);
+        if at(self.k) > t {
+            return 0;
+        }
+        // The estimate from the elapsed time, corrected for the ns rounding of sample times.
+        let mut last = (t.seconds_since(self.start) / self.period_s)
+            .floor()
+            .max(0.0) as u64;
+        last = last.max(self.k);
+        while at(last + 1) <= t {
+            last += 1;
+        }
+        while last > self.k && at(last) > t {
+            last -= 1;
+        }
+        last - self.k + 1
+    }
 }

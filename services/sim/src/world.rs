@@ -256,15 +256,20 @@ impl World {
     ///
     /// # Errors
     /// [`SimError::TimeWentBackwards`] if `t` is before [`Self::now`];
-    /// [`SimError::TooManySamples`] if more than [`MAX_SAMPLES_PER_STEP`] fell due (the world
-    /// is then left at the last sample time; step again with a nearer `t`); truth or
-    /// environment failures.
+    /// [`SimError::TooManySamples`] if more than [`MAX_SAMPLES_PER_STEP`] would fall due (the
+    /// world is left unchanged: step again with a nearer `t`); truth or environment failures.
     pub fn step(&mut self, t: Epoch) -> Result<StepSamples, SimError> {
         let now = self.now();
         if t < now {
             return Err(SimError::TimeWentBackwards {
                 now_s: now.seconds_since(self.epoch),
                 requested_s: t.seconds_since(self.epoch),
+            });
+        }
+        let due = self.samples_due_by(t);
+        if due > MAX_SAMPLES_PER_STEP as u64 {
+            return Err(SimError::TooManySamples {
+                capacity: MAX_SAMPLES_PER_STEP,
             });
         }
         let mut out = StepSamples::new();
@@ -274,14 +279,9 @@ impl World {
                 self.truth_checkpoints.advance();
                 continue;
             }
-            if out.is_full() {
-                return Err(SimError::TooManySamples {
-                    capacity: MAX_SAMPLES_PER_STEP,
-                });
-            }
             let sample = self.take_sample(t_due, which)?;
-            // Cannot fail: fullness was checked above.
-            let _ = out.push(sample);
+            out.push(sample)
+                .map_err(|_| SimError::Internal("more samples than counted"))?;
         }
         self.now = t;
         Ok(out)
@@ -309,6 +309,18 @@ impl World {
             mag_bias_nt: self.mag_bias_nt,
             gps_powered: self.gps.is_powered(),
         })
+    }
+
+    /// How many sensor samples fall due at or before `t`.
+    fn samples_due_by(&self, t: Epoch) -> u64 {
+        fn count<S>(s: &Option<Scheduled<S>>, t: Epoch) -> u64 {
+            s.as_ref().map_or(0, |s| s.schedule.count_due_by(t))
+        }
+        count(&self.sun_sensors, t)
+            + count(&self.magnetometer, t)
+            + count(&self.star_tracker_frame, t)
+            + count(&self.star_tracker_boom, t)
+            + self.gps.fixes_due_by(t)
     }
 
     fn next_due(&self) -> Option<(Epoch, Due)> {

@@ -544,3 +544,26 @@ fn gauss_markov_exact_discretisation_keeps_the_stationary_variance() {
     let x: Vec<f64> = (0..20_000).map(|_| gm.advance(50.0, &mut noise)).collect();
     assert_normal_stats("gm", &x, 0.0, 3.0);
 }
+
+/// The sample count of a schedule agrees with walking it, also for a period that is not
+/// representable in binary (0.1 s) and at exact sample times.
+#[test]
+fn schedule_counts_match_walking_the_schedule() {
+    use sim::schedule::PeriodicSchedule;
+    for period in [0.1, 1.0, 4.0, 0.37] {
+        let mut s = PeriodicSchedule::new(epoch(), period);
+        for _ in 0..3 {
+            s.advance();
+        }
+        for end_s in [0.0, 0.2, 1.0, 9.99, 10.0, 37.0] {
+            let t = epoch().plus_seconds(end_s);
+            let mut walk = s;
+            let mut n = 0;
+            while walk.next() <= t {
+                walk.advance();
+                n += 1;
+            }
+            assert_eq!(s.count_due_by(t), n, "period {period}, end {end_s}");
+        }
+    }
+}

@@ -159,12 +159,20 @@ fn step_refuses_going_back_and_overlong_steps() {
         world.step(t0.plus_seconds(4.0)),
         Err(SimError::TimeWentBackwards { .. })
     ));
-    // 4 samples per second: 100 s at once overflows the 64-sample buffer.
+    // 3 to 4 samples per second: 100 s at once overflows the 64-sample buffer, and the world
+    // is left as it was: stepping on in 1 s steps loses no sample.
     assert_eq!(
         world.step(t0.plus_seconds(105.0)),
         Err(SimError::TooManySamples {
             capacity: MAX_SAMPLES_PER_STEP
         })
+    );
+    assert_eq!(world.now(), t0.plus_seconds(5.0));
+    let next = world.step(t0.plus_seconds(6.0)).expect("step");
+    assert!(next.iter().all(|s| s.t() == t0.plus_seconds(6.0)));
+    assert!(
+        next.iter()
+            .any(|s| matches!(s, SensorSample::Magnetometer(_)))
     );
 }
 

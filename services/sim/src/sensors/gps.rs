@@ -13,6 +13,7 @@ use nalgebra::Vector3;
 
 use crate::rng::{GaussMarkov, NoiseStream, StreamId};
 use crate::scenario::GpsConfig;
+use crate::schedule::PeriodicSchedule;
 
 /// One navigation fix, as the receiver reports it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -49,7 +50,7 @@ pub struct GpsReceiver {
     position_gm: [GaussMarkov; 3],
     velocity_gm: [GaussMarkov; 3],
     state: GpsState,
-    next_fix: Option<Epoch>,
+    fixes: Option<PeriodicSchedule>,
     last_fix: Option<Epoch>,
     powered_s: f64,
     powered_since: Option<Epoch>,
@@ -65,7 +66,7 @@ impl GpsReceiver {
             position_gm: [GaussMarkov::new(cfg.position_gm_sigma_m, cfg.gm_tau_s); 3],
             velocity_gm: [GaussMarkov::new(cfg.velocity_gm_sigma_m_s, cfg.gm_tau_s); 3],
             state: GpsState::Off,
-            next_fix: None,
+            fixes: None,
             last_fix: None,
             powered_s: 0.0,
             powered_since: None,
@@ -85,12 +86,12 @@ impl GpsReceiver {
                 let ttff = self.noise.uniform(self.cfg.ttff_min_s, self.cfg.ttff_max_s);
                 let first_fix = self.grid_time_at_or_after(t.plus_seconds(ttff));
                 self.state = GpsState::Acquiring { first_fix };
-                self.next_fix = Some(first_fix);
+                self.fixes = Some(PeriodicSchedule::new(first_fix, self.cfg.period_s));
                 self.powered_since = Some(t);
             }
             (false, GpsState::Acquiring { .. } | GpsState::Locked) => {
                 self.state = GpsState::Off;
-                self.next_fix = None;
+                self.fixes = None;
                 if let Some(since) = self.powered_since.take() {
                     self.powered_s += t.seconds_since(since);
                 }
@@ -119,13 +120,18 @@ impl GpsReceiver {
 
     /// When the next fix is due, if any.
     pub fn next_fix_time(&self) -> Option<Epoch> {
-        self.next_fix
+        self.fixes.map(|f| f.next())
+    }
+
+    /// How many fixes fall due at or before `t` (if the power stays as it is).
+    pub fn fixes_due_by(&self, t: Epoch) -> u64 {
+        self.fixes.map_or(0, |f| f.count_due_by(t))
     }
 
     /// Produces the fix due at [`Self::next_fix_time`] from the true ECEF state at that time,
     /// and schedules the next one; `None` (and no noise drawn) if no fix is due.
     pub fn fix(&mut self, r_ecef_m: &Vector3<f64>, v_ecef_m_s: &Vector3<f64>) -> Option<GpsFrame> {
-        let t = self.next_fix?;
+        let t = self.next_fix_time()?;
         match (self.state, self.last_fix) {
             (GpsState::Locked, Some(last)) => {
                 let dt = t.seconds_since(last);
@@ -159,7 +165,9 @@ impl GpsReceiver {
                 + self.noise.normal(self.cfg.velocity_white_sigma_m_s);
         }
         self.last_fix = Some(t);
-        self.next_fix = Some(t.plus_seconds(self.cfg.period_s));
+        if let Some(f) = self.fixes.as_mut() {
+            f.advance();
+        }
         Some(GpsFrame {
             t,
             gps_time_s: t.gps_seconds(),
