@@ -576,3 +576,79 @@ fn initialisation_needs_a_star_tracker_or_a_vector_pair() {
     ));
     assert!(!fresh.is_initialised());
 }
+
+#[test]
+fn one_orbit_with_sun_and_magnetometer_through_eclipse_using_the_flight_references() {
+    use astro::frames::EarthOrientation;
+    use attitude_ukf::reference::ReferenceModel;
+    let cfg = config();
+    let sensors = SensorTruth::matching(&cfg);
+    let (q0, w0) = true_start();
+    let mut truth = Truth::new(&cfg, sensors, q0, w0, 9);
+    // Sun, eclipse and IGRF-14 (degree 13) at the true position for the truth, and the same
+    // models for the filter (the orbit estimate is taken as exact here); equinox, beta ~ 0, so
+    // the eclipse is the longest of the year (~35 min).
+    truth.use_environment(ReferenceModel::new(13, EarthOrientation::default()).expect("igrf"));
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let periods = SensorPeriods {
+        star_tracker: 0,
+        magnetometer: 1,
+        sun: 1,
+    };
+    let first = truth.measurements(0, &periods);
+    assert_eq!(
+        filter.initialise(truth.epoch(), &first, &truth.refs()),
+        Ok(InitSource::Quest)
+    );
+    let (mut lit_sq, mut lit_n, mut dark_sq, mut dark_n, mut worst) = (0.0, 0, 0.0, 0, 0.0f64);
+    let mut expected_skips = 0;
+    const STEPS: u64 = 5800; // one orbit (96.7 min) in 1 s steps
+    for k in 1..=STEPS {
+        let torque = known_torque(truth.t_s);
+        truth.advance(1.0);
+        let refs = truth.refs();
+        let meas = truth.measurements(k, &periods);
+        filter
+            .step(truth.epoch(), &torque, &meas, &refs)
+            .expect("step");
+        if refs.lit_fraction < cfg.min_lit_fraction_for_sun {
+            expected_skips += 1;
+        }
+        let error = filter
+            .estimate()
+            .expect("init")
+            .q_body_from_eci
+            .angle_to(&truth.q)
+            .to_degrees();
+        if truth.t_s > 600.0 {
+            worst = worst.max(error);
+            if refs.lit_fraction < 1.0 {
+                (dark_sq, dark_n) = (dark_sq + error * error, dark_n + 1);
+            } else {
+                (lit_sq, lit_n) = (lit_sq + error * error, lit_n + 1);
+            }
+        }
+    }
+    let c = filter.counters();
+    let (lit_rms, dark_rms) = (
+        (lit_sq / lit_n as f64).sqrt(),
+        (dark_sq / dark_n as f64).sqrt(),
+    );
+    println!(
+        "one orbit, sun + magnetometer: RMS error lit {lit_rms:.3} deg, eclipse {dark_rms:.3} deg \
+         ({dark_n} s), worst after 10 min {worst:.3} deg; sun accepted {}, skipped {}, gated {}",
+        c.sun.accepted, c.sun.skipped_eclipse, c.sun.gated
+    );
+    // Eclipse is real here and the sun sensor sees nadir in it: every sample below the lit
+    // threshold, and only those, is skipped; the others are used (or gated).
+    assert!(
+        expected_skips > 1000,
+        "no eclipse on this orbit: {expected_skips} s"
+    );
+    assert_eq!(c.sun.skipped_eclipse, expected_skips);
+    assert_eq!(c.sun.accepted + c.sun.gated + c.sun.skipped_eclipse, STEPS);
+    // The thesis requirement is 10 deg (1 deg stretch, REFERENCE.md section 1); without the
+    // star tracker the thesis did not meet it. With this benign truth (dynamics matched,
+    // torque noise 1e-8 N m/sqrt(Hz)) the stretch line holds all orbit, eclipse included.
+    assert!(worst < 1.0, "worst error {worst} deg");
+}

@@ -2,10 +2,13 @@
 //! attitude propagated with the same RK7(8) rigid-body model under a known torque plus a
 //! random disturbance torque, a circular orbit, an axial dipole field, a Sun direction fixed in
 //! ECI over the few minutes of a run, and noisy sensors drawn from a seeded ChaCha RNG.
+//! Optionally ([`Truth::use_environment`]) the Sun, eclipse and IGRF field come from the flight
+//! reference model instead, and in eclipse the sun sensor sees the Earth's albedo (nadir).
 #![allow(dead_code)] // each test binary uses a different part of this helper
 
 use astro::time::Epoch;
 use attitude_ukf::dynamics::{RigidBody, pack_body_state, unpack_body_state};
+use attitude_ukf::reference::ReferenceModel;
 use attitude_ukf::{AttitudeConfig, Measurements, ReferenceVectors};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use rand::SeedableRng;
@@ -64,6 +67,7 @@ pub struct Truth {
     orbit_radius_m: f64,
     inclination_rad: f64,
     sun_eci_unit: Vector3<f64>,
+    environment: Option<ReferenceModel>,
 }
 
 impl Truth {
@@ -91,6 +95,7 @@ impl Truth {
             orbit_radius_m: 6_971_000.0,
             inclination_rad: 97.79f64.to_radians(),
             sun_eci_unit: Vector3::new(0.9, 0.4, 0.17).normalize(),
+            environment: None,
         }
     }
 
@@ -132,11 +137,21 @@ impl Truth {
         (r_hat * (3.0 * m.dot(&r_hat)) - m) * (DIPOLE_B0_NT * (R_REF_M / r.norm()).powi(3))
     }
 
+    /// Takes the Sun, eclipse and field from `model` (IGRF at the true position) from now on.
+    pub fn use_environment(&mut self, model: ReferenceModel) {
+        self.environment = Some(model);
+    }
+
     pub fn refs(&self) -> ReferenceVectors {
-        ReferenceVectors {
-            sun_eci_unit: self.sun_eci_unit,
-            field_eci_nt: self.field_eci_nt(),
-            lit_fraction: 1.0,
+        match &self.environment {
+            Some(model) => model
+                .evaluate(self.epoch(), &self.position_eci_m())
+                .expect("environment"),
+            None => ReferenceVectors {
+                sun_eci_unit: self.sun_eci_unit,
+                field_eci_nt: self.field_eci_nt(),
+                lit_fraction: 1.0,
+            },
         }
     }
 
@@ -149,12 +164,20 @@ impl Truth {
 
     pub fn magnetometer(&mut self) -> Vector3<f64> {
         let noise = self.gaussian3() * self.sensors.mag_sigma_nt;
-        self.q * self.field_eci_nt() + self.sensors.mag_bias_nt + noise
+        self.q * self.refs().field_eci_nt + self.sensors.mag_bias_nt + noise
     }
 
+    /// Sun sensor: the Sun direction when lit; in eclipse (lit fraction < 0.5) the photodiodes
+    /// see only the Earth's albedo, so the prefilter's vector points to nadir.
     pub fn sun(&mut self) -> Vector3<f64> {
         let noise = self.gaussian3() * self.sensors.sun_sigma_rad;
-        (self.q * self.sun_eci_unit + noise).normalize()
+        let refs = self.refs();
+        let seen = if refs.lit_fraction < 0.5 {
+            -self.position_eci_m().normalize()
+        } else {
+            refs.sun_eci_unit
+        };
+        (self.q * seen + noise).normalize()
     }
 
     /// The samples due at step `k` of a run with sensor periods given in steps (0 = never).
