@@ -104,6 +104,10 @@ pub struct SensorCounters {
     pub accepted: u64,
     /// Updates rejected by the NIS gate.
     pub gated: u64,
+    /// Gate rejections since the last accepted update of this sensor: a long run of them
+    /// (e.g. the star tracker refused for many samples in a row) means the estimate has lost
+    /// the sensor and the service should re-initialise ([`AttitudeUkf::initialise`]).
+    pub consecutive_gated: u64,
     /// Samples rejected as NaN/Inf/absurd, or refused by the engine; state unchanged.
     pub invalid: u64,
     /// Sun samples skipped in eclipse.
@@ -514,6 +518,7 @@ impl AttitudeUkf {
         match report {
             Ok(report) => {
                 counters.accepted += 1;
+                counters.consecutive_gated = 0;
                 // Multiplicative reset: fold dp into q_ref, keep P. On the (unreachable in
                 // practice: P was just repaired by the engine) failure of set_state, dp stays
                 // in the state, consistent with the unchanged q_ref.
@@ -528,6 +533,7 @@ impl AttitudeUkf {
             }
             Err(UkfError::InnovationGated { nis, threshold }) => {
                 counters.gated += 1;
+                counters.consecutive_gated += 1;
                 Ok(UpdateOutcome::Gated { nis, threshold })
             }
             Err(e) => {

@@ -355,7 +355,10 @@ fn bad_measurements_and_bad_times_are_rejected_with_the_state_unchanged() {
         ),
         (1, 3, 2)
     );
-    assert_eq!(c.star_tracker.gated, 1);
+    assert_eq!(
+        (c.star_tracker.gated, c.star_tracker.consecutive_gated),
+        (1, 1)
+    );
 
     // Time going backwards and a jump beyond max_predict_interval_s are named errors.
     let now = truth.epoch();
