@@ -63,7 +63,7 @@ pub struct AttitudeModel {
     pub dipole_a_m2: Vector3<f64>,
     /// Centre of pressure minus centre of mass, body axes (m).
     pub cp_offset_m: Vector3<f64>,
-    /// Drag coefficient and area (m^2) of the aerodynamic torque.
+    /// Drag coefficient of the aerodynamic torque.
     pub cd: f64,
     /// Drag area (m^2).
     pub drag_area_m2: f64,
@@ -73,6 +73,26 @@ pub struct AttitudeModel {
     pub srp_area_m2: f64,
     /// Include the disturbance torques (false: torque-free).
     pub torques: bool,
+}
+
+impl AttitudeModel {
+    /// The scenario's spacecraft and its `truth.disturbance_torques` switch.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidField`] for a singular inertia.
+    pub fn from_scenario(scenario: &Scenario) -> Result<Self, SimError> {
+        let sc = &scenario.spacecraft;
+        Ok(AttitudeModel {
+            body: RigidBody::new(Matrix3::from_fn(|i, j| sc.inertia_kg_m2[i][j]))?,
+            dipole_a_m2: Vector3::from(sc.residual_dipole_a_m2),
+            cp_offset_m: Vector3::from(sc.cp_offset_m),
+            cd: sc.cd,
+            drag_area_m2: sc.drag_area_m2,
+            cr: sc.cr,
+            srp_area_m2: sc.srp_area_m2,
+            torques: scenario.truth.disturbance_torques,
+        })
+    }
 }
 
 /// The truth propagator (see the module documentation).
@@ -125,16 +145,7 @@ impl Truth {
             mass_kg: sc.mass_kg,
             eop: scenario.earth_orientation(),
         };
-        let attitude = AttitudeModel {
-            body: RigidBody::new(Matrix3::from_fn(|i, j| sc.inertia_kg_m2[i][j]))?,
-            dipole_a_m2: Vector3::from(sc.residual_dipole_a_m2),
-            cp_offset_m: Vector3::from(sc.cp_offset_m),
-            cd: sc.cd,
-            drag_area_m2: sc.drag_area_m2,
-            cr: sc.cr,
-            srp_area_m2: sc.srp_area_m2,
-            torques: tr.disturbance_torques,
-        };
+        let attitude = AttitudeModel::from_scenario(scenario)?;
         let options = AdaptiveOptions {
             rel_tol: tr.rel_tol,
             abs_tol: tr.abs_tol,

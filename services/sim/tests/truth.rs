@@ -24,17 +24,9 @@ fn vec3(v: &Value) -> Vector3<f64> {
 }
 
 fn seam_attitude_model(torques: bool) -> AttitudeModel {
-    let sc = Scenario::default_seam().expect("valid").spacecraft;
-    AttitudeModel {
-        body: RigidBody::new(Matrix3::from_fn(|i, j| sc.inertia_kg_m2[i][j])).expect("invertible"),
-        dipole_a_m2: Vector3::from(sc.residual_dipole_a_m2),
-        cp_offset_m: Vector3::from(sc.cp_offset_m),
-        cd: sc.cd,
-        drag_area_m2: sc.drag_area_m2,
-        cr: sc.cr,
-        srp_area_m2: sc.srp_area_m2,
-        torques,
-    }
+    let mut scenario = Scenario::default_seam().expect("valid");
+    scenario.truth.disturbance_torques = torques;
+    AttitudeModel::from_scenario(&scenario).expect("valid inertia")
 }
 
 /// The default scenario's initial orbit: radius EGM96 R + 600 km, circular speed, the
