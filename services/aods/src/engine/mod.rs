@@ -24,11 +24,11 @@
 
 pub mod orbit;
 pub mod record;
-pub mod references;
 pub mod stats;
 pub mod world;
 
 use astro::time::Epoch;
+use attitude_ukf::reference::ReferenceModel;
 use attitude_ukf::{AttitudeConfig, AttitudeUkf, Measurements, StepReport, UpdateOutcome};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use prefilter::{Prefilter, PrefilterConfig, PrefilterCounters, SunSensorMount};
@@ -41,6 +41,8 @@ use stats::{ErrorSeries, ErrorStats, MeanStat};
 
 /// Earth's gravitational parameter for the orbital period, m^3/s^2 (EGM96).
 const GM_EARTH: f64 = 3.986_004_415e14;
+/// IGRF degree of the attitude filter's field model (thesis 3.1.1: 13th order).
+const IGRF_DEGREE: usize = 13;
 /// Lit fraction at or above which a step counts as sunlit in the statistics.
 const SUNLIT_MIN_LIT_FRACTION: f64 = 0.99;
 /// Lit fraction at or below which a step counts as eclipse (penumbra is in neither split).
@@ -227,6 +229,21 @@ pub fn attitude_config(scenario: &Scenario) -> AttitudeConfig {
     }
 }
 
+/// The boom star tracker's measurement covariance in body axes, rad^2:
+/// `R_body = M diag(s_x^2, s_y^2, s_roll^2) M^T` with `M` the tracker-to-body rotation (the
+/// inverse of its `q_sensor_from_body`) and the sigmas of `[filter.attitude]`
+/// `r_star_tracker_boom_arcsec` about the tracker's x, y and boresight z axes.
+pub fn boom_tracker_covariance(scenario: &Scenario) -> Matrix3<f64> {
+    let arcsec = std::f64::consts::PI / (180.0 * 3600.0);
+    let [w, x, y, z] = scenario.sensors.star_tracker_boom.q_sensor_from_body;
+    let body_from_sensor = UnitQuaternion::new_normalize(Quaternion::new(w, x, y, z))
+        .inverse()
+        .to_rotation_matrix();
+    let sigma = Vector3::from(scenario.filter.attitude.r_star_tracker_boom_arcsec) * arcsec;
+    let m = body_from_sensor.matrix();
+    m * Matrix3::from_diagonal(&sigma.component_mul(&sigma)) * m.transpose()
+}
+
 /// Mean NIS per attitude sensor.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct AttitudeNis {
@@ -234,8 +251,10 @@ pub struct AttitudeNis {
     pub sun: MeanStat,
     /// Magnetometer (3 dof).
     pub mag: MeanStat,
-    /// Star trackers (3 dof).
-    pub star_tracker: MeanStat,
+    /// Frame star tracker (3 dof).
+    pub star_tracker_frame: MeanStat,
+    /// Boom star tracker (3 dof).
+    pub star_tracker_boom: MeanStat,
 }
 
 /// Counts of what happened to the samples.
@@ -350,20 +369,20 @@ impl Collector {
             nis: AttitudeNis {
                 sun: MeanStat::new(3),
                 mag: MeanStat::new(3),
-                star_tracker: MeanStat::new(3),
+                star_tracker_frame: MeanStat::new(3),
+                star_tracker_boom: MeanStat::new(3),
             },
             orbit_nis: MeanStat::new(6),
             gps_on_steps: 0,
         }
     }
 
-    fn add(
-        &mut self,
-        record: &StepRecord,
-        report: &StepReport,
-        orbit_nis: Option<f64>,
-        converged: bool,
-    ) {
+    fn add(&mut self, record: &StepRecord, extras: &StepExtras, converged: bool) {
+        let (report, boom, orbit_nis) = (
+            &extras.attitude,
+            extras.boom_tracker.as_ref(),
+            extras.orbit_nis,
+        );
         self.gps_on_steps += u64::from(record.gps_power_on);
         if !converged {
             return;
@@ -385,16 +404,18 @@ impl Collector {
         self.velocity.push(record.velocity_error_m_s);
         self.attitude_nees.push(record.attitude_nees);
         self.orbit_nees.push(record.orbit_nees);
-        let accepted_nis =
-            |outcome: &Option<Result<UpdateOutcome, attitude_ukf::AttitudeError>>| match outcome {
-                Some(Ok(UpdateOutcome::Accepted { nis })) => *nis,
-                _ => f64::NAN,
-            };
-        self.nis.sun.push(accepted_nis(&report.sun));
-        self.nis.mag.push(accepted_nis(&report.magnetometer));
+        let accepted_nis = |outcome: Option<&AttitudeOutcome>| match outcome {
+            Some(Ok(UpdateOutcome::Accepted { nis })) => *nis,
+            _ => f64::NAN,
+        };
+        self.nis.sun.push(accepted_nis(report.sun.as_ref()));
         self.nis
-            .star_tracker
-            .push(accepted_nis(&report.star_tracker));
+            .mag
+            .push(accepted_nis(report.magnetometer.as_ref()));
+        self.nis
+            .star_tracker_frame
+            .push(accepted_nis(report.star_tracker.as_ref()));
+        self.nis.star_tracker_boom.push(accepted_nis(boom));
         self.orbit_nis.push(orbit_nis.unwrap_or(f64::NAN));
     }
 }
@@ -407,7 +428,8 @@ pub struct Engine {
     world: world::WorldStage,
     prefilter: Prefilter<SUN_SENSOR_COUNT>,
     orbit: orbit::OrbitStage,
-    references: references::ReferenceModel,
+    references: ReferenceModel,
+    boom_tracker_r_body_rad2: Matrix3<f64>,
     attitude: AttitudeUkf,
     inertia: Matrix3<f64>,
     attitude_initialised_s: Option<f64>,
@@ -417,8 +439,10 @@ pub struct Engine {
 /// What one step produced besides its record.
 #[derive(Clone, Debug, Default)]
 pub struct StepExtras {
-    /// The attitude filter's report.
+    /// The attitude filter's report (its star tracker is the frame tracker).
     pub attitude: StepReport,
+    /// The boom tracker's update, if it gave a sample.
+    pub boom_tracker: Option<AttitudeOutcome>,
     /// NIS of the GPS fix used in this step.
     pub orbit_nis: Option<f64>,
 }
@@ -457,7 +481,9 @@ impl Engine {
             world: world::WorldStage::new(scenario)?,
             prefilter,
             orbit: orbit::OrbitStage::new(scenario, epoch)?,
-            references: references::ReferenceModel::new(scenario)?,
+            references: ReferenceModel::new(IGRF_DEGREE, scenario.earth_orientation())
+                .map_err(|e| format!("attitude reference models: {e}"))?,
+            boom_tracker_r_body_rad2: boom_tracker_covariance(scenario),
             attitude,
             inertia: Matrix3::from(scenario.spacecraft.inertia_kg_m2).transpose(),
             attitude_initialised_s: None,
@@ -500,27 +526,31 @@ impl Engine {
         self.counters.gps_fixes_used = fixes.used;
         self.counters.gps_fixes_gated = fixes.gated;
         self.counters.gps_fixes_refused = fixes.refused;
-        // 4. Attitude filter, once a position is known. The filter holds one star-tracker
-        // noise model (the frame tracker's): the boom tracker is used when the frame gave none.
-        let star_tracker = pre.star_trackers[0]
-            .and_then(Result::ok)
-            .or_else(|| pre.star_trackers[1].and_then(Result::ok))
-            .map(|q| *q.quaternion());
+        // 4. Attitude filter, once a position is known: predict, star tracker on the frame,
+        // magnetometer, Sun (one `step`), then the boom tracker with its own covariance (its
+        // boresight, and so its weak roll axis, is body -Y).
+        let [frame_tracker, boom_tracker] = pre
+            .star_trackers
+            .map(|q| q.and_then(Result::ok).map(|q| *q.quaternion()));
         let measurements = Measurements {
             sun_body_unit: pre
                 .sun
                 .and_then(Result::ok)
                 .map(|s| s.direction_body.into_inner()),
             mag_body_nt: pre.mag.and_then(Result::ok).map(|m| m.field_body_nt),
-            star_tracker,
+            star_tracker: frame_tracker,
         };
         let orbit_now = self
             .orbit
             .last_output()
             .map(|o| (o.extrapolate(t), o.covariance));
         let mut report = StepReport::default();
+        let mut boom_report = None;
         if let Some(((r_est, _), _)) = &orbit_now {
-            let refs = self.references.evaluate(t, r_est)?;
+            let refs = self
+                .references
+                .evaluate(t, r_est)
+                .map_err(|e| format!("attitude reference vectors at t = {t_s} s: {e}"))?;
             if self.attitude.is_initialised() {
                 let torque = self.attitude.estimate().map_or_else(Vector3::zeros, |est| {
                     gravity_gradient_torque_nm(&est.q_body_from_eci, r_est, &self.inertia)
@@ -529,11 +559,22 @@ impl Engine {
                     .attitude
                     .step(t, &torque, &measurements, &refs)
                     .map_err(|e| format!("attitude filter at t = {t_s} s: {e}"))?;
-            } else if self.attitude.initialise(t, &measurements, &refs).is_ok() {
-                self.attitude_initialised_s = Some(t_s);
+                boom_report = boom_tracker.map(|q| {
+                    self.attitude
+                        .update_star_tracker_with_covariance(&q, &self.boom_tracker_r_body_rad2)
+                });
+            } else {
+                // Either tracker's quaternion can start the filter.
+                let first = Measurements {
+                    star_tracker: frame_tracker.or(boom_tracker),
+                    ..measurements
+                };
+                if self.attitude.initialise(t, &first, &refs).is_ok() {
+                    self.attitude_initialised_s = Some(t_s);
+                }
             }
         }
-        self.count_attitude(&report);
+        self.count_attitude(&report, boom_report.as_ref());
         // 5. Evaluation.
         let truth = &sample.truth;
         let sun_true_body = truth.q_body_from_eci * (truth.r_sun_eci_m - truth.r_eci_m);
@@ -544,7 +585,7 @@ impl Engine {
             }),
             lit_fraction: truth.lit_fraction,
             gps_power_on: truth.gps_powered,
-            measurements_used: measurements_used(&report),
+            measurements_used: measurements_used(&report, boom_report.as_ref()),
             q_true_wxyz: quaternion_wxyz(truth.q_body_from_eci.quaternion()),
             omega_true_deg_s: truth.w_body_rad_s.map(f64::to_degrees).into(),
             mag_bias_true_nt: truth.mag_bias_nt.into(),
@@ -596,6 +637,7 @@ impl Engine {
             record,
             StepExtras {
                 attitude: report,
+                boom_tracker: boom_report,
                 orbit_nis: orbit_step.nis,
             },
         ))
@@ -622,11 +664,9 @@ impl Engine {
         });
     }
 
-    fn count_attitude(&mut self, report: &StepReport) {
-        for outcome in [&report.sun, &report.magnetometer, &report.star_tracker]
-            .into_iter()
-            .flatten()
-        {
+    fn count_attitude(&mut self, report: &StepReport, boom: Option<&AttitudeOutcome>) {
+        let outcomes = [&report.sun, &report.magnetometer, &report.star_tracker];
+        for outcome in outcomes.into_iter().flatten().chain(boom) {
             match outcome {
                 Ok(UpdateOutcome::Accepted { .. }) => self.counters.attitude_updates_accepted += 1,
                 Ok(UpdateOutcome::Gated { .. }) => self.counters.attitude_updates_gated += 1,
@@ -641,14 +681,17 @@ fn quaternion_wxyz(q: &Quaternion<f64>) -> [f64; 4] {
     [q.w, q.i, q.j, q.k]
 }
 
-fn measurements_used(report: &StepReport) -> u8 {
-    let accepted = |o: &Option<Result<UpdateOutcome, attitude_ukf::AttitudeError>>| {
-        matches!(o, Some(Ok(UpdateOutcome::Accepted { .. })))
-    };
-    u8::from(accepted(&report.sun))
-        | u8::from(accepted(&report.magnetometer)) << 1
-        | u8::from(accepted(&report.star_tracker)) << 2
+fn measurements_used(report: &StepReport, boom: Option<&AttitudeOutcome>) -> u8 {
+    let accepted =
+        |o: Option<&AttitudeOutcome>| matches!(o, Some(Ok(UpdateOutcome::Accepted { .. })));
+    u8::from(accepted(report.sun.as_ref()))
+        | u8::from(accepted(report.magnetometer.as_ref())) << 1
+        | u8::from(accepted(report.star_tracker.as_ref())) << 2
+        | u8::from(accepted(boom)) << 3
 }
+
+/// What the attitude filter did with one measurement.
+pub type AttitudeOutcome = Result<UpdateOutcome, attitude_ukf::AttitudeError>;
 
 /// Runs `spec` to the end, writing every step to `csv` if given and calling `progress` with
 /// the fraction done (0..=1) after each step.
@@ -667,7 +710,7 @@ pub fn run(
     for k in 0..steps {
         let (record, extras) = engine.step(k)?;
         let converged = record.t_s >= convergence_s;
-        collector.add(&record, &extras.attitude, extras.orbit_nis, converged);
+        collector.add(&record, &extras, converged);
         if let Some(writer) = csv.as_deref_mut() {
             writer.write(&record)?;
         }

@@ -8,7 +8,6 @@
 //! vectors, the evaluation). This bounds the cost to one 13-point propagation per output.
 
 use astro::forces::parse_force_list;
-use astro::integrators::Tableau;
 use astro::time::Epoch;
 use nalgebra::{Matrix6, Vector3};
 use orbit_ukf::{
@@ -56,7 +55,8 @@ impl OrbitOutput {
 }
 
 /// The orbit filter configuration of a scenario: its `[filter.orbit]` tuning, the force list
-/// with the spacecraft's mass, areas, Cd and Cr, and the scenario's Earth orientation.
+/// with the spacecraft's mass, areas, Cd and Cr, and the scenario's Earth orientation; the rest
+/// from [`OrbitUkfConfig::seam`].
 ///
 /// # Errors
 /// A message if the force list does not parse.
@@ -74,22 +74,18 @@ pub fn orbit_config(scenario: &Scenario) -> Result<OrbitUkfConfig, String> {
         srp.cr = sc.cr;
         srp.area_m2 = sc.srp_area_m2;
     }
-    forces.eop = scenario.earth_orientation();
+    let eop = scenario.earth_orientation();
+    forces.eop = eop;
+    // The integrator, the time-jump limit and the fix plausibility bounds are orbit-ukf's
+    // documented SEAM defaults; the tuning is the scenario's.
     Ok(OrbitUkfConfig {
         forces,
-        // RK7(8) as the thesis; the Dormand-Prince pair is the more accurate one (REFERENCE.md 5).
-        tableau: Tableau::Dp87,
         max_step_s: f.step_s,
         process_noise_psd_m2_s3: f.q_accel_m2_s3,
         gps_sigma_position_m: f.r_position_m,
         gps_sigma_velocity_m_s: f.r_velocity_m_s,
         gate_probability: f.gate_probability,
-        // The longest gap between two calls is one output interval; a day covers any policy.
-        max_time_jump_s: 86_400.0,
-        // A fix must lie between 100 km and 2000 km altitude (LEO) ...
-        fix_radius_range_m: [6_478_137.0, 8_378_137.0],
-        // ... and move slower than the escape speed at 100 km.
-        fix_max_speed_m_s: 11_100.0,
+        ..OrbitUkfConfig::seam(eop)
     })
 }
 
