@@ -162,6 +162,35 @@ fn sun_sensor_cosine_law_and_eclipse() {
     assert!(umbra.iter().all(|&i| i == 0.0));
 }
 
+/// Over the sub-solar point at 600 km (Sun at the zenith, body axes = GCRF, satellite on +Z):
+/// the nadir-facing -Z sensor sees only albedo, I_max x 0.828992 a (the exact integral of
+/// `albedo_in_low_orbit_is_bounded_and_dark_over_the_night_side`, 0.2 %), the zenith-facing
+/// +Z sensor only the direct Sun, and the side faces about the limb's albedo, less than the
+/// nadir face's.
+#[test]
+fn sun_sensors_add_earth_albedo_to_the_cosine_law() {
+    let cfg = seam().sensors.sun;
+    let css = SunSensors::new(&cfg, 1);
+    let r_sat = Vector3::new(0.0, 0.0, EARTH_MEAN_RADIUS_M + 600e3);
+    let scene = SunSensorScene {
+        q_body_from_eci: UnitQuaternion::identity(),
+        r_sat_eci_m: r_sat,
+        r_sun_eci_m: r_sat + Vector3::z() * AU_M,
+        lit_fraction: 1.0,
+    };
+    let ideal = css.ideal_currents_ma(&scene);
+    let index = |name: &str| cfg.faces.iter().position(|f| f.name == name).expect("face");
+    let nadir = ideal[index("-Z body")];
+    let expected = cfg.i_max_ma * 0.828_992 * cfg.albedo;
+    assert!(
+        (nadir / expected - 1.0).abs() < 2e-3,
+        "{nadir} vs {expected}"
+    );
+    assert!((ideal[index("+Z body")] - cfg.i_max_ma).abs() < 1e-12);
+    let side = ideal[index("+X body")];
+    assert!(side > 0.0 && side < nadir, "{side}");
+}
+
 /// N = 20000 on the fully lit +X face: mean bound 4 * 0.005 / sqrt(20000) = 1.4e-4 mA,
 /// sd bound 1.0e-4 mA; the 3.7e-4 mA ADC step adds lsb^2/12 = 1.1e-8 mA^2 to the 2.5e-5 mA^2
 /// variance (2.2e-7 mA on the sd).
