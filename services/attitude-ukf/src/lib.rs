@@ -8,7 +8,7 @@
 //! - [`dynamics`]: Euler's equations and their RK7(8) propagation.
 //! - [`determination`]: TRIAD and QUEST.
 //! - [`measurement`]: sensor models and plausibility checks.
-//! - [`reference`]: Sun direction and IGRF field in ECI for the models.
+//! - [`reference`](mod@reference): Sun direction and IGRF field in ECI for the models.
 //! - [`config`]: the validated configuration.
 
 pub mod config;
