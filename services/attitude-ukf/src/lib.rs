@@ -26,4 +26,4 @@ pub use filter::{
     AttitudeEstimate, AttitudeUkf, FilterCounters, InitSource, Measurements, Sensor,
     SensorCounters, StepReport, UpdateOutcome,
 };
-pub use reference::ReferenceVectors;
+pub use reference::{ReferenceModel, ReferenceVectors};
