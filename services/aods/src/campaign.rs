@@ -1,41 +1,49 @@
-//! `aods campaign` (owner: helper "campaign", issue 6): Monte Carlo studies of the thesis's chapters 4-5 on the in-process engine,
-//! parallel over runs (one engine per run, `std::thread`), written to `--out` as `report.md`,
-//! CSV files of every number and the exact command with its seeds.
+//! `aods campaign` (owner: helper "campaign", issue 6): Monte Carlo studies of the thesis's
+//! chapters 4-5 on the in-process engine, parallel over runs (one engine per run,
+//! `std::thread`), written to `--out` as `report.md`, SVG figures, CSV files of every number
+//! and the exact command with its seeds.
 //!
-//! Studies:
-//! - `sensors` (thesis Table 5.1): attitude error for sun + magnetometer, magnetometer only,
-//!   frame star tracker only, boom star tracker only, both star trackers, all sensors;
-//! - `st-rate`: the frame star tracker at 1, 0.2, 0.1, 0.033 and 0.0167 Hz, with the sun
-//!   sensors and the magnetometer;
-//! - `gps-duty` (thesis Table 5.2): position error including convergence for the filter's
-//!   geopotential J2-only and EGM96 18x18 (with Sun, Moon, drag, SRP), GPS windows every
-//!   1, 5, 15, 30, 60 and 90 min;
-//! - `gps-noise` (thesis Fig. 5.6): GPS position noise of 2, 10 and 50 m per axis.
-//!
-//! Not yet: the initial-state study (Fig. 5.1), the covariance-driven scheduler's least duty,
-//! the one-day nominal orbit run, and plots.
+//! Studies (report order):
+//! - `initial-state` (thesis Fig. 5.1): attitude convergence from initial body-rate errors;
+//! - `sensors` (Table 5.1): sun + magnetometer, magnetometer only, frame star tracker only,
+//!   boom star tracker only, both star trackers, all sensors; sunlit and eclipse apart;
+//! - `st-rate`: frame star-tracker sampling at 1, 0.2, 0.1, 0.033 and 0.0167 Hz;
+//! - `orbit-day` (Figs. 5.4-5.5): position and velocity error over a day;
+//! - `gps-noise` (Fig. 5.6): GPS position noise 2, 10 and 50 m;
+//! - `gps-duty` (Table 5.2): filter geopotential J2-only and EGM96 18x18 (with Sun, Moon,
+//!   drag, SRP) crossed with a GPS window every 1, 5, 15, 30, 60 and 90 min;
+//! - `gps-scheduler`: the covariance-driven GPS scheduler over a sweep of sigma thresholds,
+//!   and the least duty cycle keeping the error under 1 km and under 100 m;
+//! - consistency: mean NEES and NIS of every case against the 95 % chi-square band.
 //!
 //! Run `i` of every case uses seed `seed + i` (common random numbers: the cases of a study see
 //! the same noise draws, so their differences are the cases', not the draws'). Each run is
-//! deterministic, and results are collected by job index, so a rerun with the same arguments
-//! reproduces every number whatever the thread interleaving.
+//! deterministic and results are collected by job index, so a rerun with the same arguments
+//! reproduces every number (only the wall-clock time in `report.md` differs).
 
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+#[path = "campaign_plots.rs"]
+mod plots;
+#[path = "campaign_report.rs"]
+mod report;
+#[path = "campaign_trace.rs"]
+mod trace;
+
+use std::io::Write as _;
+use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use crate::engine::stats::ErrorStats;
 use crate::engine::{self, RunSpec, SensorSet, Summary};
+use sim::scenario::GpsPolicyMode;
 
 /// Arguments of `aods campaign`.
 #[derive(Debug, clap::Args)]
 pub struct CampaignArgs {
-    /// Study to run: sensors, st-rate, gps-duty, gps-noise, or all.
+    /// Study to run: initial-state, sensors, st-rate, orbit-day, gps-noise, gps-duty,
+    /// gps-scheduler, or all.
     #[arg(long, default_value = "all")]
     pub study: String,
-    /// Monte Carlo runs per case (default: 10 for attitude studies, 5 for orbit studies;
-    /// --quick: 2 and 1).
+    /// Monte Carlo runs per case (default: per study, see report.md; --quick: 1 or 2).
     #[arg(long)]
     pub runs: Option<usize>,
     /// Seed of run 0 (run i uses seed + i).
@@ -44,9 +52,12 @@ pub struct CampaignArgs {
     /// Output directory (created if missing).
     #[arg(long, default_value = "campaign-out")]
     pub out: PathBuf,
-    /// Fewer runs and shorter runs (a smoke test, well under 2 minutes on 2 cores).
+    /// Fewer and shorter runs (a smoke test, well under 2 minutes on 2 cores).
     #[arg(long)]
     pub quick: bool,
+    /// Run length in orbital periods for every study, overriding the study's own.
+    #[arg(long)]
+    pub orbits: Option<f64>,
     /// Worker threads.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
@@ -54,13 +65,6 @@ pub struct CampaignArgs {
     #[arg(long, default_value = "seam")]
     pub scenario: String,
 }
-
-/// Requirement lines of the thesis (section 1): position 1 km, attitude 10 deg (1 deg stretch).
-const POSITION_REQUIREMENT_M: f64 = 1000.0;
-/// Attitude requirement, deg.
-const ATTITUDE_REQUIREMENT_DEG: f64 = 10.0;
-/// Attitude stretch line, deg.
-const ATTITUDE_STRETCH_DEG: f64 = 1.0;
 
 /// The sensor combinations of Table 5.1.
 const SENSOR_CASES: [&str; 6] = ["sun,mag", "mag", "st1", "st2", "st1,st2", "sun,mag,st1,st2"];
@@ -75,44 +79,127 @@ const MAX_WINDOW_S: f64 = 90.0;
 const ST_PERIODS_S: [f64; 5] = [1.0, 5.0, 10.0, 30.0, 60.0];
 /// GPS position noise levels of the noise study (thesis Fig. 5.6), total 1-sigma per axis, m.
 const GPS_NOISE_M: [f64; 3] = [2.0, 10.0, 50.0];
+/// Initial body-rate magnitudes of the initial-state study, deg/s, along the scenario's initial
+/// rate direction. The filter starts with zero rate, so each is the initial rate error; the
+/// frame star tracker stops above 3 deg/s and the boom tracker above 1 deg/s.
+const INITIAL_RATES_DEG_S: [f64; 4] = [0.1, 0.5, 1.0, 2.0];
+/// 3D position sigma thresholds of the covariance-driven GPS scheduler, m.
+const SCHEDULER_THRESHOLDS_M: [f64; 6] = [25.0, 50.0, 100.0, 200.0, 400.0, 800.0];
+/// One day, s.
+const DAY_S: f64 = 86_400.0;
+
+/// How a study's runs are made and reported.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    /// Attitude statistics from [`engine::run`]'s summary.
+    AttitudeSummary,
+    /// Orbit statistics from the summary.
+    OrbitSummary,
+    /// Attitude history and statistics from a traced run.
+    AttitudeTrace,
+    /// Orbit history and statistics from a traced run.
+    OrbitTrace,
+}
+
+/// A study: its name on the command line, title, kind, and run settings.
+#[derive(Clone, Copy, Debug)]
+struct Study {
+    name: &'static str,
+    title: &'static str,
+    kind: Kind,
+    /// Runs per case, full and quick.
+    runs: [usize; 2],
+    /// Run length in orbits, full and quick (`None`: one day).
+    orbits: [Option<f64>; 2],
+    /// Statistics start at this time, s since the epoch.
+    convergence_s: f64,
+    /// Interval of the traced points, s (trace studies).
+    trace_interval_s: f64,
+}
+
 /// Every study, in report order.
-const STUDIES: [&str; 4] = ["sensors", "st-rate", "gps-duty", "gps-noise"];
+const STUDIES: [Study; 7] = [
+    Study {
+        name: "initial-state",
+        title: "Initial state: convergence from initial body-rate errors, all sensors (thesis Fig. 5.1)",
+        kind: Kind::AttitudeTrace,
+        runs: [10, 1],
+        orbits: [Some(2.0), Some(0.5)],
+        convergence_s: 1800.0,
+        trace_interval_s: 10.0,
+    },
+    Study {
+        name: "sensors",
+        title: "Sensor combinations (thesis Table 5.1)",
+        kind: Kind::AttitudeSummary,
+        runs: [10, 2],
+        orbits: [Some(3.0), Some(1.0)],
+        convergence_s: 1800.0,
+        trace_interval_s: 0.0,
+    },
+    Study {
+        name: "st-rate",
+        title: "Frame star-tracker sampling rate, with sun sensors and magnetometer",
+        kind: Kind::AttitudeSummary,
+        runs: [10, 2],
+        orbits: [Some(3.0), Some(1.0)],
+        convergence_s: 1800.0,
+        trace_interval_s: 0.0,
+    },
+    Study {
+        name: "orbit-day",
+        title: "Orbit, nominal: EGM96 18x18 filter, a GPS window every 15 min (thesis Figs. 5.4-5.5)",
+        kind: Kind::OrbitTrace,
+        runs: [4, 1],
+        orbits: [None, Some(3.0)],
+        convergence_s: 0.0,
+        trace_interval_s: 60.0,
+    },
+    Study {
+        name: "gps-noise",
+        title: "GPS noise: EGM96 18x18 filter, a GPS window every 15 min (thesis Fig. 5.6)",
+        kind: Kind::OrbitTrace,
+        runs: [5, 1],
+        orbits: [Some(6.0), Some(2.0)],
+        convergence_s: 0.0,
+        trace_interval_s: 60.0,
+    },
+    Study {
+        name: "gps-duty",
+        title: "GPS duty cycle and filter geopotential (thesis Table 5.2)",
+        kind: Kind::OrbitSummary,
+        runs: [5, 1],
+        orbits: [Some(6.0), Some(2.0)],
+        convergence_s: 0.0,
+        trace_interval_s: 0.0,
+    },
+    Study {
+        name: "gps-scheduler",
+        title: "Covariance-driven GPS scheduler: EGM96 18x18 filter, 3D sigma threshold sweep",
+        kind: Kind::OrbitSummary,
+        runs: [5, 1],
+        orbits: [Some(6.0), Some(2.0)],
+        convergence_s: 0.0,
+        trace_interval_s: 0.0,
+    },
+];
 
 /// One run to do.
 #[derive(Clone, Debug)]
 struct Job {
-    study: &'static str,
+    study: &'static Study,
     case: String,
     run: usize,
     spec: RunSpec,
 }
 
-/// Study settings (quick or full).
-#[derive(Clone, Copy, Debug)]
-struct StudySettings {
-    runs: usize,
-    duration_orbits: f64,
-    convergence_s: f64,
-}
-
-/// Attitude studies report attitude errors after convergence; orbit studies report position
-/// errors including convergence (thesis Table 5.2).
-fn is_attitude_study(study: &str) -> bool {
-    matches!(study, "sensors" | "st-rate")
-}
-
-fn settings(study: &str, quick: bool, runs: Option<usize>) -> StudySettings {
-    let (default_runs, duration_orbits, convergence_s) = match (is_attitude_study(study), quick) {
-        (true, false) => (10, 3.0, 1800.0),
-        (true, true) => (2, 1.0, 1800.0),
-        (false, false) => (5, 6.0, 0.0),
-        (false, true) => (1, 2.0, 0.0),
-    };
-    StudySettings {
-        runs: runs.unwrap_or(default_runs),
-        duration_orbits,
-        convergence_s,
-    }
+/// What a run gave.
+#[derive(Clone, Debug)]
+enum Outcome {
+    /// A summary study's run.
+    Summary(Box<Summary>),
+    /// A trace study's run.
+    Trace(Box<trace::Trace>),
 }
 
 /// One case of a study: its label, scenario and sensors.
@@ -122,8 +209,21 @@ struct Case {
     sensors: SensorSet,
 }
 
+/// The attitude sensors do not influence the orbit: orbit studies fly the magnetometer only
+/// (the attitude filter cannot start on it, which saves its cost).
+const ORBIT_SENSORS: &str = "mag";
+
+/// A fixed-interval GPS policy with a window every `period_s`.
+fn fixed_gps_interval(scenario: &mut sim::Scenario, period_s: f64) {
+    let window_s = MAX_WINDOW_S.min(period_s);
+    scenario.gps_policy.mode = GpsPolicyMode::FixedInterval;
+    scenario.gps_policy.period_s = period_s;
+    scenario.gps_policy.on_duration_s = window_s;
+    scenario.gps_policy.max_duty_cycle = window_s / period_s;
+}
+
 /// The cases of each study.
-fn study_cases(study: &str, base: &sim::Scenario) -> Result<Vec<Case>, String> {
+fn study_cases(study: &Study, base: &sim::Scenario) -> Result<Vec<Case>, String> {
     let with = |label: String, sensors: &str, edit: &dyn Fn(&mut sim::Scenario)| {
         let mut scenario = base.clone();
         edit(&mut scenario);
@@ -133,10 +233,22 @@ fn study_cases(study: &str, base: &sim::Scenario) -> Result<Vec<Case>, String> {
             sensors,
         })
     };
-    // The attitude sensors do not influence the orbit: orbit studies fly the magnetometer only.
-    let orbit_sensors = "mag";
     let mut cases = Vec::new();
-    match study {
+    match study.name {
+        "initial-state" => {
+            let w0 = nalgebra::Vector3::from(base.initial_attitude.w_body_deg_s);
+            let direction = w0.try_normalize(0.0).unwrap_or_else(nalgebra::Vector3::x);
+            for rate in INITIAL_RATES_DEG_S {
+                let label = format!("{rate} deg/s");
+                cases.push(with(
+                    label,
+                    "sun,mag,st1,st2",
+                    &|sc: &mut sim::Scenario| {
+                        sc.initial_attitude.w_body_deg_s = (direction * rate).into();
+                    },
+                )?);
+            }
+        }
         "sensors" => {
             for combination in SENSOR_CASES {
                 cases.push(with(combination.to_owned(), combination, &|_| {})?);
@@ -150,32 +262,51 @@ fn study_cases(study: &str, base: &sim::Scenario) -> Result<Vec<Case>, String> {
                 })?);
             }
         }
-        "gps-duty" => {
-            for (gravity, forces) in GRAVITY_CASES {
-                for interval_min in GPS_INTERVALS_MIN {
-                    let label = format!("{gravity} @ {interval_min} min");
-                    cases.push(with(label, orbit_sensors, &|sc: &mut sim::Scenario| {
-                        let period_s = interval_min * 60.0;
-                        let window_s = MAX_WINDOW_S.min(period_s);
-                        sc.filter.orbit.force_model = forces.to_owned();
-                        sc.gps_policy.mode = sim::scenario::GpsPolicyMode::FixedInterval;
-                        sc.gps_policy.period_s = period_s;
-                        sc.gps_policy.on_duration_s = window_s;
-                        sc.gps_policy.max_duty_cycle = window_s / period_s;
-                    })?);
-                }
-            }
+        "orbit-day" => {
+            cases.push(with(
+                "EGM96 18x18 @ 15 min".to_owned(),
+                ORBIT_SENSORS,
+                &|sc| {
+                    sc.filter.orbit.force_model = GRAVITY_CASES[1].1.to_owned();
+                    fixed_gps_interval(sc, 900.0);
+                },
+            )?);
         }
         "gps-noise" => {
             for sigma_m in GPS_NOISE_M {
                 let label = format!("{sigma_m} m");
-                cases.push(with(label, orbit_sensors, &|sc: &mut sim::Scenario| {
+                cases.push(with(label, ORBIT_SENSORS, &|sc: &mut sim::Scenario| {
                     // Half the variance white, half Gauss-Markov, as the default scenario; the
                     // filter is told the total per-axis sigma.
                     let part = sigma_m / std::f64::consts::SQRT_2;
                     sc.sensors.gps.position_white_sigma_m = part;
                     sc.sensors.gps.position_gm_sigma_m = part;
                     sc.filter.orbit.r_position_m = sigma_m;
+                    sc.filter.orbit.force_model = GRAVITY_CASES[1].1.to_owned();
+                    fixed_gps_interval(sc, 900.0);
+                })?);
+            }
+        }
+        "gps-duty" => {
+            for (gravity, forces) in GRAVITY_CASES {
+                for interval_min in GPS_INTERVALS_MIN {
+                    let label = format!("{gravity} @ {interval_min} min");
+                    cases.push(with(label, ORBIT_SENSORS, &|sc: &mut sim::Scenario| {
+                        sc.filter.orbit.force_model = forces.to_owned();
+                        fixed_gps_interval(sc, interval_min * 60.0);
+                    })?);
+                }
+            }
+        }
+        "gps-scheduler" => {
+            for threshold_m in SCHEDULER_THRESHOLDS_M {
+                let label = format!("sigma > {threshold_m} m");
+                cases.push(with(label, ORBIT_SENSORS, &|sc: &mut sim::Scenario| {
+                    sc.filter.orbit.force_model = GRAVITY_CASES[1].1.to_owned();
+                    sc.gps_policy.mode = GpsPolicyMode::Covariance;
+                    sc.gps_policy.sigma_threshold_m = threshold_m;
+                    // The threshold, not the budget, decides the duty cycle here.
+                    sc.gps_policy.max_duty_cycle = 1.0;
                 })?);
             }
         }
@@ -184,22 +315,43 @@ fn study_cases(study: &str, base: &sim::Scenario) -> Result<Vec<Case>, String> {
     Ok(cases)
 }
 
-fn study_jobs(
-    study: &'static str,
+/// Run settings of a study: runs per case, duration (s).
+fn study_settings(
+    study: &Study,
+    args: &CampaignArgs,
     base: &sim::Scenario,
-    s: StudySettings,
+) -> Result<(usize, f64), String> {
+    let mode = usize::from(args.quick);
+    let runs = args.runs.unwrap_or(study.runs[mode]);
+    if runs == 0 {
+        return Err("--runs: at least 1".to_owned());
+    }
+    let period_s = engine::orbital_period_s(base);
+    let duration_s = match (args.orbits, study.orbits[mode]) {
+        (Some(n), _) if n.is_finite() && n > 0.0 => n * period_s,
+        (Some(n), _) => return Err(format!("--orbits: {n} must be a positive number")),
+        (None, Some(n)) => n * period_s,
+        (None, None) => DAY_S,
+    };
+    Ok((runs, duration_s))
+}
+
+fn study_jobs(
+    study: &'static Study,
+    base: &sim::Scenario,
+    runs: usize,
+    duration_s: f64,
     seed: u64,
 ) -> Result<Vec<Job>, String> {
-    let duration_s = s.duration_orbits * engine::orbital_period_s(base);
     let mut jobs = Vec::new();
     for case in study_cases(study, base)? {
-        for run in 0..s.runs {
+        for run in 0..runs {
             let spec = RunSpec::new(
                 case.scenario.clone(),
                 Some(seed + run as u64),
                 Some(duration_s),
                 case.sensors,
-                s.convergence_s,
+                study.convergence_s,
             );
             jobs.push(Job {
                 study,
@@ -212,33 +364,52 @@ fn study_jobs(
     Ok(jobs)
 }
 
-/// Report heading of a study.
-fn study_title(study: &str) -> &'static str {
-    match study {
-        "sensors" => "Sensor combinations (thesis Table 5.1)",
-        "st-rate" => "Frame star-tracker sampling rate, with sun sensors and magnetometer",
-        "gps-duty" => "GPS duty cycle and filter geopotential (thesis Table 5.2)",
-        _ => "GPS noise (thesis Fig. 5.6): EGM96 18x18 filter, a GPS window every 15 min",
+fn run_job(job: &Job) -> Result<Outcome, String> {
+    let spec = job.spec.clone();
+    match job.study.kind {
+        Kind::AttitudeSummary | Kind::OrbitSummary => {
+            engine::run(spec, None, &mut |_| {}).map(|s| Outcome::Summary(Box::new(s)))
+        }
+        Kind::AttitudeTrace | Kind::OrbitTrace => {
+            trace::run(spec, job.study.trace_interval_s).map(|t| Outcome::Trace(Box::new(t)))
+        }
     }
 }
 
+/// Progress on stderr: a bar, runs done, elapsed time.
+fn show_progress(done: usize, total: usize, started: std::time::Instant) {
+    const WIDTH: usize = 30;
+    let filled = done * WIDTH / total.max(1);
+    let mut err = std::io::stderr().lock();
+    let _ = write!(
+        err,
+        "\raods campaign [{}{}] {done}/{total} runs, {:.0} s",
+        "#".repeat(filled),
+        ".".repeat(WIDTH - filled),
+        started.elapsed().as_secs_f64()
+    );
+    let _ = err.flush();
+}
+
 /// Runs every job on `threads` workers; results in job order.
-fn run_jobs(jobs: &[Job], threads: usize) -> Vec<Result<Summary, String>> {
+fn run_jobs(jobs: &[Job], threads: usize) -> Vec<Result<Outcome, String>> {
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<Summary, String>>>> = Mutex::new(vec![None; jobs.len()]);
+    let results: Mutex<Vec<Option<Result<Outcome, String>>>> = Mutex::new(vec![None; jobs.len()]);
+    let started = std::time::Instant::now();
+    show_progress(0, jobs.len(), started);
     std::thread::scope(|scope| {
         for _ in 0..threads.max(1) {
             scope.spawn(|| {
                 loop {
                     let index = next.fetch_add(1, Ordering::Relaxed);
                     let Some(job) = jobs.get(index) else { break };
-                    let result = engine::run(job.spec.clone(), None, &mut |_| {});
+                    let result = run_job(job);
                     if let Ok(mut slots) = results.lock() {
                         slots[index] = Some(result);
                     }
                     let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    eprint!("\raods campaign: {finished}/{} runs", jobs.len());
+                    show_progress(finished, jobs.len(), started);
                 }
             });
         }
@@ -252,313 +423,72 @@ fn run_jobs(jobs: &[Job], threads: usize) -> Vec<Result<Summary, String>> {
         .collect()
 }
 
-/// Statistics of a case pooled over its runs: RMS pooled (root of the mean of the squared
-/// per-run RMS values), p95 averaged, max the largest.
-#[derive(Clone, Copy, Debug, Default)]
-struct Pooled {
-    rms: f64,
-    p95: f64,
-    max: f64,
-}
-
-fn pool<'a>(stats: impl Iterator<Item = &'a ErrorStats>) -> Pooled {
-    let (mut sum_sq, mut sum_p95, mut max, mut n) = (0.0, 0.0, 0.0f64, 0usize);
-    for s in stats {
-        if let (Some(rms), Some(p95), Some(m)) = (s.rms, s.p95, s.max) {
-            sum_sq += rms * rms;
-            sum_p95 += p95;
-            max = max.max(m);
-            n += 1;
-        }
-    }
-    if n == 0 {
-        return Pooled {
-            rms: f64::NAN,
-            p95: f64::NAN,
-            max: f64::NAN,
-        };
-    }
-    Pooled {
-        rms: (sum_sq / n as f64).sqrt(),
-        p95: sum_p95 / n as f64,
-        max,
-    }
-}
-
-fn mean(values: impl Iterator<Item = Option<f64>>) -> f64 {
-    let (sum, n) = values
-        .flatten()
-        .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
-    if n == 0 { f64::NAN } else { sum / n as f64 }
-}
-
-/// The cases of a study in job order, each with its runs' summaries.
-fn cases<'a>(
-    jobs: &'a [Job],
-    results: &'a [Summary],
-    study: &str,
-) -> Vec<(&'a str, Vec<&'a Summary>)> {
-    let mut out: Vec<(&str, Vec<&Summary>)> = Vec::new();
-    for (job, summary) in jobs.iter().zip(results) {
-        if job.study != study {
-            continue;
-        }
-        match out.last_mut() {
-            Some((case, runs)) if *case == job.case => runs.push(summary),
-            _ => out.push((&job.case, vec![summary])),
-        }
-    }
-    out
-}
-
-fn yes_no(ok: bool) -> &'static str {
-    if ok { "yes" } else { "no" }
-}
-
-fn write_file(path: &Path, text: &str) -> Result<(), String> {
-    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
-}
-
-fn nees_band_text(dof: usize, runs: usize) -> String {
-    match ukf::nees_band(dof, runs, 0.95) {
-        Ok((lo, hi)) => format!("[{lo:.3}, {hi:.3}]"),
-        Err(_) => "-".to_owned(),
-    }
-}
-
-fn attitude_section(
-    study: &str,
-    title: &str,
-    jobs: &[Job],
-    results: &[Summary],
-    report: &mut String,
-    csv: &mut String,
-) {
-    let _ = writeln!(
-        report,
-        "## {title}\n\n\
-         Attitude error after the convergence time, pooled over the runs (RMS: root mean square \
-         of the per-run RMS; p95: mean of the per-run 95th percentiles; max: largest).\n\n\
-         | case | runs initialised | RMS deg | p95 deg | max deg | sunlit RMS deg | \
-         eclipse RMS deg | mean NEES (3 dof) | 95 % band | updates gated | < 10 deg | < 1 deg |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|"
-    );
-    let _ = writeln!(
-        csv,
-        "case,runs,runs_initialised,rms_deg,p95_deg,max_deg,sunlit_rms_deg,eclipse_rms_deg,mean_nees,updates_gated_fraction,max_below_10deg,max_below_1deg"
-    );
-    for (case, runs) in cases(jobs, results, study) {
-        let all = pool(runs.iter().map(|s| &s.attitude_error_deg));
-        let sunlit = pool(runs.iter().map(|s| &s.attitude_error_sunlit_deg));
-        let eclipse = pool(runs.iter().map(|s| &s.attitude_error_eclipse_deg));
-        let nees = mean(runs.iter().map(|s| s.attitude_nees.mean));
-        let initialised = runs
-            .iter()
-            .filter(|s| s.attitude_initialised_s.is_some())
-            .count();
-        let gated = mean(runs.iter().map(|s| {
-            let c = &s.counters;
-            let total = c.attitude_updates_accepted + c.attitude_updates_gated;
-            (total > 0).then(|| c.attitude_updates_gated as f64 / total as f64)
-        }));
-        let _ = writeln!(
-            report,
-            "| {case} | {initialised}/{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {nees:.2} | {} | \
-             {gated:.3} | {} | {} |",
-            runs.len(),
-            all.rms,
-            all.p95,
-            all.max,
-            sunlit.rms,
-            eclipse.rms,
-            nees_band_text(3, runs.len()),
-            yes_no(all.max < ATTITUDE_REQUIREMENT_DEG),
-            yes_no(all.max < ATTITUDE_STRETCH_DEG),
-        );
-        let _ = writeln!(
-            csv,
-            "\"{case}\",{},{initialised},{},{},{},{},{},{nees},{gated},{},{}",
-            runs.len(),
-            all.rms,
-            all.p95,
-            all.max,
-            sunlit.rms,
-            eclipse.rms,
-            all.max < ATTITUDE_REQUIREMENT_DEG,
-            all.max < ATTITUDE_STRETCH_DEG
-        );
-    }
-    let _ = writeln!(
-        report,
-        "\nRequirement: attitude knowledge within {ATTITUDE_REQUIREMENT_DEG} deg (stretch line \
-         {ATTITUDE_STRETCH_DEG} deg); the yes/no columns judge the maximum. \
-         A filter that never initialised (the magnetometer alone cannot: it needs a star-tracker \
-         quaternion or a sun + magnetometer pair) shows NaN and fails both lines. The NEES band is the \
-         two-sided 95 % chi-square band of a mean over the runs (REFERENCE.md section 8); the \
-         NEES here is each run's time mean, so the band is a guide, not a test.\n"
-    );
-}
-
-fn orbit_section(
-    study: &str,
-    title: &str,
-    jobs: &[Job],
-    results: &[Summary],
-    report: &mut String,
-    csv: &mut String,
-) {
-    let _ = writeln!(
-        report,
-        "## {title}\n\n\
-         Position error including convergence (statistics from the epoch), pooled over the runs. \
-         Window: time to first fix plus fixes, at most {MAX_WINDOW_S} s per interval. \
-         Fixes counted per run (mean over runs); a gated fix failed the filter's NIS gate.\n\n\
-         | case | duty | position RMS m | p95 m | max m | \
-         velocity RMS m/s | mean NEES (6 dof) | fixes used | fixes gated | max < 1 km |\n\
-         |---|---|---|---|---|---|---|---|---|---|"
-    );
-    let _ = writeln!(
-        csv,
-        "case,runs,duty,position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,mean_nees,fixes_used,fixes_gated,max_below_1km"
-    );
-    for (case, runs) in cases(jobs, results, study) {
-        let position = pool(runs.iter().map(|s| &s.position_error_m));
-        let velocity = pool(runs.iter().map(|s| &s.velocity_error_m_s));
-        let duty = mean(runs.iter().map(|s| Some(s.gps_duty)));
-        let nees = mean(runs.iter().map(|s| s.orbit_nees.mean));
-        let ok = position.max < POSITION_REQUIREMENT_M;
-        let used = mean(runs.iter().map(|s| Some(s.counters.gps_fixes_used as f64)));
-        let gated = mean(runs.iter().map(|s| Some(s.counters.gps_fixes_gated as f64)));
-        let _ = writeln!(
-            report,
-            "| {case} | {duty:.3} | {:.1} | {:.1} | {:.1} | {:.3} | {nees:.1} | \
-             {used:.0} | {gated:.0} | {} |",
-            position.rms,
-            position.p95,
-            position.max,
-            velocity.rms,
-            yes_no(ok)
-        );
-        let _ = writeln!(
-            csv,
-            "\"{case}\",{},{duty},{},{},{},{},{nees},{used},{gated},{ok}",
-            runs.len(),
-            position.rms,
-            position.p95,
-            position.max,
-            velocity.rms
-        );
-    }
-    let _ = writeln!(
-        report,
-        "\nRequirement: position known to within {POSITION_REQUIREMENT_M} m.\n"
-    );
-}
-
-fn runs_csv(jobs: &[Job], results: &[Summary]) -> String {
-    let mut csv = String::from(
-        "study,case,run,seed,duration_s,attitude_rms_deg,attitude_p95_deg,attitude_max_deg,\
-         attitude_sunlit_rms_deg,attitude_eclipse_rms_deg,sun_vector_rms_deg,mag_bias_rms_nT,\
-         position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,gps_duty,attitude_nees,\
-         orbit_nees,orbit_nis\n",
-    );
-    let f = |v: Option<f64>| v.map_or_else(|| "NaN".to_owned(), |v| v.to_string());
-    for (job, s) in jobs.iter().zip(results) {
-        let _ = writeln!(
-            csv,
-            "{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            job.study,
-            job.case,
-            job.run,
-            s.seed,
-            s.duration_s,
-            f(s.attitude_error_deg.rms),
-            f(s.attitude_error_deg.p95),
-            f(s.attitude_error_deg.max),
-            f(s.attitude_error_sunlit_deg.rms),
-            f(s.attitude_error_eclipse_deg.rms),
-            f(s.sun_vector_error_deg.rms),
-            f(s.mag_bias_error_nt.rms),
-            f(s.position_error_m.rms),
-            f(s.position_error_m.p95),
-            f(s.position_error_m.max),
-            f(s.velocity_error_m_s.rms),
-            s.gps_duty,
-            f(s.attitude_nees.mean),
-            f(s.orbit_nees.mean),
-            f(s.orbit_nis.mean),
-        );
-    }
-    csv
-}
-
 /// Entry point; returns a one-line error message on failure.
 pub fn main(args: CampaignArgs) -> Result<(), String> {
-    let studies: Vec<&'static str> = match STUDIES.iter().find(|s| **s == args.study) {
-        Some(study) => vec![*study],
-        None if args.study == "all" => STUDIES.to_vec(),
+    let studies: Vec<&'static Study> = match STUDIES.iter().find(|s| s.name == args.study) {
+        Some(study) => vec![study],
+        None if args.study == "all" => STUDIES.iter().collect(),
         None => {
+            let names: Vec<&str> = STUDIES.iter().map(|s| s.name).collect();
             return Err(format!(
                 "--study: unknown study {:?} ({}, all)",
                 args.study,
-                STUDIES.join(", ")
+                names.join(", ")
             ));
         }
     };
+    if args.threads == 0 {
+        return Err("--threads: at least 1".to_owned());
+    }
     let base = sim::Scenario::load(&args.scenario).map_err(|e| format!("--scenario: {e}"))?;
     let mut jobs = Vec::new();
-    let mut settings_text = String::new();
+    let mut settings = Vec::new();
     for study in &studies {
-        let s = settings(study, args.quick, args.runs);
-        let _ = writeln!(
-            settings_text,
-            "- {study}: {} runs per case, {} orbits per run, statistics from {} s",
-            s.runs, s.duration_orbits, s.convergence_s
-        );
-        jobs.extend(study_jobs(study, &base, s, args.seed)?);
+        let (runs, duration_s) = study_settings(study, &args, &base)?;
+        settings.push(report::StudySettings {
+            name: study.name,
+            runs,
+            duration_s,
+            convergence_s: study.convergence_s,
+        });
+        jobs.extend(study_jobs(study, &base, runs, duration_s, args.seed)?);
     }
     std::fs::create_dir_all(&args.out).map_err(|e| format!("--out {}: {e}", args.out.display()))?;
     let started = std::time::Instant::now();
-    let results = run_jobs(&jobs, args.threads)
+    let outcomes = run_jobs(&jobs, args.threads)
         .into_iter()
         .zip(&jobs)
         .map(|(r, job)| {
-            r.map_err(|e| format!("{} / {} / run {}: {e}", job.study, job.case, job.run))
+            r.map_err(|e| format!("{} / {} / run {}: {e}", job.study.name, job.case, job.run))
         })
         .collect::<Result<Vec<_>, _>>()?;
     let elapsed_s = started.elapsed().as_secs_f64();
-    let command = std::env::args().collect::<Vec<_>>().join(" ");
-    let max_seed = args.seed + jobs.iter().map(|j| j.run as u64).max().unwrap_or(0);
-    let mut report = format!(
-        "# AODS Monte Carlo campaign\n\nCommand: `{command}`\n\nScenario `{}`; seeds {} to \
-         {max_seed} (run i of every case uses seed {} + i); {} runs in {elapsed_s:.0} s on {} \
-         threads.\n\n{settings_text}\n",
-        base.name,
-        args.seed,
-        args.seed,
-        jobs.len(),
-        args.threads
-    );
-    for study in &studies {
-        let mut csv = String::new();
-        let title = study_title(study);
-        if is_attitude_study(study) {
-            attitude_section(study, title, &jobs, &results, &mut report, &mut csv);
-        } else {
-            orbit_section(study, title, &jobs, &results, &mut report, &mut csv);
-        }
-        write_file(
-            &args.out.join(format!("{}.csv", study.replace('-', "_"))),
-            &csv,
-        )?;
-    }
-    write_file(&args.out.join("runs.csv"), &runs_csv(&jobs, &results))?;
-    write_file(&args.out.join("command.txt"), &format!("{command}\n"))?;
-    write_file(&args.out.join("report.md"), &report)?;
+    let runs: Vec<report::Run> = jobs
+        .iter()
+        .zip(&outcomes)
+        .map(|(job, outcome)| report::Run {
+            study: job.study.name,
+            kind: job.study.kind,
+            title: job.study.title,
+            case: &job.case,
+            run: job.run,
+            seed: job.spec.seed,
+            outcome,
+        })
+        .collect();
+    let context = report::Context {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        scenario: base.name.clone(),
+        seed: args.seed,
+        threads: args.threads,
+        elapsed_s,
+        settings,
+    };
+    report::write_all(&args.out, &context, &runs)?;
     eprintln!(
         "aods campaign: {} runs in {elapsed_s:.1} s, report in {}",
         jobs.len(),
-        args.out.display()
+        args.out.join("report.md").display()
     );
     Ok(())
 }

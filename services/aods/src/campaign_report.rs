@@ -1,0 +1,920 @@
+//! The campaign's outputs: `report.md` (tables, requirement lines, figure links), one CSV per
+//! study with every table number at full precision, `runs.csv` with every run, `consistency.csv`,
+//! the SVG figures with the CSV of their curves, and `command.txt`.
+//!
+//! Pooling over the runs of a case: RMS is the root of the mean of the squared per-run RMS
+//! values (the runs have equal lengths, so this is the RMS over all their samples), p95 is the
+//! mean of the per-run 95th percentiles and max the largest per-run maximum.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::plots::{Curve, Figure, Line};
+use super::trace::{SETTLING_LINES_DEG, Trace, TracePoint};
+use super::{Kind, Outcome};
+use crate::engine::stats::ErrorStats;
+
+/// Requirement line of the thesis (REFERENCE.md section 1): position known within 1 km.
+const POSITION_REQUIREMENT_M: f64 = 1000.0;
+/// The tighter orbit line of the scheduler study, m.
+const POSITION_TIGHT_M: f64 = 100.0;
+/// Attitude requirement, deg (the thesis's "10" with its degree sign lost).
+const ATTITUDE_REQUIREMENT_DEG: f64 = 10.0;
+/// Attitude stretch line, deg.
+const ATTITUDE_STRETCH_DEG: f64 = 1.0;
+
+/// One study's run settings, for the report header.
+#[derive(Clone, Copy, Debug)]
+pub struct StudySettings {
+    /// Study name.
+    pub name: &'static str,
+    /// Runs per case.
+    pub runs: usize,
+    /// Run length, s.
+    pub duration_s: f64,
+    /// Statistics start at this time, s since the epoch.
+    pub convergence_s: f64,
+}
+
+/// The campaign as a whole.
+#[derive(Clone, Debug)]
+pub struct Context {
+    /// The command line.
+    pub command: String,
+    /// Scenario name.
+    pub scenario: String,
+    /// Seed of run 0.
+    pub seed: u64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Wall-clock time of the runs, s.
+    pub elapsed_s: f64,
+    /// Per-study settings, in report order.
+    pub settings: Vec<StudySettings>,
+}
+
+/// One finished run with its place in the campaign.
+#[derive(Clone, Copy, Debug)]
+pub struct Run<'a> {
+    /// Study name.
+    pub study: &'static str,
+    /// Study kind.
+    pub kind: Kind,
+    /// Study title.
+    pub title: &'static str,
+    /// Case label.
+    pub case: &'a str,
+    /// Run index within the case.
+    pub run: usize,
+    /// Noise seed.
+    pub seed: u64,
+    /// What the run gave.
+    pub outcome: &'a Outcome,
+}
+
+/// The numbers every run has, whatever its kind.
+struct Metrics<'a> {
+    attitude: &'a ErrorStats,
+    position: &'a ErrorStats,
+    velocity: &'a ErrorStats,
+    attitude_nees: Option<f64>,
+    orbit_nees: Option<f64>,
+    orbit_nis: Option<f64>,
+    gps_duty: f64,
+}
+
+fn metrics(outcome: &Outcome) -> Metrics<'_> {
+    match outcome {
+        Outcome::Summary(s) => Metrics {
+            attitude: &s.attitude_error_deg,
+            position: &s.position_error_m,
+            velocity: &s.velocity_error_m_s,
+            attitude_nees: s.attitude_nees.mean,
+            orbit_nees: s.orbit_nees.mean,
+            orbit_nis: s.orbit_nis.mean,
+            gps_duty: s.gps_duty,
+        },
+        Outcome::Trace(t) => Metrics {
+            attitude: &t.attitude_error_deg,
+            position: &t.position_error_m,
+            velocity: &t.velocity_error_m_s,
+            attitude_nees: t.attitude_nees.mean,
+            orbit_nees: t.orbit_nees.mean,
+            orbit_nis: t.orbit_nis.mean,
+            gps_duty: t.gps_duty,
+        },
+    }
+}
+
+/// Statistics of a case pooled over its runs (see the module documentation).
+#[derive(Clone, Copy, Debug)]
+struct Pooled {
+    rms: f64,
+    p95: f64,
+    max: f64,
+}
+
+fn pool<'a>(stats: impl Iterator<Item = &'a ErrorStats>) -> Pooled {
+    let (mut sum_sq, mut sum_p95, mut max, mut n) = (0.0, 0.0, 0.0f64, 0usize);
+    for s in stats {
+        if let (Some(rms), Some(p95), Some(m)) = (s.rms, s.p95, s.max) {
+            sum_sq += rms * rms;
+            sum_p95 += p95;
+            max = max.max(m);
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return Pooled {
+            rms: f64::NAN,
+            p95: f64::NAN,
+            max: f64::NAN,
+        };
+    }
+    Pooled {
+        rms: (sum_sq / n as f64).sqrt(),
+        p95: sum_p95 / n as f64,
+        max,
+    }
+}
+
+/// Mean of the present values (`NaN` if none).
+fn mean(values: impl Iterator<Item = Option<f64>>) -> f64 {
+    let (sum, n) = values
+        .flatten()
+        .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    if n == 0 { f64::NAN } else { sum / n as f64 }
+}
+
+/// The cases of a study in job order, each with its runs.
+fn cases<'a, 'r>(runs: &'r [Run<'a>], study: &str) -> Vec<(&'a str, Vec<&'r Run<'a>>)> {
+    let mut out: Vec<(&'a str, Vec<&'r Run<'a>>)> = Vec::new();
+    for run in runs.iter().filter(|r| r.study == study) {
+        match out.last_mut() {
+            Some((case, members)) if *case == run.case => members.push(run),
+            _ => out.push((run.case, vec![run])),
+        }
+    }
+    out
+}
+
+fn summaries<'a>(members: &[&'a Run<'_>]) -> Vec<&'a crate::engine::Summary> {
+    members
+        .iter()
+        .filter_map(|r| match r.outcome {
+            Outcome::Summary(s) => Some(s.as_ref()),
+            Outcome::Trace(_) => None,
+        })
+        .collect()
+}
+
+fn traces<'a>(members: &[&'a Run<'_>]) -> Vec<&'a Trace> {
+    members
+        .iter()
+        .filter_map(|r| match r.outcome {
+            Outcome::Trace(t) => Some(t.as_ref()),
+            Outcome::Summary(_) => None,
+        })
+        .collect()
+}
+
+fn yes_no(ok: bool) -> &'static str {
+    if ok { "yes" } else { "no" }
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), String> {
+    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The two-sided 95 % band of a mean of `runs` independent chi-square(`dof`) samples
+/// (REFERENCE.md section 8), as text.
+fn band(dof: usize, runs: usize) -> Option<(f64, f64)> {
+    ukf::nees_band(dof, runs, 0.95).ok()
+}
+
+fn band_text(dof: usize, runs: usize) -> String {
+    band(dof, runs).map_or_else(|| "-".to_owned(), |(lo, hi)| format!("[{lo:.2}, {hi:.2}]"))
+}
+
+/// CSV text of a case label (quoted).
+fn quoted(label: &str) -> String {
+    format!("\"{}\"", label.replace('"', "\"\""))
+}
+
+/// Ensemble RMS over the runs at each traced time (points are aligned: same interval and
+/// length within a case); `NaN` where no run has a value.
+fn ensemble_rms(traces: &[&Trace], value: fn(&TracePoint) -> f64) -> Vec<(f64, f64)> {
+    let len = traces.iter().map(|t| t.points.len()).min().unwrap_or(0);
+    (0..len)
+        .map(|i| {
+            let (sum_sq, n) = traces
+                .iter()
+                .map(|t| value(&t.points[i]))
+                .filter(|v| v.is_finite())
+                .fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+            let t_s = traces[0].points[i].t_s;
+            (
+                t_s,
+                if n == 0 {
+                    f64::NAN
+                } else {
+                    (sum_sq / n as f64).sqrt()
+                },
+            )
+        })
+        .collect()
+}
+
+/// Writes a figure as `NAME.svg` and its curves as `NAME.csv` (`curve,x,y`), and links it in
+/// the report.
+fn figure(out: &Path, name: &str, fig: &Figure, report: &mut String) -> Result<(), String> {
+    fig.write_svg(&out.join(format!("{name}.svg")))?;
+    let mut csv = String::from("curve,x,y\n");
+    for curve in &fig.curves {
+        for (x, y) in &curve.points {
+            let _ = writeln!(csv, "{},{x},{y}", quoted(&curve.label));
+        }
+    }
+    write_file(&out.join(format!("{name}.csv")), &csv)?;
+    let _ = writeln!(
+        report,
+        "![{}]({name}.svg)\n\n(curve data: `{name}.csv`)\n",
+        fig.title
+    );
+    Ok(())
+}
+
+fn attitude_lines() -> Vec<Line> {
+    vec![
+        Line {
+            label: format!("requirement {ATTITUDE_REQUIREMENT_DEG} deg"),
+            y: ATTITUDE_REQUIREMENT_DEG,
+        },
+        Line {
+            label: format!("stretch {ATTITUDE_STRETCH_DEG} deg"),
+            y: ATTITUDE_STRETCH_DEG,
+        },
+    ]
+}
+
+fn position_line() -> Line {
+    Line {
+        label: "requirement 1 km".to_owned(),
+        y: POSITION_REQUIREMENT_M,
+    }
+}
+
+fn attitude_summary_section(
+    study: &str,
+    runs: &[Run<'_>],
+    report: &mut String,
+    csv: &mut String,
+) -> Vec<(String, Pooled)> {
+    let _ = writeln!(
+        report,
+        "Attitude error after the convergence time, pooled over the runs.\n\n\
+         | case | runs initialised | RMS deg | p95 deg | max deg | sunlit RMS deg | \
+         eclipse RMS deg | updates gated | RMS < 10 deg | RMS < 1 deg | max < 1 deg |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let _ = writeln!(
+        csv,
+        "case,runs,runs_initialised,rms_deg,p95_deg,max_deg,sunlit_rms_deg,sunlit_p95_deg,\
+         sunlit_max_deg,eclipse_rms_deg,eclipse_p95_deg,eclipse_max_deg,updates_gated_fraction,\
+         rms_below_10deg,rms_below_1deg,max_below_1deg"
+    );
+    let mut pooled_cases = Vec::new();
+    for (case, members) in cases(runs, study) {
+        let s = summaries(&members);
+        let all = pool(s.iter().map(|s| &s.attitude_error_deg));
+        let sunlit = pool(s.iter().map(|s| &s.attitude_error_sunlit_deg));
+        let eclipse = pool(s.iter().map(|s| &s.attitude_error_eclipse_deg));
+        let initialised = s
+            .iter()
+            .filter(|s| s.attitude_initialised_s.is_some())
+            .count();
+        let gated = mean(s.iter().map(|s| {
+            let c = &s.counters;
+            let total = c.attitude_updates_accepted + c.attitude_updates_gated;
+            (total > 0).then(|| c.attitude_updates_gated as f64 / total as f64)
+        }));
+        let lines = [
+            all.rms < ATTITUDE_REQUIREMENT_DEG,
+            all.rms < ATTITUDE_STRETCH_DEG,
+            all.max < ATTITUDE_STRETCH_DEG,
+        ];
+        let _ = writeln!(
+            report,
+            "| {case} | {initialised}/{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {gated:.3} | \
+             {} | {} | {} |",
+            s.len(),
+            all.rms,
+            all.p95,
+            all.max,
+            sunlit.rms,
+            eclipse.rms,
+            yes_no(lines[0]),
+            yes_no(lines[1]),
+            yes_no(lines[2]),
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{initialised},{},{},{},{},{},{},{},{},{},{gated},{},{},{}",
+            quoted(case),
+            s.len(),
+            all.rms,
+            all.p95,
+            all.max,
+            sunlit.rms,
+            sunlit.p95,
+            sunlit.max,
+            eclipse.rms,
+            eclipse.p95,
+            eclipse.max,
+            lines[0],
+            lines[1],
+            lines[2],
+        );
+        pooled_cases.push((case.to_owned(), all));
+    }
+    let _ = writeln!(
+        report,
+        "\nRequirement: attitude knowledge within {ATTITUDE_REQUIREMENT_DEG} deg (stretch line \
+         {ATTITUDE_STRETCH_DEG} deg). A filter that never initialised (the magnetometer alone \
+         cannot: it needs a star-tracker quaternion or a sun + magnetometer pair) shows NaN and \
+         fails every line. Sunlit: lit fraction >= 0.99; eclipse: <= 0.01 (penumbra in \
+         neither).\n"
+    );
+    pooled_cases
+}
+
+/// Orbit table rows of a summary study; returns (case, duty, pooled position) per case.
+fn orbit_summary_section(
+    study: &str,
+    runs: &[Run<'_>],
+    report: &mut String,
+    csv: &mut String,
+) -> Vec<(String, f64, Pooled)> {
+    let _ = writeln!(
+        report,
+        "Position error including convergence (statistics from the first fix), pooled over the \
+         runs. Duty: fraction of the time the receiver is powered. Fixes: per run, mean over \
+         the runs; a gated fix failed the filter's NIS gate.\n\n\
+         | case | duty | position RMS m | p95 m | max m | velocity RMS m/s | fixes used | \
+         fixes gated | max < 1 km | max < 100 m |\n\
+         |---|---|---|---|---|---|---|---|---|---|"
+    );
+    let _ = writeln!(
+        csv,
+        "case,runs,duty,position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,\
+         velocity_p95_m_s,velocity_max_m_s,fixes_used,fixes_gated,max_below_1km,max_below_100m"
+    );
+    let mut out = Vec::new();
+    for (case, members) in cases(runs, study) {
+        let s = summaries(&members);
+        let position = pool(s.iter().map(|s| &s.position_error_m));
+        let velocity = pool(s.iter().map(|s| &s.velocity_error_m_s));
+        let duty = mean(s.iter().map(|s| Some(s.gps_duty)));
+        let used = mean(s.iter().map(|s| Some(s.counters.gps_fixes_used as f64)));
+        let gated = mean(s.iter().map(|s| Some(s.counters.gps_fixes_gated as f64)));
+        let ok = [
+            position.max < POSITION_REQUIREMENT_M,
+            position.max < POSITION_TIGHT_M,
+        ];
+        let _ = writeln!(
+            report,
+            "| {case} | {duty:.3} | {:.1} | {:.1} | {:.1} | {:.3} | {used:.0} | {gated:.0} | {} \
+             | {} |",
+            position.rms,
+            position.p95,
+            position.max,
+            velocity.rms,
+            yes_no(ok[0]),
+            yes_no(ok[1]),
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{duty},{},{},{},{},{},{},{used},{gated},{},{}",
+            quoted(case),
+            s.len(),
+            position.rms,
+            position.p95,
+            position.max,
+            velocity.rms,
+            velocity.p95,
+            velocity.max,
+            ok[0],
+            ok[1],
+        );
+        out.push((case.to_owned(), duty, position));
+    }
+    let _ = writeln!(
+        report,
+        "\nRequirement: position known to within {POSITION_REQUIREMENT_M} m.\n"
+    );
+    out
+}
+
+fn settled_text(members: &[&Trace], line: usize) -> (String, f64, usize) {
+    let times: Vec<f64> = members
+        .iter()
+        .filter_map(|t| t.attitude_settled_s[line])
+        .collect();
+    let settled = times.len();
+    let worst = times.iter().copied().fold(f64::NAN, f64::max);
+    let text = if settled == 0 {
+        format!("never (0/{})", members.len())
+    } else {
+        format!("{worst:.0} s ({settled}/{})", members.len())
+    };
+    (text, worst, settled)
+}
+
+fn attitude_trace_section(
+    study: &str,
+    runs: &[Run<'_>],
+    out: &Path,
+    report: &mut String,
+    csv: &mut String,
+) -> Result<(), String> {
+    let _ = writeln!(
+        report,
+        "The filter starts with zero body rate, so the initial rate is the initial rate error. \
+         Settled: the latest time, over the runs, from which the attitude error stays below the \
+         line to the end of the run (runs that settle / runs). Error statistics after the \
+         convergence time.\n\n\
+         | case | runs | settled < 10 deg | settled < 1 deg | RMS deg | p95 deg | max deg |\n\
+         |---|---|---|---|---|---|---|"
+    );
+    let _ = writeln!(
+        csv,
+        "case,runs,settled_10deg_worst_s,settled_10deg_runs,settled_1deg_worst_s,\
+         settled_1deg_runs,rms_deg,p95_deg,max_deg"
+    );
+    let mut curves = Vec::new();
+    for (case, members) in cases(runs, study) {
+        let t = traces(&members);
+        let stats = pool(t.iter().map(|t| &t.attitude_error_deg));
+        let coarse = settled_text(&t, 0);
+        let fine = settled_text(&t, 1);
+        let _ = writeln!(
+            report,
+            "| {case} | {} | {} | {} | {:.4} | {:.4} | {:.4} |",
+            t.len(),
+            coarse.0,
+            fine.0,
+            stats.rms,
+            stats.p95,
+            stats.max
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{}",
+            quoted(case),
+            t.len(),
+            coarse.1,
+            coarse.2,
+            fine.1,
+            fine.2,
+            stats.rms,
+            stats.p95,
+            stats.max
+        );
+        let points = ensemble_rms(&t, |p| p.attitude_error_deg)
+            .into_iter()
+            .map(|(t_s, e)| (t_s / 60.0, e))
+            .collect();
+        curves.push(Curve {
+            label: case.to_owned(),
+            points,
+        });
+    }
+    let _ = writeln!(
+        report,
+        "\nSettling lines: {} deg (requirement) and {} deg (stretch).\n",
+        SETTLING_LINES_DEG[0], SETTLING_LINES_DEG[1]
+    );
+    figure(
+        out,
+        &format!("fig_{}", study.replace('-', "_")),
+        &Figure {
+            title: "Attitude error from initial rate errors (ensemble RMS over the runs)".into(),
+            x_label: "time since the epoch, min".into(),
+            y_label: "attitude error, deg".into(),
+            curves,
+            lines: attitude_lines(),
+        },
+        report,
+    )
+}
+
+fn orbit_trace_section(
+    study: &str,
+    runs: &[Run<'_>],
+    out: &Path,
+    report: &mut String,
+    csv: &mut String,
+) -> Result<(), String> {
+    let _ = writeln!(
+        report,
+        "Errors including convergence (from the first fix), pooled over the runs; the figures \
+         show the ensemble RMS over the runs at each minute with the filter's 3D 1-sigma (root \
+         of the covariance trace) of run 0. GPS residuals are not exposed by the engine: the \
+         fix NIS in the consistency table stands for them.\n\n\
+         | case | runs | duty | position RMS m | p95 m | max m | velocity RMS m/s | p95 m/s | \
+         max m/s | max < 1 km |\n\
+         |---|---|---|---|---|---|---|---|---|---|"
+    );
+    let _ = writeln!(
+        csv,
+        "case,runs,duty,position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,\
+         velocity_p95_m_s,velocity_max_m_s,max_below_1km"
+    );
+    let hours = |points: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
+        points.into_iter().map(|(t, v)| (t / 3600.0, v)).collect()
+    };
+    let (mut position_curves, mut velocity_curves) = (Vec::new(), Vec::new());
+    for (case, members) in cases(runs, study) {
+        let t = traces(&members);
+        let position = pool(t.iter().map(|t| &t.position_error_m));
+        let velocity = pool(t.iter().map(|t| &t.velocity_error_m_s));
+        let duty = mean(t.iter().map(|t| Some(t.gps_duty)));
+        let ok = position.max < POSITION_REQUIREMENT_M;
+        let _ = writeln!(
+            report,
+            "| {case} | {} | {duty:.3} | {:.1} | {:.1} | {:.1} | {:.4} | {:.4} | {:.4} | {} |",
+            t.len(),
+            position.rms,
+            position.p95,
+            position.max,
+            velocity.rms,
+            velocity.p95,
+            velocity.max,
+            yes_no(ok)
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{duty},{},{},{},{},{},{},{ok}",
+            quoted(case),
+            t.len(),
+            position.rms,
+            position.p95,
+            position.max,
+            velocity.rms,
+            velocity.p95,
+            velocity.max,
+        );
+        position_curves.push(Curve {
+            label: format!("{case}: error"),
+            points: hours(ensemble_rms(&t, |p| p.position_error_m)),
+        });
+        velocity_curves.push(Curve {
+            label: format!("{case}: error"),
+            points: hours(ensemble_rms(&t, |p| p.velocity_error_m_s)),
+        });
+        if let Some(first) = t.first() {
+            let sigma = |f: fn(&TracePoint) -> f64| {
+                hours(first.points.iter().map(|p| (p.t_s, f(p))).collect())
+            };
+            position_curves.push(Curve {
+                label: format!("{case}: 1-sigma"),
+                points: sigma(|p| p.position_sigma_m),
+            });
+            velocity_curves.push(Curve {
+                label: format!("{case}: 1-sigma"),
+                points: sigma(|p| p.velocity_sigma_m_s),
+            });
+        }
+    }
+    let _ = writeln!(
+        report,
+        "\nRequirement: position known to within {POSITION_REQUIREMENT_M} m.\n"
+    );
+    let name = study.replace('-', "_");
+    figure(
+        out,
+        &format!("fig_{name}_position"),
+        &Figure {
+            title: "Position error (ensemble RMS) and 3D 1-sigma".into(),
+            x_label: "time since the epoch, h".into(),
+            y_label: "position error, m".into(),
+            curves: position_curves,
+            lines: vec![position_line()],
+        },
+        report,
+    )?;
+    figure(
+        out,
+        &format!("fig_{name}_velocity"),
+        &Figure {
+            title: "Velocity error (ensemble RMS) and 3D 1-sigma".into(),
+            x_label: "time since the epoch, h".into(),
+            y_label: "velocity error, m/s".into(),
+            curves: velocity_curves,
+            lines: Vec::new(),
+        },
+        report,
+    )
+}
+
+/// The Table 5.2 figure: pooled RMS and max against the GPS interval, per filter model.
+fn gps_duty_figure(
+    rows: &[(String, f64, Pooled)],
+    out: &Path,
+    report: &mut String,
+) -> Result<(), String> {
+    let mut curves = Vec::new();
+    for (model, _) in super::GRAVITY_CASES {
+        let of_model: Vec<(f64, Pooled)> = rows
+            .iter()
+            .filter_map(|(case, _, p)| {
+                let (m, interval) = case.split_once(" @ ")?;
+                let minutes = interval.strip_suffix(" min")?.parse::<f64>().ok()?;
+                (m == model).then_some((minutes, *p))
+            })
+            .collect();
+        curves.push(Curve {
+            label: format!("{model}: max"),
+            points: of_model.iter().map(|(m, p)| (*m, p.max)).collect(),
+        });
+        curves.push(Curve {
+            label: format!("{model}: RMS"),
+            points: of_model.iter().map(|(m, p)| (*m, p.rms)).collect(),
+        });
+    }
+    figure(
+        out,
+        "fig_gps_duty",
+        &Figure {
+            title: "Position error against the GPS interval (Table 5.2)".into(),
+            x_label: "interval between GPS windows, min".into(),
+            y_label: "position error, m".into(),
+            curves,
+            lines: vec![position_line()],
+        },
+        report,
+    )
+}
+
+/// The scheduler's least duty cycles and its figure (max error against duty).
+fn scheduler_summary(
+    rows: &[(String, f64, Pooled)],
+    out: &Path,
+    report: &mut String,
+) -> Result<(), String> {
+    for (line_m, name) in [
+        (POSITION_REQUIREMENT_M, "1 km"),
+        (POSITION_TIGHT_M, "100 m"),
+    ] {
+        let best = rows
+            .iter()
+            .filter(|(_, _, p)| p.max < line_m)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let _ = match best {
+            Some((case, duty, p)) => writeln!(
+                report,
+                "- Least duty cycle keeping the position error under {name}: **{:.1} %** \
+                 ({case}, max {:.1} m).",
+                duty * 100.0,
+                p.max
+            ),
+            None => writeln!(
+                report,
+                "- No threshold of the sweep kept the position error under {name}."
+            ),
+        };
+    }
+    let _ = writeln!(report);
+    let mut points: Vec<(f64, f64)> = rows.iter().map(|(_, d, p)| (d * 100.0, p.max)).collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    figure(
+        out,
+        "fig_gps_scheduler",
+        &Figure {
+            title: "Covariance-driven GPS scheduler: largest position error against duty".into(),
+            x_label: "GPS duty cycle, %".into(),
+            y_label: "largest position error, m".into(),
+            curves: vec![Curve {
+                label: "threshold sweep".into(),
+                points,
+            }],
+            lines: vec![
+                position_line(),
+                Line {
+                    label: "100 m".into(),
+                    y: POSITION_TIGHT_M,
+                },
+            ],
+        },
+        report,
+    )
+}
+
+fn st_rate_figure(
+    rows: &[(String, Pooled)],
+    out: &Path,
+    report: &mut String,
+) -> Result<(), String> {
+    let periods = super::ST_PERIODS_S;
+    let curve = |label: &str, f: fn(&Pooled) -> f64| Curve {
+        label: label.to_owned(),
+        points: periods
+            .iter()
+            .zip(rows)
+            .map(|(period, (_, p))| (*period, f(p)))
+            .collect(),
+    };
+    figure(
+        out,
+        "fig_st_rate",
+        &Figure {
+            title: "Attitude error against the frame star-tracker sample period".into(),
+            x_label: "star-tracker sample period, s".into(),
+            y_label: "attitude error, deg".into(),
+            curves: vec![
+                curve("RMS", |p| p.rms),
+                curve("p95", |p| p.p95),
+                curve("max", |p| p.max),
+            ],
+            lines: attitude_lines(),
+        },
+        report,
+    )
+}
+
+/// Section 7: mean NEES and NIS of every case against the band of its run count.
+fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut String) -> String {
+    let _ = writeln!(
+        report,
+        "## Consistency: mean NEES and NIS against the 95 % chi-square band\n\n\
+         Each run contributes its time mean over the statistics window (attitude NEES: 3 dof \
+         at every step with an estimate; orbit NEES: 6 dof at the orbit outputs; orbit NIS: \
+         6 dof at the used fixes); the table gives the mean over the runs and the two-sided \
+         95 % band of a mean of N independent chi-square samples, N = runs (REFERENCE.md \
+         section 8). The samples of a run are correlated in time, so N = runs is the honest \
+         sample count and the band is wide; a mean far outside it is an inconsistent filter \
+         all the same. `inside` judges the value against its band.\n\n\
+         | study | case | runs | attitude NEES | band (3) | orbit NEES | band (6) | orbit NIS | \
+         inside (att / NEES / NIS) |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    let mut csv = String::from(
+        "study,case,runs,attitude_nees,attitude_band_lo,attitude_band_hi,orbit_nees,orbit_nis,\
+         orbit_band_lo,orbit_band_hi,attitude_inside,orbit_nees_inside,orbit_nis_inside\n",
+    );
+    for study in studies {
+        for (case, members) in cases(runs, study) {
+            let m: Vec<Metrics<'_>> = members.iter().map(|r| metrics(r.outcome)).collect();
+            let n = m.len();
+            let att = mean(m.iter().map(|m| m.attitude_nees));
+            let nees = mean(m.iter().map(|m| m.orbit_nees));
+            let nis = mean(m.iter().map(|m| m.orbit_nis));
+            let (b3, b6) = (band(3, n), band(6, n));
+            let inside = |v: f64, b: Option<(f64, f64)>| match b {
+                Some((lo, hi)) if v.is_finite() => {
+                    if (lo..=hi).contains(&v) {
+                        "yes"
+                    } else {
+                        "no"
+                    }
+                }
+                _ => "-",
+            };
+            let flags = [inside(att, b3), inside(nees, b6), inside(nis, b6)];
+            let _ = writeln!(
+                report,
+                "| {study} | {case} | {n} | {att:.2} | {} | {nees:.2} | {} | {nis:.2} | {} |",
+                band_text(3, n),
+                band_text(6, n),
+                flags.join(" / ")
+            );
+            let (lo3, hi3) = b3.unwrap_or((f64::NAN, f64::NAN));
+            let (lo6, hi6) = b6.unwrap_or((f64::NAN, f64::NAN));
+            let _ = writeln!(
+                csv,
+                "{study},{},{n},{att},{lo3},{hi3},{nees},{nis},{lo6},{hi6},{},{},{}",
+                quoted(case),
+                flags[0],
+                flags[1],
+                flags[2]
+            );
+        }
+    }
+    let _ = writeln!(report);
+    csv
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "NaN".to_owned(), |v| v.to_string())
+}
+
+/// Every run's numbers.
+fn runs_csv(runs: &[Run<'_>]) -> String {
+    let mut csv = String::from(
+        "study,case,run,seed,attitude_rms_deg,attitude_p95_deg,attitude_max_deg,\
+         attitude_sunlit_rms_deg,attitude_eclipse_rms_deg,sun_vector_rms_deg,mag_bias_rms_nT,\
+         position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,velocity_p95_m_s,\
+         velocity_max_m_s,gps_duty,attitude_nees,orbit_nees,orbit_nis,gps_fixes_used,\
+         gps_fixes_gated\n",
+    );
+    for run in runs {
+        let m = metrics(run.outcome);
+        let (sunlit, eclipse, sun_vector, mag_bias, used, gated) = match run.outcome {
+            Outcome::Summary(s) => (
+                opt(s.attitude_error_sunlit_deg.rms),
+                opt(s.attitude_error_eclipse_deg.rms),
+                opt(s.sun_vector_error_deg.rms),
+                opt(s.mag_bias_error_nt.rms),
+                s.counters.gps_fixes_used.to_string(),
+                s.counters.gps_fixes_gated.to_string(),
+            ),
+            Outcome::Trace(_) => Default::default(),
+        };
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{sunlit},{eclipse},{sun_vector},{mag_bias},{},{},{},{},{},{},\
+             {},{},{},{},{used},{gated}",
+            run.study,
+            quoted(run.case),
+            run.run,
+            run.seed,
+            opt(m.attitude.rms),
+            opt(m.attitude.p95),
+            opt(m.attitude.max),
+            opt(m.position.rms),
+            opt(m.position.p95),
+            opt(m.position.max),
+            opt(m.velocity.rms),
+            opt(m.velocity.p95),
+            opt(m.velocity.max),
+            m.gps_duty,
+            opt(m.attitude_nees),
+            opt(m.orbit_nees),
+            opt(m.orbit_nis),
+        );
+    }
+    csv
+}
+
+/// Writes every output into `out`.
+///
+/// # Errors
+/// A message naming the file that could not be written.
+pub fn write_all(out: &Path, context: &Context, runs: &[Run<'_>]) -> Result<(), String> {
+    let seeds_max = runs.iter().map(|r| r.seed).max().unwrap_or(context.seed);
+    let mut report = format!(
+        "# AODS Monte Carlo campaign\n\nCommand: `{}`\n\nScenario `{}`; seeds {} to {seeds_max} \
+         (run i of every case uses seed {} + i); {} runs in {:.0} s wall-clock on {} \
+         threads.\n\n| study | runs per case | run length s | statistics from s |\n\
+         |---|---|---|---|\n",
+        context.command,
+        context.scenario,
+        context.seed,
+        context.seed,
+        runs.len(),
+        context.elapsed_s,
+        context.threads
+    );
+    for s in &context.settings {
+        let _ = writeln!(
+            report,
+            "| {} | {} | {:.0} | {} |",
+            s.name, s.runs, s.duration_s, s.convergence_s
+        );
+    }
+    let _ = writeln!(report);
+    let mut studies: Vec<&'static str> = Vec::new();
+    for s in &context.settings {
+        let Some(first) = runs.iter().find(|r| r.study == s.name) else {
+            continue;
+        };
+        studies.push(s.name);
+        let _ = writeln!(report, "## {}\n", first.title);
+        let mut csv = String::new();
+        match first.kind {
+            Kind::AttitudeSummary => {
+                let rows = attitude_summary_section(s.name, runs, &mut report, &mut csv);
+                if s.name == "st-rate" {
+                    st_rate_figure(&rows, out, &mut report)?;
+                }
+            }
+            Kind::OrbitSummary => {
+                let rows = orbit_summary_section(s.name, runs, &mut report, &mut csv);
+                if s.name == "gps-scheduler" {
+                    scheduler_summary(&rows, out, &mut report)?;
+                } else {
+                    gps_duty_figure(&rows, out, &mut report)?;
+                }
+            }
+            Kind::AttitudeTrace => {
+                attitude_trace_section(s.name, runs, out, &mut report, &mut csv)?;
+            }
+            Kind::OrbitTrace => orbit_trace_section(s.name, runs, out, &mut report, &mut csv)?,
+        }
+        write_file(&out.join(format!("{}.csv", s.name.replace('-', "_"))), &csv)?;
+    }
+    let consistency = consistency_section(runs, &studies, &mut report);
+    write_file(&out.join("consistency.csv"), &consistency)?;
+    write_file(&out.join("runs.csv"), &runs_csv(runs))?;
+    write_file(&out.join("command.txt"), &format!("{}\n", context.command))?;
+    write_file(&out.join("report.md"), &report)
+}
