@@ -167,15 +167,11 @@ fn number(text: &str, name: &str, min: f64, max: f64) -> Result<f64, String> {
     Ok(v)
 }
 
-fn count(text: &str, name: &str, max: usize) -> Result<usize, String> {
-    let v: usize = text
-        .trim()
+/// A non-negative integer from the argument `name` (the model checks its range).
+fn count(text: &str, name: &str) -> Result<usize, String> {
+    text.trim()
         .parse()
-        .map_err(|_| format!("{name}: '{text}' is not a non-negative integer"))?;
-    if v > max {
-        return Err(format!("{name}: {v} exceeds the maximum {max}"));
-    }
-    Ok(v)
+        .map_err(|_| format!("{name}: '{text}' is not a non-negative integer"))
 }
 
 /// A 3-vector from three texts; each component finite and of magnitude <= `max_abs`.
@@ -239,8 +235,8 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
             let lat = number(lat_deg, "--lat-deg", -90.0, 90.0)?.to_radians();
             let lon = number(lon_deg, "--lon-deg", -180.0, 360.0)?.to_radians();
             let alt_m = number(alt_km, "--alt-km", -1e3, 1e5)? * 1e3;
-            let model = Igrf::new(count(degree, "--degree", usize::MAX)?)
-                .map_err(|e| format!("--degree: {e}"))?;
+            let model =
+                Igrf::new(count(degree, "--degree")?).map_err(|e| format!("--degree: {e}"))?;
             let b = model
                 .field_ned_geodetic(t, lat, lon, alt_m)
                 .map_err(|e| igrf_error(&e))?;
@@ -270,8 +266,8 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
             order,
         } => {
             let r = vector(ecef_m, "--ecef-m", MAX_POSITION_M)?;
-            let n = count(degree, "--degree", usize::MAX)?;
-            let m = count(order, "--order", usize::MAX)?;
+            let n = count(degree, "--degree")?;
+            let m = count(order, "--order")?;
             let model = Geopotential::egm96(n, m).map_err(|e| format!("--degree/--order: {e}"))?;
             let a = model
                 .try_accel_ecef(&r)
