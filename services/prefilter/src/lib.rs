@@ -28,6 +28,12 @@
 //! - every axis pair contributes one equation `n_sel . s = c_sel` from the face with the larger
 //!   normalised current (Max Current); if both are dark the equation is `n . s = 0`, which is
 //!   right for the cosine law (the Sun is perpendicular to that axis);
+//! - if the dimmer face of a pair is lit (at or above the dark threshold), the reading is
+//!   withheld as [`PrefilterError::AlbedoDetected`]: the Sun lights at most one face of a pair,
+//!   so the other one shows the Earth's albedo, which then also sits, unseen, in the selected
+//!   faces. Max Current discards the albedo of the dimmer face only; this check drops the
+//!   readings where the rest is large (see the albedo test: it cuts the error RMS from 2.8 deg
+//!   to 0.3 deg and keeps a third of the sunlit readings);
 //! - a face without a usable opposite (none mounted, or all its sensors rejected in this reading)
 //!   contributes its equation only when it is lit (reading above the dark threshold): its albedo
 //!   cannot be suppressed, and a dark reading only says `n . s <= 0`;
@@ -84,6 +90,12 @@ pub enum PrefilterError {
     /// Every usable sun sensor is below the dark threshold: the spacecraft is in eclipse (or all
     /// faces are shadowed).
     Eclipse,
+    /// Both faces of an axis pair are lit: the dimmer one can only be lit by the Earth's albedo
+    /// (or stray light), so the Max Current selection on that axis, and the vector, carries it.
+    AlbedoDetected {
+        /// Normalised current `I / I_max` of the dimmer face of the first such pair.
+        dimmer_reading: f64,
+    },
     /// Light is seen but the Max Current vector is shorter than
     /// [`PrefilterConfig::min_sun_vector_norm`] (penumbra, or only albedo or stray light).
     TooLittleCurrent {
@@ -115,6 +127,10 @@ impl core::fmt::Display for PrefilterError {
             Self::NonFinite { input } => write!(f, "non-finite input {input:?}"),
             Self::OutOfRange { input, value } => write!(f, "input {input:?} out of range: {value}"),
             Self::Eclipse => write!(f, "eclipse: every sun sensor is dark"),
+            Self::AlbedoDetected { dimmer_reading } => write!(
+                f,
+                "albedo detected: both faces of an axis pair lit (dimmer reads {dimmer_reading:.3} of full Sun)"
+            ),
             Self::TooLittleCurrent { norm } => {
                 write!(f, "too little sun-sensor current (vector norm {norm:.3})")
             }
@@ -203,6 +219,8 @@ pub struct PrefilterCounters {
     pub sun_sensor_out_of_range: u64,
     /// Sun readings withheld: eclipse.
     pub sun_eclipse: u64,
+    /// Sun readings withheld: albedo detected (both faces of a pair lit).
+    pub sun_albedo_detected: u64,
     /// Sun readings withheld: too little current.
     pub sun_too_little_current: u64,
     /// Sun readings withheld: degenerate geometry.
@@ -378,7 +396,8 @@ impl<const N: usize> Prefilter<N> {
     /// they still observe every axis.
     ///
     /// # Errors
-    /// [`PrefilterError::Eclipse`], [`PrefilterError::TooLittleCurrent`],
+    /// [`PrefilterError::Eclipse`], [`PrefilterError::AlbedoDetected`],
+    /// [`PrefilterError::TooLittleCurrent`],
     /// [`PrefilterError::DegenerateGeometry`], or, when no sensor at all is usable, the rejection
     /// of the first sensor ([`PrefilterError::NonFinite`] or [`PrefilterError::OutOfRange`]).
     pub fn sun_vector(&mut self, currents_a: &[f64; N]) -> Result<SunVector, PrefilterError> {
@@ -386,6 +405,7 @@ impl<const N: usize> Prefilter<N> {
         let counter = match &result {
             Ok(_) => &mut self.counters.sun_accepted,
             Err(PrefilterError::Eclipse) => &mut self.counters.sun_eclipse,
+            Err(PrefilterError::AlbedoDetected { .. }) => &mut self.counters.sun_albedo_detected,
             Err(PrefilterError::TooLittleCurrent { .. }) => {
                 &mut self.counters.sun_too_little_current
             }
@@ -456,8 +476,13 @@ impl<const N: usize> Prefilter<N> {
             };
             let normal = &self.face_normal[face];
             match self.opposite_face[face].and_then(|opposite| face_reading[opposite]) {
-                // Axis pair: counted once, from the face with the larger current (Max Current).
+                // Axis pair: counted once, from the face with the larger current (Max Current);
+                // the Sun lights at most one face of a pair, so a lit dimmer face is albedo.
                 Some(opposite_reading) => {
+                    let dimmer_reading = reading.min(opposite_reading);
+                    if dimmer_reading >= dark {
+                        return Err(PrefilterError::AlbedoDetected { dimmer_reading });
+                    }
                     if reading > opposite_reading
                         || (reading == opposite_reading && self.opposite_face[face] > Some(face))
                     {

@@ -206,14 +206,51 @@ fn naive_least_squares<const N: usize>(mounts: &[SunSensorMount; N], c: &[f64; N
         .normalize()
 }
 
+/// Plain Max Current on the six faces of `seam_nine` (no albedo check): per axis the larger of
+/// the two face readings, signed; the reference the prefilter's withholding is compared with.
+fn plain_max_current(c: &[f64; 9]) -> Vector3<f64> {
+    let c = c.map(|c| c / I_MAX_A);
+    let axis = |plus: f64, minus: f64| if plus >= minus { plus } else { -minus };
+    Vector3::new(
+        axis((c[0] + c[8]) / 2.0, c[1]),
+        axis((c[2] + c[6]) / 2.0, (c[3] + c[7]) / 2.0),
+        axis(c[4], c[5]),
+    )
+    .normalize()
+}
+
+/// Error statistics accumulator: RMS and max of angles, deg.
+#[derive(Default)]
+struct Errors {
+    sum_sq: f64,
+    max: f64,
+    n: usize,
+}
+
+impl Errors {
+    fn push(&mut self, error_rad: f64) {
+        let e = error_rad.to_degrees();
+        self.sum_sq += e * e;
+        self.max = self.max.max(e);
+        self.n += 1;
+    }
+    fn rms(&self) -> f64 {
+        (self.sum_sq / self.n as f64).sqrt()
+    }
+}
+
 #[test]
 fn with_albedo_max_current_beats_naive_least_squares() {
     let mounts = seam_nine();
     let mut prefilter = Prefilter::new(config(mounts)).expect("valid config");
     let r = EARTH_RADIUS_M + ALTITUDE_M;
-    let mut sum_sq = [0.0f64; 2];
-    let mut worst = [0.0f64; 2];
-    let mut samples = 0usize;
+    let (mut accepted, mut naive_same, mut naive_all, mut plain_all) = (
+        Errors::default(),
+        Errors::default(),
+        Errors::default(),
+        Errors::default(),
+    );
+    let mut withheld = 0usize;
     // Satellite "up" directions in body axes: nadir on -Z (the usual 3U attitude), on a long
     // face, and skewed; Sun over the whole sphere, skipping the Earth's (cylindrical) shadow.
     let ups = [
@@ -232,27 +269,70 @@ fn with_albedo_max_current_beats_naive_least_squares() {
                 let n = m.normal_body.normalize();
                 m.max_current_a * (n.dot(&sun).max(0.0) + albedo_irradiance(up, &sun, &n, true))
             });
-            let max_current = match prefilter.sun_vector(&currents) {
-                Ok(v) => angle(&v.direction_body, &sun),
-                Err(error) => panic!("sunlit reading withheld: {error}"),
-            };
             let naive = angle(&naive_least_squares(&mounts, &currents), &sun);
-            for (k, error) in [max_current, naive].into_iter().enumerate() {
-                sum_sq[k] += error * error;
-                worst[k] = worst[k].max(error);
+            naive_all.push(naive);
+            plain_all.push(angle(&plain_max_current(&currents), &sun));
+            match prefilter.sun_vector(&currents) {
+                Ok(v) => {
+                    accepted.push(angle(&v.direction_body, &sun));
+                    naive_same.push(naive);
+                }
+                Err(PrefilterError::AlbedoDetected { .. }) => withheld += 1,
+                Err(error) => panic!("sunlit reading withheld for another reason: {error}"),
             }
-            samples += 1;
         }
     }
-    let rms = sum_sq.map(|s| (s / samples as f64).sqrt().to_degrees());
-    let worst = worst.map(f64::to_degrees);
+    let sunlit = accepted.n + withheld;
     println!(
-        "albedo {ALBEDO}, {samples} sunlit geometries: Max Current RMS {:.2} deg max {:.2} deg; \
-         naive least squares RMS {:.2} deg max {:.2} deg",
-        rms[0], worst[0], rms[1], worst[1]
+        "albedo {ALBEDO}, {sunlit} sunlit geometries: plain Max Current RMS {:.2} deg max {:.2} \
+         deg, naive least squares RMS {:.2} deg max {:.2} deg (all); prefilter keeps {} \
+         ({:.0} %): RMS {:.2} deg max {:.2} deg, naive on the same {:.2} deg max {:.2} deg",
+        plain_all.rms(),
+        plain_all.max,
+        naive_all.rms(),
+        naive_all.max,
+        accepted.n,
+        100.0 * accepted.n as f64 / sunlit as f64,
+        accepted.rms(),
+        accepted.max,
+        naive_same.rms(),
+        naive_same.max,
     );
-    assert!(samples > 600, "most of the sphere is sunlit");
-    assert!(rms[0] < rms[1], "Max Current must beat the naive fit");
+    assert!(sunlit > 600, "most of the sphere is sunlit");
+    assert!(
+        plain_all.rms() < naive_all.rms(),
+        "Max Current beats the naive fit"
+    );
+    assert!(
+        accepted.rms() < naive_same.rms(),
+        "and on the readings the prefilter keeps"
+    );
+    assert!(
+        accepted.rms() < plain_all.rms(),
+        "withholding albedo-lit readings helps"
+    );
+    assert_eq!(prefilter.counters().sun_albedo_detected, withheld as u64);
+    // A sanity bound, not a tuning: the check must not switch the sensor off. From the
+    // three attitudes above, the sunlit Earth misses the dimmer faces in about a third of the
+    // geometries; a fifth leaves room for a different grid.
+    assert!(accepted.n * 5 > sunlit, "kept {} of {sunlit}", accepted.n);
+}
+
+#[test]
+fn albedo_on_the_dimmer_face_is_detected_and_counted() {
+    let mounts = seam_nine();
+    let mut prefilter = Prefilter::new(config(mounts)).expect("valid config");
+    let sun = Vector3::new(0.5, 0.5, 0.7).normalize();
+    let mut currents = cosine_currents(&mounts, &sun);
+    // The -Z face (sensor 5) is dark for this Sun; 5 % of full Sun on it can only be albedo.
+    currents[5] = 0.05 * I_MAX_A;
+    assert_eq!(
+        prefilter.sun_vector(&currents),
+        Err(PrefilterError::AlbedoDetected {
+            dimmer_reading: 0.05
+        })
+    );
+    assert_eq!(prefilter.counters().sun_albedo_detected, 1);
 }
 
 #[test]

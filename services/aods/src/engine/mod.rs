@@ -266,7 +266,7 @@ pub struct RunCounters {
     pub sun_vectors: u64,
     /// Valid star-tracker solutions that reached the prefilter: frame, boom.
     pub star_tracker_samples: [u64; 2],
-    /// Sun readings withheld in eclipse, with too little current or degenerate geometry.
+    /// Sun readings withheld: eclipse, albedo detected, too little current, degenerate geometry.
     pub sun_withheld: u64,
     /// Single inputs rejected as NaN, Inf or out of range by the prefilter.
     pub inputs_rejected: u64,
@@ -649,6 +649,7 @@ impl Engine {
         self.counters.sun_vectors += delta(|c| c.sun_accepted);
         self.counters.sun_withheld += delta(|c| {
             c.sun_eclipse
+                + c.sun_albedo_detected
                 + c.sun_too_little_current
                 + c.sun_degenerate_geometry
                 + c.sun_no_valid_sensor
