@@ -186,6 +186,55 @@ pub struct PrefilterConfig<const N: usize> {
     pub quaternion_norm_tolerance: f64,
 }
 
+/// The instrument figures from which [`PrefilterConfig::from_figures`] derives every threshold
+/// (a mission or scenario file holds these; the prefilter does not read files).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorFigures<const N: usize> {
+    /// Outward normal of each sun sensor, body axes.
+    pub sun_normals_body: [Vector3<f64>; N],
+    /// Short-circuit current at normal incidence of the full Sun, A (all sensors alike).
+    pub sun_max_current_a: f64,
+    /// White noise of one sun-sensor reading, 1 sigma, A.
+    pub sun_noise_sigma_a: f64,
+    /// Largest constant offset of a sun-sensor reading (dark current, ADC offset), A.
+    pub sun_offset_a: f64,
+    /// ADC full scale of a sun-sensor reading, A.
+    pub sun_full_scale_a: f64,
+    /// Magnetometer range per axis, nT.
+    pub mag_range_nt: f64,
+}
+
+impl<const N: usize> PrefilterConfig<N> {
+    /// The configuration for instruments with these figures; the one place the thresholds are
+    /// chosen, so the prefilter service and the in-process engine agree bit for bit:
+    /// - dark (and albedo) threshold: the offset plus four noise sigmas (a dark diode passes it
+    ///   with probability 3e-5 per reading), relative to the full-Sun current;
+    /// - readable range: minus the same margin up to the ADC full scale;
+    /// - a Max Current vector of norm at least 0.5 (below half the Sun's flux, deep penumbra,
+    ///   noise and albedo dominate);
+    /// - normal-matrix conditioning at least 0.05 (an axis seen at less than about 13 deg);
+    /// - a field of at least 1000 nT (the weakest LEO field is about 18 000 nT);
+    /// - unit quaternions to 1e-3 (trackers quantise far finer; 1e-3 flags corruption).
+    pub fn from_figures(figures: &SensorFigures<N>) -> Self {
+        let margin = figures.sun_offset_a.abs() + 4.0 * figures.sun_noise_sigma_a;
+        let i_max = figures.sun_max_current_a;
+        PrefilterConfig {
+            sun_sensors: figures.sun_normals_body.map(|normal_body| SunSensorMount {
+                normal_body,
+                max_current_a: i_max,
+            }),
+            dark_fraction: margin / i_max,
+            min_reading_fraction: -margin / i_max,
+            max_reading_fraction: figures.sun_full_scale_a / i_max,
+            min_sun_vector_norm: 0.5,
+            min_conditioning: 0.05,
+            mag_range_nt: figures.mag_range_nt,
+            min_field_nt: 1_000.0,
+            quaternion_norm_tolerance: 1e-3,
+        }
+    }
+}
+
 /// A validated sun vector.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SunVector {

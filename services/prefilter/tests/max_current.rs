@@ -562,3 +562,24 @@ fn one_cycle_checks_only_the_fresh_samples() {
         (1, 0, 1)
     );
 }
+
+#[test]
+fn thresholds_from_instrument_figures() {
+    use prefilter::SensorFigures;
+    // The default scenario's sun sensors: 1 mA full Sun, 5 uA noise, 2 uA offset, 1.5 mA ADC.
+    let figures = SensorFigures {
+        sun_normals_body: seam_nine().map(|m| m.normal_body),
+        sun_max_current_a: 1.0e-3,
+        sun_noise_sigma_a: 5.0e-6,
+        sun_offset_a: 2.0e-6,
+        sun_full_scale_a: 1.5e-3,
+        mag_range_nt: 64_000.0,
+    };
+    let config = PrefilterConfig::from_figures(&figures);
+    // Offset plus four sigmas: (2 + 4 * 5) uA of 1 mA, exactly representable up to rounding.
+    assert!((config.dark_fraction - 0.022).abs() < 1e-15);
+    assert!((config.min_reading_fraction + 0.022).abs() < 1e-15);
+    assert!((config.max_reading_fraction - 1.5).abs() < 1e-15);
+    let prefilter = Prefilter::new(config).expect("derived configuration is valid");
+    assert_eq!(prefilter.axis_pair_count(), 3);
+}

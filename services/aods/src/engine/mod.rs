@@ -31,7 +31,7 @@ use astro::time::Epoch;
 use attitude_ukf::reference::ReferenceModel;
 use attitude_ukf::{AttitudeConfig, AttitudeUkf, Measurements, StepReport, UpdateOutcome};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
-use prefilter::{Prefilter, PrefilterConfig, PrefilterCounters, SunSensorMount};
+use prefilter::{Prefilter, PrefilterConfig, PrefilterCounters, SensorFigures};
 use serde::Serialize;
 use sim::Scenario;
 use sim::scenario::SUN_SENSOR_COUNT;
@@ -174,32 +174,19 @@ pub fn orbital_period_s(scenario: &Scenario) -> f64 {
     std::f64::consts::TAU * (scenario.semi_major_axis_m().powi(3) / GM_EARTH).sqrt()
 }
 
-/// The prefilter configuration of a scenario: its sun-sensor mounting and instrument ranges,
-/// with thresholds derived from its noise figures (the prefilter service uses the same).
+/// The prefilter configuration of a scenario: its sun-sensor mounting and instrument figures
+/// through [`PrefilterConfig::from_figures`] (the prefilter service must build its
+/// configuration the same way for the bus run to reproduce this one).
 pub fn prefilter_config(scenario: &Scenario) -> PrefilterConfig<SUN_SENSOR_COUNT> {
     let sun = &scenario.sensors.sun;
-    let mounting = sun.faces.clone().map(|face| SunSensorMount {
-        normal_body: Vector3::from(face.normal),
-        max_current_a: sun.i_max_ma * 1e-3,
-    });
-    PrefilterConfig {
-        sun_sensors: mounting,
-        // Dark: the offset plus four noise sigmas (a dark diode exceeds it with probability
-        // 3e-5 per reading), relative to the full-Sun current.
-        dark_fraction: (sun.bias_ma.abs() + 4.0 * sun.noise_sigma_ma) / sun.i_max_ma,
-        // Readable range: the offset minus the same margin, up to the ADC full scale.
-        min_reading_fraction: -(sun.bias_ma.abs() + 4.0 * sun.noise_sigma_ma) / sun.i_max_ma,
-        max_reading_fraction: sun.full_scale_ma / sun.i_max_ma,
-        // Below half the Sun's flux (deep penumbra) the vector is dominated by albedo and noise.
-        min_sun_vector_norm: 0.5,
-        // Smallest/largest eigenvalue 0.05: an axis seen at less than about 13 deg.
-        min_conditioning: 0.05,
+    PrefilterConfig::from_figures(&SensorFigures {
+        sun_normals_body: sun.faces.clone().map(|face| Vector3::from(face.normal)),
+        sun_max_current_a: sun.i_max_ma * 1e-3,
+        sun_noise_sigma_a: sun.noise_sigma_ma * 1e-3,
+        sun_offset_a: sun.bias_ma * 1e-3,
+        sun_full_scale_a: sun.full_scale_ma * 1e-3,
         mag_range_nt: scenario.sensors.magnetometer.range_nt,
-        // The weakest LEO field is about 18 000 nT; below 1 000 nT the reading is not the Earth's.
-        min_field_nt: 1_000.0,
-        // Star-tracker quaternions are unit to their quantum (1e-9); 1e-3 flags corruption only.
-        quaternion_norm_tolerance: 1e-3,
-    }
+    })
 }
 
 /// The attitude filter configuration of a scenario (its `[filter.attitude]` tuning and the
