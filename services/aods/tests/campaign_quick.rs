@@ -1,0 +1,142 @@
+//! `aods campaign` through the real binary: the quick campaign as a smoke test with the
+//! requirement-level bounds of issue 6 (thesis abstract: position under 1 km with a GPS window
+//! every 15 min; attitude under 1 deg with a star tracker), and reproducibility by seed.
+//!
+//! No timing is asserted (CI machines differ); the quick campaign takes about 40 s on this
+//! machine's 2 cores.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Runs `aods campaign ARGS --out DIR` (DIR emptied first) and returns DIR.
+fn campaign(name: &str, args: &[&str]) -> PathBuf {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&out);
+    let output = Command::new(env!("CARGO_BIN_EXE_aods"))
+        .arg("campaign")
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("aods runs");
+    assert!(
+        output.status.success(),
+        "aods campaign {args:?} failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    out
+}
+
+/// The value of `column` in the CSV row whose first field is `case` (quoted).
+fn csv_value(file: &Path, case: &str, column: &str) -> f64 {
+    let text = std::fs::read_to_string(file).expect("study CSV written");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let index = header
+        .iter()
+        .position(|h| *h == column)
+        .unwrap_or_else(|| panic!("{column} not in {header:?}"));
+    let prefix = format!("\"{case}\",");
+    let row = lines
+        .find_map(|l| l.strip_prefix(&prefix))
+        .unwrap_or_else(|| panic!("case {case} not in {}", file.display()));
+    // The quoted case label (which may hold commas) is the first column; no other field is
+    // quoted, so the rest splits plainly.
+    row.split(',')
+        .nth(index - 1)
+        .expect("column present")
+        .parse()
+        .expect("a number")
+}
+
+#[test]
+fn quick_campaign_meets_the_requirement_lines() {
+    let out = campaign("campaign_quick", &["--quick"]);
+    // Requirement (REFERENCE.md sec. 1): position known within 1 km, here at the thesis's
+    // 15-min GPS sampling with the flight filter (EGM96 18x18), largest error of the run
+    // including convergence.
+    let position_max_m = csv_value(
+        &out.join("gps_duty.csv"),
+        "EGM96 18x18 @ 15 min",
+        "position_max_m",
+    );
+    // Stretch line 1 deg for the attitude with the star trackers (all sensors), RMS after the
+    // 1800 s convergence time.
+    let attitude_rms_deg = csv_value(&out.join("sensors.csv"), "sun,mag,st1,st2", "rms_deg");
+    let st1_rms_deg = csv_value(&out.join("sensors.csv"), "st1", "rms_deg");
+    println!(
+        "quick campaign: position max {position_max_m:.1} m at 15 min; attitude RMS \
+         {attitude_rms_deg:.4} deg (all sensors), {st1_rms_deg:.4} deg (frame tracker alone)"
+    );
+    assert!(
+        position_max_m < 1000.0,
+        "position max {position_max_m} m at 15-min GPS sampling"
+    );
+    assert!(
+        attitude_rms_deg < 1.0,
+        "attitude RMS {attitude_rms_deg} deg with all sensors"
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report written");
+    for figure in [
+        "fig_initial_state",
+        "fig_st_rate",
+        "fig_orbit_day_position",
+        "fig_orbit_day_velocity",
+        "fig_gps_noise_position",
+        "fig_gps_duty",
+        "fig_gps_scheduler",
+    ] {
+        let svg = std::fs::read_to_string(out.join(format!("{figure}.svg"))).expect("figure");
+        assert!(
+            svg.starts_with("<svg") && svg.contains("<polyline"),
+            "{figure}.svg has no curve"
+        );
+        assert!(
+            report.contains(&format!("({figure}.svg)")),
+            "{figure} not linked"
+        );
+    }
+    assert!(report.contains("Command: `") && report.contains("seeds 1 to"));
+}
+
+#[test]
+fn same_seed_gives_the_same_numbers() {
+    let files = [
+        "gps_noise.csv",
+        "runs.csv",
+        "consistency.csv",
+        "fig_gps_noise_position.csv",
+    ];
+    let args = [
+        "--study",
+        "gps-noise",
+        "--quick",
+        "--orbits",
+        "0.3",
+        "--seed",
+        "7",
+    ];
+    let first = campaign("campaign_seed_a", &args);
+    let second = campaign("campaign_seed_b", &args);
+    for file in files {
+        let a = std::fs::read(first.join(file)).expect("written");
+        let b = std::fs::read(second.join(file)).expect("written");
+        assert!(a == b, "{file} differs between two runs with seed 7");
+    }
+    // The seed matters: another one draws other noise.
+    let other = campaign(
+        "campaign_seed_c",
+        &[
+            "--study",
+            "gps-noise",
+            "--quick",
+            "--orbits",
+            "0.3",
+            "--seed",
+            "8",
+        ],
+    );
+    let a = std::fs::read_to_string(first.join("gps_noise.csv")).expect("written");
+    let c = std::fs::read_to_string(other.join("gps_noise.csv")).expect("written");
+    assert_ne!(a, c, "seeds 7 and 8 gave the same numbers");
+}
