@@ -3,24 +3,30 @@
 //!
 //! # Step k (the same sequence of library calls the bus services make)
 //!
-//! At `t_k = epoch + k * step_s`:
-//! 1. world: truth and raw samples at `t_k`, with the GPS rail as commanded at step `k - 1`
-//!    (the scenario's `initially_powered` at `k = 0`);
-//! 2. prefilter: [`prefilter::Prefilter::process`] on the raw attitude samples;
-//! 3. orbit stage: GPS fix (if any) into the orbit filter, estimate at `t_k`, and the power
-//!    command that takes effect at step `k + 1`;
-//! 4. attitude filter: initialise from the first usable samples, then one
-//!    [`attitude_ukf::AttitudeUkf::step`] per engine step (prediction to `t_k`, sequential
-//!    updates) with the reference vectors at `t_k`;
+//! At `t_k = epoch + k * step_s` (`step_s` = 1 s):
+//! 1. world ([`world`]): `sim::world::World::step(t_k)`, every sample due in `(t_{k-1}, t_k]`
+//!    turned into the raw payload `aods-sim` publishes, then one
+//!    `sensor_acquisition::Acquisition::assemble` (range checks, the sensor frame, the GPS fix);
+//! 2. prefilter: [`prefilter::Prefilter::process`] on the frame, configured by
+//!    [`prefilter_config`] (`PrefilterConfig::from_figures`);
+//! 3. orbit stage ([`orbit`]): the fix into `orbit_ukf::OrbitUkf` (the first one initialises it),
+//!    an output at each fix and otherwise every `orbit::OUTPUT_INTERVAL_S`, and
+//!    `orbit_ukf::GpsScheduler::step(t_k)`; its command is applied to the world at once
+//!    (`World::set_gps_power` at `t_k`), so it acts on the samples of step `k + 1`;
+//! 4. attitude filter, from the first orbit output on: reference vectors from
+//!    `attitude_ukf::reference::ReferenceModel` (IGRF degree 13) at the last orbit output
+//!    extrapolated to `t_k` (`orbit::OrbitOutput::extrapolate`), then either
+//!    `AttitudeUkf::initialise` (with either tracker's quaternion) or one `AttitudeUkf::step`
+//!    (frame tracker, magnetometer, Sun) under the gravity-gradient torque of
+//!    [`gravity_gradient_torque_nm`] at the filter's own estimate, followed by
+//!    `update_star_tracker_with_covariance` for the boom tracker with
+//!    [`boom_tracker_covariance`];
 //! 5. evaluation: errors against the truth, into the CSV and the statistics.
 //!
 //! Each stage's step depends only on its own state and the inputs of step `k`, and the inputs
-//! are plain numbers that cross the bus unchanged, so the multi-process run reproduces this one
-//! bit for bit.
-//!
-//! The attitude filter starts once the orbit stage has its first estimate (its reference
-//! vectors need a position): with the receiver powered at the start this is the first fix,
-//! 35-50 s in.
+//! are plain numbers that cross the bus unchanged, so a multi-process run that makes the same
+//! calls in the same order with the same configuration functions reproduces this one bit for
+//! bit.
 
 pub mod orbit;
 pub mod record;
