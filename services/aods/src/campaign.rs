@@ -121,7 +121,8 @@ struct Study {
 const STUDIES: [Study; 7] = [
     Study {
         name: "initial-state",
-        title: "Initial state: convergence from initial body-rate errors, all sensors (thesis Fig. 5.1)",
+        title: "Initial state: convergence from initial body-rate errors, all sensors \
+                (thesis Fig. 5.1)",
         kind: Kind::AttitudeTrace,
         runs: [10, 1],
         orbits: [Some(2.0), Some(0.5)],
@@ -148,7 +149,8 @@ const STUDIES: [Study; 7] = [
     },
     Study {
         name: "orbit-day",
-        title: "Orbit, nominal: EGM96 18x18 filter, a GPS window every 15 min (thesis Figs. 5.4-5.5)",
+        title: "Orbit, nominal: EGM96 18x18 filter, a GPS window every 15 min \
+                (thesis Figs. 5.4-5.5)",
         kind: Kind::OrbitTrace,
         runs: [4, 1],
         orbits: [None, Some(3.0)],

@@ -80,6 +80,9 @@ struct Metrics<'a> {
     attitude_nees: Option<f64>,
     orbit_nees: Option<f64>,
     orbit_nis: Option<f64>,
+    /// Mean NIS of the sun, magnetometer, frame and boom star-tracker updates (summary runs
+    /// only).
+    attitude_nis: [Option<f64>; 4],
     gps_duty: f64,
 }
 
@@ -92,6 +95,12 @@ fn metrics(outcome: &Outcome) -> Metrics<'_> {
             attitude_nees: s.attitude_nees.mean,
             orbit_nees: s.orbit_nees.mean,
             orbit_nis: s.orbit_nis.mean,
+            attitude_nis: [
+                s.attitude_nis.sun.mean,
+                s.attitude_nis.mag.mean,
+                s.attitude_nis.star_tracker_frame.mean,
+                s.attitude_nis.star_tracker_boom.mean,
+            ],
             gps_duty: s.gps_duty,
         },
         Outcome::Trace(t) => Metrics {
@@ -101,6 +110,7 @@ fn metrics(outcome: &Outcome) -> Metrics<'_> {
             attitude_nees: t.attitude_nees.mean,
             orbit_nees: t.orbit_nees.mean,
             orbit_nis: t.orbit_nis.mean,
+            attitude_nis: [None; 4],
             gps_duty: t.gps_duty,
         },
     }
@@ -749,16 +759,19 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
         "## Consistency: mean NEES and NIS against the 95 % chi-square band\n\n\
          Each run contributes its time mean over the statistics window (attitude NEES: 3 dof \
          at every step with an estimate; orbit NEES: 6 dof at the orbit outputs; orbit NIS: \
-         6 dof at the used fixes); the table gives the mean over the runs and the two-sided \
-         95 % band of a mean of N independent chi-square samples, N = runs (REFERENCE.md \
-         section 8). The samples of a run are correlated in time, so N = runs is the honest \
-         sample count and the band is wide; a mean far outside it is an inconsistent filter \
+         6 dof at the used fixes; attitude NIS: 3 dof at the accepted sun, magnetometer and \
+         each star tracker's updates, summary studies only); the table gives the mean over the \
+         runs and the two-sided 95 % band of a mean of N independent chi-square samples, \
+         N = runs (REFERENCE.md section 8). The samples of a run are correlated in time, so \
+         N = runs is the honest sample count and the band is wide; a mean far outside it is an inconsistent filter \
          all the same. `inside` judges the value against its band.\n\n\
-         | study | case | runs | attitude NEES | band (3) | orbit NEES | band (6) | orbit NIS | \
-         inside (att / NEES / NIS) |\n|---|---|---|---|---|---|---|---|---|"
+         | study | case | runs | attitude NEES | NIS sun / mag / st1 / st2 | band (3) | \
+         orbit NEES | orbit NIS | band (6) | inside (att NEES / orbit NEES / orbit NIS) |\n\
+         |---|---|---|---|---|---|---|---|---|---|"
     );
     let mut csv = String::from(
-        "study,case,runs,attitude_nees,attitude_band_lo,attitude_band_hi,orbit_nees,orbit_nis,\
+        "study,case,runs,attitude_nees,nis_sun,nis_mag,nis_star_tracker_frame,\
+         nis_star_tracker_boom,attitude_band_lo,attitude_band_hi,orbit_nees,orbit_nis,\
          orbit_band_lo,orbit_band_hi,attitude_inside,orbit_nees_inside,orbit_nis_inside\n",
     );
     for study in studies {
@@ -768,6 +781,8 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
             let att = mean(m.iter().map(|m| m.attitude_nees));
             let nees = mean(m.iter().map(|m| m.orbit_nees));
             let nis = mean(m.iter().map(|m| m.orbit_nis));
+            let attitude_nis = [0, 1, 2, 3].map(|i| mean(m.iter().map(|m| m.attitude_nis[i])));
+            let [nis_sun, nis_mag, nis_st1, nis_st2] = attitude_nis;
             let (b3, b6) = (band(3, n), band(6, n));
             let inside = |v: f64, b: Option<(f64, f64)>| match b {
                 Some((lo, hi)) if v.is_finite() => {
@@ -782,7 +797,8 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
             let flags = [inside(att, b3), inside(nees, b6), inside(nis, b6)];
             let _ = writeln!(
                 report,
-                "| {study} | {case} | {n} | {att:.2} | {} | {nees:.2} | {} | {nis:.2} | {} |",
+                "| {study} | {case} | {n} | {att:.2} | {nis_sun:.2} / {nis_mag:.2} / \
+                 {nis_st1:.2} / {nis_st2:.2} | {} | {nees:.2} | {nis:.2} | {} | {} |",
                 band_text(3, n),
                 band_text(6, n),
                 flags.join(" / ")
@@ -791,7 +807,8 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
             let (lo6, hi6) = b6.unwrap_or((f64::NAN, f64::NAN));
             let _ = writeln!(
                 csv,
-                "{study},{},{n},{att},{lo3},{hi3},{nees},{nis},{lo6},{hi6},{},{},{}",
+                "{study},{},{n},{att},{nis_sun},{nis_mag},{nis_st1},{nis_st2},{lo3},{hi3},{nees},\
+                 {nis},{lo6},{hi6},{},{},{}",
                 quoted(case),
                 flags[0],
                 flags[1],
