@@ -763,8 +763,8 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
          each star tracker's updates, summary studies only); the table gives the mean over the \
          runs and the two-sided 95 % band of a mean of N independent chi-square samples, \
          N = runs (REFERENCE.md section 8). The samples of a run are correlated in time, so \
-         N = runs is the honest sample count and the band is wide; a mean far outside it is an inconsistent filter \
-         all the same. `inside` judges the value against its band.\n\n\
+         N = runs is the honest sample count and the band is wide; a mean far outside it is \
+         an inconsistent filter all the same. `inside` judges the value against its band.\n\n\
          | study | case | runs | attitude NEES | NIS sun / mag / st1 / st2 | band (3) | \
          orbit NEES | orbit NIS | band (6) | inside (att NEES / orbit NEES / orbit NIS) |\n\
          |---|---|---|---|---|---|---|---|---|---|"
