@@ -100,3 +100,60 @@ fn same_seed_same_output_different_seed_different_noise() {
         "a different seed draws different noise"
     );
 }
+
+#[test]
+fn csv_time_series_and_json_summary_agree() {
+    let out = std::env::temp_dir().join(format!("aods-sim-csv-{}", std::process::id()));
+    let out_arg = out.to_str().expect("UTF-8 temp path").to_owned();
+    let convergence_s = 300.0;
+    let summary = aods_sim(&[
+        "--duration-orbits",
+        "0.2",
+        "--convergence-s",
+        "300",
+        "--seed",
+        "3",
+        "--out",
+        &out_arg,
+    ]);
+    let text = std::fs::read_to_string(out.join("timeseries.csv")).expect("CSV written");
+    let written: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("summary.json")).expect("summary written"),
+    )
+    .expect("summary.json is JSON");
+    std::fs::remove_dir_all(&out).expect("temp dir removed");
+    assert_eq!(written, summary, "summary.json is what --json printed");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let column = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .expect("column present")
+    };
+    let (t, error, position) = (
+        column("t_s"),
+        column("attitude_error_deg"),
+        column("position_error_m"),
+    );
+    let mut attitude = Vec::new();
+    let mut positions = Vec::new();
+    for line in lines {
+        let fields: Vec<f64> = line
+            .split(',')
+            .map(|f| f.parse().expect("a number"))
+            .collect();
+        assert_eq!(fields.len(), header.len());
+        if fields[t] >= convergence_s {
+            attitude.extend([fields[error]].into_iter().filter(|e| e.is_finite()));
+            positions.extend([fields[position]].into_iter().filter(|e| e.is_finite()));
+        }
+    }
+    let rms = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt();
+    let json = |path: [&str; 2]| summary[path[0]][path[1]].as_f64().expect("a number");
+    // The CSV holds every value with round-trip precision and the statistics use the same
+    // samples in the same order, so the RMS agree to the last bit.
+    assert_eq!(rms(&attitude), json(["attitude_error_deg", "rms"]));
+    assert_eq!(rms(&positions), json(["position_error_m", "rms"]));
+    assert_eq!(attitude.len() as f64, json(["attitude_error_deg", "count"]));
+}
