@@ -32,8 +32,8 @@ impl ErrorSeries {
         }
     }
 
-    /// Adds one sample; non-finite samples are not statistics and are skipped by the caller's
-    /// contract (an estimate that is missing is not an error of zero).
+    /// Adds one sample; a non-finite one (NaN: no estimate yet, no sun vector) is skipped, since
+    /// a missing estimate is not an error of zero.
     pub fn push(&mut self, value: f64) {
         if value.is_finite() {
             self.samples.push(value);
