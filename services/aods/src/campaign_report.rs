@@ -935,3 +935,66 @@ pub fn write_all(out: &Path, context: &Context, runs: &[Run<'_>]) -> Result<(), 
     write_file(&out.join("command.txt"), &format!("{}\n", context.command))?;
     write_file(&out.join("report.md"), &report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stats(rms: f64, p95: f64, max: f64) -> ErrorStats {
+        ErrorStats {
+            count: 10,
+            rms: Some(rms),
+            p95: Some(p95),
+            max: Some(max),
+        }
+    }
+
+    #[test]
+    fn pooling_over_runs_of_equal_length() {
+        // Two runs with RMS 3 and 4 over equal sample counts: the RMS of all samples is
+        // sqrt((9 + 16) / 2); a run without samples does not count.
+        let runs = [
+            stats(3.0, 5.0, 6.0),
+            stats(4.0, 7.0, 9.0),
+            ErrorStats::default(),
+        ];
+        let p = pool(runs.iter());
+        assert_eq!(p.rms, 12.5f64.sqrt());
+        assert_eq!((p.p95, p.max), (6.0, 9.0));
+        assert!(pool([ErrorStats::default()].iter()).rms.is_nan());
+    }
+
+    #[test]
+    fn ensemble_rms_skips_missing_values() {
+        let point = |t_s: f64, e: f64| TracePoint {
+            t_s,
+            attitude_error_deg: e,
+            position_error_m: f64::NAN,
+            position_sigma_m: f64::NAN,
+            velocity_error_m_s: f64::NAN,
+            velocity_sigma_m_s: f64::NAN,
+        };
+        let trace = |points: Vec<TracePoint>| Trace {
+            points,
+            attitude_error_deg: ErrorStats::default(),
+            position_error_m: ErrorStats::default(),
+            velocity_error_m_s: ErrorStats::default(),
+            attitude_nees: Default::default(),
+            orbit_nees: Default::default(),
+            orbit_nis: Default::default(),
+            gps_duty: 0.0,
+            attitude_settled_s: [None; 2],
+        };
+        let a = trace(vec![
+            point(0.0, f64::NAN),
+            point(10.0, 3.0),
+            point(20.0, 1.0),
+        ]);
+        let b = trace(vec![point(0.0, f64::NAN), point(10.0, 4.0)]);
+        let curve = ensemble_rms(&[&a, &b], |p| p.attitude_error_deg);
+        // Aligned to the shorter run; sqrt((9 + 16) / 2) at 10 s.
+        assert_eq!(curve.len(), 2);
+        assert!(curve[0].1.is_nan());
+        assert_eq!(curve[1], (10.0, 12.5f64.sqrt()));
+    }
+}
