@@ -21,6 +21,18 @@
 //! times before the epoch, consistent). The position sigma therefore grows as
 //! `sqrt(q dt^3 / 3)` between fixes on top of the propagated velocity uncertainty.
 //!
+//! The SEAM value `q = 2e-9 m^2/s^3` ([`OrbitUkfConfig::seam`]) is calibrated against a truth
+//! richer than the filter's model (EGM96 40x40, high-precision Sun and Moon, Harris-Priester
+//! drag with Cd 2.5 and 15 % more area, SRP Cr 1.5 with a conical shadow; test
+//! `orbit_nees_richer_truth.rs`), with GPS windows every 15 min (50 fixes at 1 Hz) and a
+//! prediction at least every 60 s (`Q` is added per prediction, so a coarser prediction
+//! cadence changes the covariance). Time-averaged 6-dof NEES over 40 runs of 4 h with random
+//! orbit phases, after the first hour: 5.9-6.1 at every phase of the 15-min cycle for
+//! q = 2e-9; 3.2-4.4 (pessimistic) for 1e-8, 8.8-9.4 (optimistic) for 1e-9; 5.3-5.7 for
+//! 45-min windows of 10 fixes. The isotropic model is not exact per axis: the mean squared
+//! position error over its variance is about 0.7 radial, 1.0 along-track and 1.2-1.5 normal
+//! (0.4-0.7 / 0.7-0.9 / 1.2-1.8 with 45-min gaps), so a per-axis RTN PSD would fit better.
+//!
 //! # Measurement
 //!
 //! The receiver's ECEF (ITRF) fix `(r_e, v_e)` at GPS time `t` becomes
@@ -79,10 +91,10 @@ impl OrbitUkfConfig {
     /// The SEAM configuration (thesis section 3.2 with REFERENCE.md sections 1 and 5):
     /// EGM96 18x18, low-precision Sun and Moon, US76 drag (Cd 2.2) and SRP (Cr 1.3, cylindrical
     /// shadow) on a 4 kg 3U of 0.039 m^2 mean cross-section; RKF7(8) at 60 s; process-noise
-    /// PSD 1e-8 m^2/s^3 (an unmodelled acceleration of about 4e-6 m/s^2, the 18x18 truncation
-    /// at 600 km, correlated over a few hundred seconds: q ~ sigma_a^2 * 2 tau); GPS 10 m and
-    /// 0.05 m/s per axis (LEO kinematic fix); gate at 0.9999; at most 6 h between fixes or
-    /// requests; plausible fixes between 6300 and 8000 km radius and below 9 km/s.
+    /// PSD 2e-9 m^2/s^3 (calibrated for consistency, see the module docs: an unmodelled
+    /// acceleration of about 1.8e-6 m/s^2 correlated over ~300 s, q ~ sigma_a^2 * 2 tau);
+    /// GPS 10 m and 0.05 m/s per axis (LEO kinematic fix); gate at 0.9999; at most 6 h between
+    /// fixes or requests; plausible fixes between 6300 and 8000 km radius and below 9 km/s.
     pub fn seam(eop: EarthOrientation) -> Self {
         Self {
             forces: ForceModelConfig {
@@ -107,7 +119,7 @@ impl OrbitUkfConfig {
             },
             tableau: Tableau::Rkf78,
             max_step_s: 60.0,
-            process_noise_psd_m2_s3: 1e-8,
+            process_noise_psd_m2_s3: 2e-9,
             gps_sigma_position_m: 10.0,
             gps_sigma_velocity_m_s: 0.05,
             gate_probability: 0.9999,

@@ -8,16 +8,14 @@ use astro::forces::ForceModel;
 use astro::time::Epoch;
 use common::*;
 use orbit_ukf::{
-    GpsScheduler, OrbitUkf, PowerCommand, PowerPolicy, ReceiverConfig, SchedulerConfig,
-    position_sigma_3d_m,
+    GpsScheduler, OrbitUkf, OrbitUkfConfig, PowerCommand, PowerPolicy, ReceiverConfig,
+    SchedulerConfig, position_sigma_3d_m,
 };
 use ukf::nees;
 
 const DAY_S: f64 = 86_400.0;
 /// Error statistics start after the filter has seen this much time (s).
 const CONVERGENCE_S: f64 = 3_600.0;
-/// Process-noise PSD for the filter against this truth (m^2/s^3); see `run_day`.
-const Q_PSD: f64 = 1e-8;
 
 struct DayResult {
     rms_m: f64,
@@ -49,7 +47,10 @@ fn run_day(policy: PowerPolicy, seed: u64) -> DayResult {
         x_true,
     );
     let mut receiver = Receiver::new(seed, GPS_SIGMA_POSITION_M, GPS_SIGMA_VELOCITY_M_S);
-    let config = filter_config(filter_forces(), Q_PSD);
+    // The flight configuration unchanged: its process noise is calibrated against this truth
+    // (orbit_nees_richer_truth.rs asserts the consistency; the time-mean NEES printed here is
+    // one correlated run, for information).
+    let config = OrbitUkfConfig::seam(eop());
     let mut filter =
         OrbitUkf::from_first_fix(&config, &receiver.fix(t0, &truth.state), 1.0).expect("filter");
     let scheduler_config = SchedulerConfig {

@@ -19,7 +19,6 @@ use nalgebra::{SMatrix, SVector};
 use orbit_ukf::{OrbitError, OrbitUkf, process_noise};
 use rand::SeedableRng;
 use rand_chacha::ChaCha20Rng;
-use rand_distr::{Distribution, StandardNormal};
 use ukf::{nees, nees_band};
 
 const RUNS: usize = 50;
@@ -39,11 +38,6 @@ fn forces() -> ForceModelConfig {
         mass_kg: 4.0,
         eop: eop(),
     }
-}
-
-fn gaussian6(rng: &mut ChaCha20Rng, covariance: &SMatrix<f64, 6, 6>) -> SVector<f64, 6> {
-    let lower = covariance.cholesky().expect("positive definite").l();
-    lower * SVector::<f64, 6>::from_fn(|_, _| StandardNormal.sample(rng))
 }
 
 /// One run: returns (NEES at the end, NIS of every accepted fix).

@@ -9,11 +9,11 @@ use astro::forces::{
 use astro::frames::{EarthOrientation, state_gcrf_to_itrf};
 use astro::integrators::{Tableau, propagate_fixed};
 use astro::time::Epoch;
-use nalgebra::{SVector, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 use orbit_ukf::{GpsMeasurement, OrbitState, OrbitUkfConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha20Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::{Distribution, Normal, StandardNormal};
 
 pub const GM: f64 = 3.986_004_418e14;
 
@@ -117,6 +117,12 @@ impl Receiver {
             v_ecef_m_s: v_e + noise_v,
         }
     }
+}
+
+/// A zero-mean Gaussian 6-vector with the given covariance (drawn through its Cholesky factor).
+pub fn gaussian6(rng: &mut ChaCha20Rng, covariance: &SMatrix<f64, 6, 6>) -> SVector<f64, 6> {
+    let lower = covariance.cholesky().expect("positive definite").l();
+    lower * SVector::<f64, 6>::from_fn(|_, _| StandardNormal.sample(rng))
 }
 
 /// 3D position error (m).
