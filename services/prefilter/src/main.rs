@@ -11,26 +11,29 @@ use std::process::ExitCode;
 
 const SENSOR_COUNT: usize = ipc_types::SUN_SENSOR_COUNT;
 
-/// The prefilter's configuration for a scenario: the sun sensors' mountings and full-Sun
-/// current from the scenario; the validity thresholds are the prefilter crate's tested values
-/// (dark below 1 % of full Sun, readings in [-5 %, 160 %] of full Sun (albedo can add ~40 %),
-/// a Max Current vector norm of at least 0.5, normal-matrix conditioning of at least 0.05,
-/// a field of at least 1000 nT, unit quaternions to 1e-3).
+/// The prefilter's configuration for a scenario: the sun sensors' mounting and full-Sun
+/// current, the instrument ranges, and thresholds derived from the noise figures. The same
+/// formulas as the in-process engine's `engine::prefilter_config` (to be moved into one shared
+/// place): dark = offset + 4 noise sigmas (a dark diode exceeds it with probability 3e-5),
+/// readable from minus that margin to the ADC full scale, a Max Current norm of at least 0.5
+/// (deep penumbra is albedo and noise), conditioning 0.05 (an axis seen at less than ~13 deg),
+/// a field of at least 1000 nT, unit quaternions to 1e-3.
 fn prefilter_config(scenario: &sim::Scenario) -> PrefilterConfig<SENSOR_COUNT> {
-    let i_max_a = scenario.sensors.sun.i_max_ma * 1e-3;
+    let sun = &scenario.sensors.sun;
+    let margin_ma = sun.bias_ma.abs() + 4.0 * sun.noise_sigma_ma;
     PrefilterConfig {
-        sun_sensors: scenario.sensors.sun.faces.clone().map(|f| SunSensorMount {
+        sun_sensors: sun.faces.clone().map(|f| SunSensorMount {
             normal_body: Vector3::from(f.normal),
-            max_current_a: i_max_a,
+            max_current_a: sun.i_max_ma * 1e-3,
         }),
-        dark_fraction: 0.01,
-        min_reading_fraction: -0.05,
-        max_reading_fraction: 1.6,
+        dark_fraction: margin_ma / sun.i_max_ma,
+        min_reading_fraction: -margin_ma / sun.i_max_ma,
+        max_reading_fraction: sun.full_scale_ma / sun.i_max_ma,
         min_sun_vector_norm: 0.5,
         min_conditioning: 0.05,
         mag_range_nt: scenario.sensors.magnetometer.range_nt,
         min_field_nt: 1_000.0,
-        quaternion_norm_tolerance: 1.0e-3,
+        quaternion_norm_tolerance: 1e-3,
     }
 }
 
