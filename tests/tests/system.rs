@@ -29,6 +29,19 @@ fn started_pids(stderr: &[String]) -> Vec<u32> {
         .collect()
 }
 
+/// Every step from the attitude filter's first estimate to the last has one estimate (1 s
+/// steps from the epoch): `estimates + initialised_s == steps`.
+fn assert_attitude_published_every_step(s: &Value) {
+    let steps = s["steps"].as_u64().expect("steps");
+    let first_s = s["attitude_initialised_s"]
+        .as_f64()
+        .expect("the attitude filter started");
+    let estimates = s["attitude_estimates"]
+        .as_u64()
+        .expect("attitude_estimates");
+    assert_eq!(estimates + first_s.round() as u64, steps, "{s}");
+}
+
 fn health<'a>(s: &'a Value, service: &str, counter: &str) -> &'a Value {
     &s["health"][service][counter]
 }
@@ -58,11 +71,11 @@ fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
     // Every step of the orbit reached the recorder: floor(T / 1 s) + 1 steps.
     let duration_s = s["duration_s"].as_f64().expect("duration_s");
     assert_eq!(s["steps"].as_u64(), Some(duration_s.floor() as u64 + 1));
-    assert_eq!(s["attitude_estimates"], s["steps"]);
+    assert_attitude_published_every_step(&s);
     assert_eq!(s["restarts"].as_u64(), Some(0));
-    // The bounds of `aods sim` (issue 4): attitude RMS < 0.1 deg, position RMS < 1 km. With
-    // the stand-in world and the forwarding filters (reported under "stubs") these hold
-    // trivially; they become a real check when the world and the filters are the real ones.
+    // The bounds of `aods sim` (issue 4): attitude RMS < 0.1 deg, position RMS < 1 km, after
+    // the default 1800 s convergence time. The orbit service is still a fix forwarder
+    // (reported under "stubs"), so the position bound is a check of the plumbing only.
     let attitude_rms = s["attitude_error_deg"]["rms"]
         .as_f64()
         .expect("attitude rms");
@@ -127,7 +140,7 @@ fn killed_prefilter_is_restarted_and_the_attitude_filter_keeps_going() {
     let s = summary(&stdout);
     assert_eq!(s["restarts"].as_u64(), Some(1));
     // The attitude filter published at every step, through the outage, as one instance...
-    assert_eq!(s["attitude_estimates"], s["steps"]);
+    assert_attitude_published_every_step(&s);
     assert_eq!(s["attitude_producer_instances"].as_u64(), Some(1));
     // ... and picked up the prefilter's new instance on its inputs.
     let restarts_seen = health(&s, "aods-attitude-ukf", "upstream_restarts").as_u64();
@@ -204,7 +217,7 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
         s["health"]
     );
     // The receiver kept running: every step was processed downstream.
-    assert_eq!(s["attitude_estimates"], s["steps"]);
+    assert_attitude_published_every_step(&s);
     assert_domain_clean(&domain_name);
 }
 

@@ -226,6 +226,7 @@ struct Recorder {
     orbit_estimates: u64,
     orbit_stale: u64,
     attitude_publishers: Vec<u64>,
+    attitude_first_t_ns: Option<i64>,
     health: BTreeMap<u8, Health>,
 }
 
@@ -248,6 +249,7 @@ impl Recorder {
 
     fn attitude(&mut self, t_ns: i64, producer: u64, est: &AttitudeEstimate) {
         self.attitude_estimates += 1;
+        self.attitude_first_t_ns.get_or_insert(t_ns);
         self.attitude_stale += u64::from(est.stale != 0);
         if !self.attitude_publishers.contains(&producer) {
             self.attitude_publishers.push(producer);
@@ -431,6 +433,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         orbit_estimates: 0,
         orbit_stale: 0,
         attitude_publishers: Vec::new(),
+        attitude_first_t_ns: None,
         health: BTreeMap::new(),
     };
     let started = Instant::now();
@@ -510,6 +513,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         "restarts": restarts,
         "killed_at_shutdown": killed,
         "leftover_files": leaks,
+        "attitude_initialised_s": recorder.attitude_first_t_ns.map(|t| (t - recorder.epoch_ns) as f64 * 1e-9),
         "attitude_estimates": recorder.attitude_estimates,
         "attitude_estimates_stale": recorder.attitude_stale,
         "attitude_producer_instances": recorder.attitude_publishers.len(),
@@ -518,7 +522,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         "health": recorder.health.iter().filter_map(|(code, h)| {
             Stage::from_code(*code).map(|s| (s.binary_name().to_string(), health_json(h)))
         }).collect::<BTreeMap<_, _>>(),
-        "stubs": ["aods-sim world (analytic stand-in)", "aods-orbit-ukf (fix forwarder)", "aods-attitude-ukf (star-tracker forwarder)"],
+        "stubs": ["aods-orbit-ukf (GPS fix forwarder, receiver always on)"],
     });
     let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     if let Some(dir) = &args.out {
