@@ -5,11 +5,12 @@
 //! as text and checked here (finite, in range) so that every bad input fails with one line that
 //! names the argument; `main.rs` prints it as `aods: <message>` and exits 1.
 
+use astro::error::readable;
 use astro::forces::{ForceModel, parse_force_list};
 use astro::frames::{self, EarthOrientation};
 use astro::gravity::Geopotential;
 use astro::igrf::Igrf;
-use astro::integrators::{Tableau, propagate_fixed};
+use astro::integrators::{MAX_FIXED_STEPS, Tableau, propagate_fixed};
 use astro::time::Epoch;
 use astro::{atmosphere, eclipse, moon, sun};
 use clap::Subcommand;
@@ -139,7 +140,7 @@ enum ModelCommand {
         /// rkf78 or dp87.
         #[arg(long, default_value = "dp87")]
         integrator: String,
-        /// Step, s (0 < step <= 600).
+        /// Step, s (0.001..600, and at most 1e6 steps in the duration).
         #[arg(long, default_value = "30")]
         step_s: String,
     },
@@ -162,7 +163,12 @@ fn number(text: &str, name: &str, min: f64, max: f64) -> Result<f64, String> {
         return Err(format!("{name}: '{text}' is not a finite number"));
     }
     if !(min..=max).contains(&v) {
-        return Err(format!("{name}: {v} is outside [{min}, {max}]"));
+        return Err(format!(
+            "{name}: {} is outside [{}, {}]",
+            readable(v),
+            readable(min),
+            readable(max)
+        ));
     }
     Ok(v)
 }
@@ -198,6 +204,13 @@ fn json_vec(v: &Vector3<f64>) -> Value {
 const MAX_POSITION_M: f64 = 1e12;
 /// Velocities: 1e5 m/s bounds any Earth-orbit input.
 const MAX_VELOCITY_M_S: f64 = 1e5;
+
+/// Smallest `--step-s`, s: below a millisecond the RK7(8) step's truncation error is already
+/// below the rounding of the state (dt^9 terms), so a smaller step only costs time.
+const MIN_STEP_S: f64 = 1e-3;
+/// Largest `--step-s`, s: 10 min, a fifth of a LEO period (RK7(8) stays accurate to
+/// about a tenth of a period; 30 s gives millimetres).
+const MAX_STEP_S: f64 = 600.0;
 
 /// Names the argument behind an IGRF refusal: its height or its date range.
 fn igrf_error(e: &astro::AstroError) -> String {
@@ -369,7 +382,16 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
                 -30.0 * 86_400.0,
                 30.0 * 86_400.0,
             )?;
-            let step = number(step_s, "--step-s", f64::MIN_POSITIVE, 600.0)?;
+            let step = number(step_s, "--step-s", MIN_STEP_S, MAX_STEP_S)?;
+            let steps = (duration / step).abs().ceil();
+            if steps > MAX_FIXED_STEPS as f64 {
+                return Err(format!(
+                    "--step-s: {} s over --duration-s {} s needs {} steps, more than {MAX_FIXED_STEPS}",
+                    readable(step),
+                    readable(duration),
+                    readable(steps)
+                ));
+            }
             let tab = match integrator.as_str() {
                 "rkf78" => Tableau::Rkf78,
                 "dp87" => Tableau::Dp87,

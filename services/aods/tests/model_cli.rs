@@ -313,7 +313,38 @@ fn bad_input_fails_with_one_line_naming_the_argument() {
             "--duration-s",
         ),
     ];
-    for (args, name) in cases {
+    let propagate = |duration: &'static str, step: &'static str| -> Vec<&'static str> {
+        vec![
+            "propagate",
+            "--utc",
+            UTC,
+            "--eci-m",
+            "7e6",
+            "0",
+            "0",
+            "--eci-m-s",
+            "0",
+            "7500",
+            "0",
+            "--duration-s",
+            duration,
+            "--step-s",
+            step,
+        ]
+    };
+    // A tiny step used to hang for hours (8.6e10 steps); 0 printed a 300-digit bound.
+    let step_cases = [
+        propagate("86400", "1e-6"),
+        propagate("86400", "0"),
+        propagate("86400", "0.01"),
+        propagate("60", "601"),
+    ];
+    let cases: Vec<(&[&str], &str)> = cases
+        .iter()
+        .copied()
+        .chain(step_cases.iter().map(|c| (c.as_slice(), "--step-s")))
+        .collect();
+    for (args, name) in &cases {
         let out = aods(args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{args:?} succeeded");
@@ -327,6 +358,8 @@ fn bad_input_fails_with_one_line_naming_the_argument() {
             stderr.starts_with("aods: ") && stderr.contains(name),
             "{args:?}: {stderr}"
         );
+        // Bounds print readably (no 300-digit f64::MIN_POSITIVE).
+        assert!(stderr.len() < 200, "{args:?}: {stderr}");
     }
     // An unknown model name is a clap error (usage text follows); it still fails and names it.
     let out = aods(&["wind"]);

@@ -312,6 +312,12 @@ pub fn step<const N: usize>(
     (x8, err)
 }
 
+/// Most steps one [`propagate_fixed`] call may take: 10^6 (30 days at 2.6 s, a day at
+/// 0.0864 s; 1.3e7 force evaluations, about 20 s at the 1.5 us of one 18x18 acceleration).
+/// A larger count is refused up front instead of running for hours (e.g. a 1 us step over a
+/// day would be 8.6e10 steps).
+pub const MAX_FIXED_STEPS: u64 = 1_000_000;
+
 /// Fixed-step propagation from `(t0_s, x0)` to exactly `t1_s` (either direction).
 ///
 /// Steps of `max_step_s` measured from `t0_s` (step k starts at `t0_s + k h`, so no drift
@@ -319,7 +325,9 @@ pub fn step<const N: usize>(
 /// 1e-9 of a step is merged into the previous step instead of making a tiny step. This is the
 /// filters' propagation: every sigma point sees the same stage times.
 ///
-/// Errors: non-finite times, `max_step_s` not finite and positive, a non-finite state in or out.
+/// Errors: non-finite times, `max_step_s` not finite and positive, more than
+/// [`MAX_FIXED_STEPS`] steps ([`AstroError::TooManySteps`], refused before any step), a
+/// non-finite state in or out (the loop stops at the first non-finite step).
 pub fn propagate_fixed<const N: usize>(
     tab: Tableau,
     f: &mut impl FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
@@ -337,7 +345,14 @@ pub fn propagate_fixed<const N: usize>(
     if n - ratio > 1.0 - 1e-9 {
         n -= 1.0;
     }
-    let n = n.max(if span == 0.0 { 0.0 } else { 1.0 }) as u64;
+    let n = n.max(if span == 0.0 { 0.0 } else { 1.0 });
+    if n > MAX_FIXED_STEPS as f64 {
+        return Err(AstroError::TooManySteps {
+            required: n,
+            max_steps: MAX_FIXED_STEPS,
+        });
+    }
+    let n = n as u64;
     let mut x = *x0;
     for k in 0..n {
         let t_start = if k == 0 { t0_s } else { t0_s + k as f64 * h };
@@ -347,9 +362,9 @@ pub fn propagate_fixed<const N: usize>(
             t0_s + (k + 1) as f64 * h
         };
         x = step(tab, f, t_start, &x, t_end - t_start).0;
-    }
-    if !x.iter().all(|v| v.is_finite()) {
-        return Err(AstroError::NonFinite("propagated state"));
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(AstroError::NonFinite("propagated state"));
+        }
     }
     Ok(x)
 }
@@ -542,6 +557,49 @@ fn check_common<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A step count above the cap is refused before any evaluation (a 1 us step over a day,
+    /// 8.64e10 steps, used to run for hours), and the cap itself is still allowed.
+    #[test]
+    fn fixed_step_count_is_capped() {
+        let calls = core::cell::Cell::new(0_u64);
+        let mut f = |_t: f64, x: &SVector<f64, 1>| {
+            calls.set(calls.get() + 1);
+            -x
+        };
+        let x0 = SVector::<f64, 1>::new(1.0);
+        let r = propagate_fixed(Tableau::Dp87, &mut f, 0.0, &x0, 86_400.0, 1e-6);
+        assert_eq!(
+            r,
+            Err(AstroError::TooManySteps {
+                required: 8.64e10,
+                max_steps: MAX_FIXED_STEPS
+            })
+        );
+        assert_eq!(calls.get(), 0);
+        let at_cap = propagate_fixed(Tableau::Dp87, &mut f, 0.0, &x0, 1.0, 1e-6);
+        assert!(at_cap.is_ok());
+        assert_eq!(calls.get(), 13 * MAX_FIXED_STEPS);
+        // Backwards the same.
+        assert!(matches!(
+            propagate_fixed(Tableau::Dp87, &mut f, 0.0, &x0, -86_400.0, 1e-6),
+            Err(AstroError::TooManySteps { .. })
+        ));
+    }
+
+    /// A right-hand side that blows up stops the loop at the first non-finite step.
+    #[test]
+    fn fixed_propagation_stops_at_the_first_non_finite_step() {
+        let calls = core::cell::Cell::new(0_u64);
+        let mut f = |_t: f64, _x: &SVector<f64, 1>| {
+            calls.set(calls.get() + 1);
+            SVector::<f64, 1>::new(f64::NAN)
+        };
+        let x0 = SVector::<f64, 1>::new(1.0);
+        let r = propagate_fixed(Tableau::Rkf78, &mut f, 0.0, &x0, 1000.0, 1.0);
+        assert_eq!(r, Err(AstroError::NonFinite("propagated state")));
+        assert_eq!(calls.get(), 13);
+    }
 
     /// Tableau consistency: each row of `a` sums to its node `c_i`, and both weight vectors sum
     /// to 1. RKF78's coefficients are exact small rationals (tolerance 4 ulp of the largest
