@@ -45,7 +45,7 @@
 
 use astro::time::Epoch;
 use nalgebra::{Matrix3, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3};
-use ukf::{Gate, SigmaPoints, Ukf, UkfError};
+use ukf::{Gate, Repair, SigmaPoints, Ukf, UkfError};
 
 use crate::config::AttitudeConfig;
 use crate::determination::{VectorObservation, quest, vector_observation_covariance};
@@ -374,6 +374,60 @@ impl AttitudeUkf {
             },
         )?;
         self.start(t, q, &attitude_rad2)
+    }
+
+    /// Restores a stored estimate (e.g. read back from the critical data store after a reboot,
+    /// or sent by ground), initialising the filter if it was not. The reference becomes
+    /// `estimate.q_body_from_eci` with `dp = 0`, rate and bias are taken as given, and the
+    /// covariance goes through the engine's repair ladder ([`ukf::repair_covariance`]:
+    /// symmetrised, then diagonal jitter), so a slightly indefinite stored covariance is
+    /// repaired and reported. Any time is accepted (the next prediction checks the step);
+    /// counters are kept. `restore(&f.estimate()?)` reproduces the filter's estimate.
+    ///
+    /// Errors, with the filter unchanged: [`AttitudeError::NonFinite`] for NaN/Inf in the
+    /// quaternion, rate or bias; [`AttitudeError::OutOfRange`] for a quaternion whose norm is
+    /// not 1 within 1e-6; [`AttitudeError::Engine`] for a covariance the ladder cannot repair.
+    /// Allocation-free.
+    pub fn restore(&mut self, estimate: &AttitudeEstimate) -> Result<Repair, AttitudeError> {
+        let q = estimate.q_body_from_eci;
+        if !q.coords.iter().all(|v| v.is_finite()) {
+            return Err(AttitudeError::NonFinite("restored quaternion"));
+        }
+        let norm = q.coords.norm();
+        if (norm - 1.0).abs() > 1e-6 {
+            return Err(AttitudeError::OutOfRange {
+                what: "restored quaternion norm",
+                value: norm,
+                min: 1.0 - 1e-6,
+                max: 1.0 + 1e-6,
+            });
+        }
+        let rates_and_bias = estimate
+            .omega_body_rad_s
+            .iter()
+            .chain(estimate.mag_bias_nt.iter());
+        if !rates_and_bias.into_iter().all(|v| v.is_finite()) {
+            return Err(AttitudeError::NonFinite("restored rate or bias"));
+        }
+        let mut x = ErrorState::zeros();
+        x.fixed_rows_mut::<3>(3)
+            .copy_from(&estimate.omega_body_rad_s);
+        x.fixed_rows_mut::<3>(6).copy_from(&estimate.mag_bias_nt);
+        let mut engine = match &self.running {
+            Some(running) => running.engine.clone(),
+            None => Ukf::new(
+                self.points.clone(),
+                ErrorState::zeros(),
+                StateCovariance::identity(),
+            )?,
+        };
+        let repair = engine.set_state(x, estimate.covariance)?;
+        self.running = Some(Running {
+            engine,
+            q_ref: q,
+            t: estimate.t,
+        });
+        Ok(repair)
     }
 
     /// Initialises from whatever is available: the star tracker if it gave a valid sample,

@@ -1,14 +1,17 @@
 //! Closed-loop checks of the attitude UKF against the simple truth of `common` (issue 3,
 //! attitude bullets): star-tracker convergence from 30 deg, magnetometer bias with all sensors,
-//! QUEST initialisation from 180 deg, NIS consistency, eclipse handling, and robustness.
+//! QUEST initialisation from 180 deg, NIS consistency, eclipse handling, and robustness
+//! (including a restored state with an indefinite covariance).
 
 mod common;
 
 use attitude_ukf::{
-    AttitudeConfig, AttitudeError, AttitudeUkf, InitSource, Measurements, UpdateOutcome,
+    AttitudeConfig, AttitudeError, AttitudeEstimate, AttitudeUkf, InitSource, Measurements,
+    UpdateOutcome,
 };
 use common::{SensorPeriods, SensorTruth, Truth, known_torque};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use ukf::Repair;
 
 /// Filter step, s: the fastest sensor's period (magnetometer at 2 Hz).
 const DT_S: f64 = 0.5;
@@ -654,4 +657,113 @@ fn one_orbit_with_sun_and_magnetometer_through_eclipse_using_the_flight_referenc
     // star tracker the thesis did not meet it. With this benign truth (dynamics matched,
     // torque noise 1e-8 N m/sqrt(Hz)) the stretch line holds all orbit, eclipse included.
     assert!(worst < 1.0, "worst error {worst} deg");
+}
+
+/// `p` with the smallest eigenvalue `c_min` of its correlation matrix `C = D^-1/2 P D^-1/2`
+/// (`D = diag P`) replaced by `factor * c_min`, scaled back. Working on `C` keeps the
+/// construction exact to rounding although the blocks of `P` span 20 orders of magnitude
+/// (rad^2 to nT^2); the jitter rung `eps` adds `eps I` to `C`.
+fn with_correlation_eigenvalue_scaled(
+    p: &attitude_ukf::filter::StateCovariance,
+    factor: f64,
+) -> attitude_ukf::filter::StateCovariance {
+    let d = p.diagonal().map(f64::sqrt);
+    let c = p.component_div(&(d * d.transpose()));
+    let eigen = c.symmetric_eigen();
+    let k = eigen.eigenvalues.imin();
+    let v = eigen.eigenvectors.column(k).into_owned();
+    let c_new = c + (factor - 1.0) * eigen.eigenvalues[k] * v * v.transpose();
+    c_new.component_mul(&(d * d.transpose()))
+}
+
+#[test]
+fn restored_indefinite_covariance_is_repaired_or_refused_and_the_filter_keeps_running() {
+    let cfg = config();
+    let (q0, w0) = true_start();
+    let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 21);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    filter
+        .initialise_from_star_tracker(truth.epoch(), &truth.star_tracker())
+        .expect("init");
+    run(&mut filter, &mut truth, 120, &ALL_SENSORS);
+    let est = filter.estimate().expect("initialised");
+
+    // The critical-data-store round trip: restoring the filter's own estimate changes nothing,
+    // and restores it into a fresh (uninitialised) filter too.
+    assert_eq!(filter.restore(&est), Ok(Repair::None));
+    assert_eq!(filter.estimate(), Some(est));
+    let mut fresh = AttitudeUkf::new(&cfg).expect("valid config");
+    assert_eq!(fresh.restore(&est), Ok(Repair::None));
+    assert_eq!(fresh.estimate(), Some(est));
+
+    // Slightly indefinite, as storage rounding could leave it: the smallest correlation
+    // eigenvalue c_min (<= 1, the trace of C is 9) becomes -1e-7 c_min, which the last jitter
+    // rung (1e-6 I on C) must repair.
+    let slightly = with_correlation_eigenvalue_scaled(&est.covariance, -1e-7);
+    assert!(
+        slightly.cholesky().is_none(),
+        "test matrix must be indefinite"
+    );
+    let repair = filter
+        .restore(&AttitudeEstimate {
+            covariance: slightly,
+            ..est
+        })
+        .expect("repaired");
+    assert!(matches!(repair, Repair::Jitter { .. }), "{repair:?}");
+    let repaired = filter.estimate().expect("initialised");
+    assert!(repaired.covariance.cholesky().is_some());
+
+    // Refused with the filter unchanged: a badly indefinite covariance (its smallest
+    // correlation eigenvalue made -0.5, beyond every jitter rung), a non-unit quaternion, a
+    // NaN rate.
+    let c_min = {
+        let d = est.covariance.diagonal().map(f64::sqrt);
+        est.covariance
+            .component_div(&(d * d.transpose()))
+            .symmetric_eigen()
+            .eigenvalues
+            .min()
+    };
+    let badly = with_correlation_eigenvalue_scaled(&est.covariance, -0.5 / c_min);
+    assert_eq!(
+        filter.restore(&AttitudeEstimate {
+            covariance: badly,
+            ..est
+        }),
+        Err(AttitudeError::Engine(
+            ukf::UkfError::CovarianceNotPositiveDefinite
+        ))
+    );
+    let stretched = UnitQuaternion::new_unchecked(est.q_body_from_eci.into_inner() * 1.01);
+    assert!(matches!(
+        filter.restore(&AttitudeEstimate {
+            q_body_from_eci: stretched,
+            ..est
+        }),
+        Err(AttitudeError::OutOfRange { .. })
+    ));
+    assert!(matches!(
+        filter.restore(&AttitudeEstimate {
+            omega_body_rad_s: Vector3::new(f64::NAN, 0.0, 0.0),
+            ..est
+        }),
+        Err(AttitudeError::NonFinite(_))
+    ));
+    assert_eq!(filter.estimate(), Some(repaired));
+
+    // The filter keeps running on the repaired covariance: one more minute with all sensors,
+    // every star-tracker update accepted, the RMS attitude error over that minute below the
+    // 0.01 deg of the convergence requirement (as in the star-tracker convergence test) and
+    // no engine rollback.
+    let accepted_before = filter.counters().star_tracker.accepted;
+    let samples = run(&mut filter, &mut truth, 120, &ALL_SENSORS);
+    assert_eq!(
+        filter.counters().star_tracker.accepted,
+        accepted_before + 60
+    );
+    let minute_rms = rms(samples.iter().map(|s| s.attitude_error_deg));
+    println!("after the restore with repair ({repair:?}): attitude RMS {minute_rms:.4} deg");
+    assert!(minute_rms < 0.01, "attitude error RMS {minute_rms} deg");
+    assert_eq!(filter.engine_stats().expect("initialised").rollbacks, 0);
 }

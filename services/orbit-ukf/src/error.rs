@@ -17,8 +17,8 @@ pub enum OrbitError {
         /// Which input.
         what: &'static str,
     },
-    /// A GPS position or velocity outside the physically possible range for this orbit
-    /// (radius or speed), rejected before the filter sees it.
+    /// A GPS position or velocity (or a restored state) outside the physically possible range
+    /// for this orbit (radius or speed), rejected before the filter sees it.
     ImplausibleFix {
         /// Geocentric radius of the fix (m).
         radius_m: f64,

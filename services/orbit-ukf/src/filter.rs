@@ -51,7 +51,7 @@ use astro::frames::{EARTH_ROTATION_RATE_RAD_S, EarthOrientation, itrf_to_gcrf, p
 use astro::integrators::{Tableau, propagate_fixed};
 use astro::time::Epoch;
 use nalgebra::{SMatrix, SVector, Vector3};
-use ukf::{Gate, SigmaPoints, Ukf, UkfStats, UpdateReport};
+use ukf::{Gate, Repair, SigmaPoints, Ukf, UkfStats, UpdateReport};
 
 /// Orbit state `[r (m), v (m/s)]` in GCRF.
 pub type OrbitState = SVector<f64, 6>;
@@ -335,6 +335,37 @@ impl OrbitUkf {
         &self.config
     }
 
+    /// Replaces the filter's epoch, state and covariance by a stored estimate, e.g. one read
+    /// back from the critical data store after a reboot or restored by ground command. The
+    /// state must be finite and plausible (the radius and speed bounds of a GPS fix); the
+    /// covariance goes through the engine's repair ladder ([`ukf::repair_covariance`]:
+    /// symmetrised, then diagonal jitter), so a slightly indefinite stored covariance (rounding
+    /// in storage) is repaired and reported. Any epoch is accepted (the next prediction checks
+    /// the time step). Errors, with the filter unchanged: [`OrbitError::NonFiniteInput`],
+    /// [`OrbitError::ImplausibleFix`] for an implausible state,
+    /// `OrbitError::Ukf(UkfError::NonFiniteInput | UkfError::CovarianceNotPositiveDefinite)`
+    /// for a covariance the ladder cannot repair. Allocation-free.
+    pub fn restore(
+        &mut self,
+        epoch: Epoch,
+        x: &OrbitState,
+        p: &OrbitCovariance,
+    ) -> Result<Repair, OrbitError> {
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(OrbitError::NonFiniteInput {
+                what: "restored state",
+            });
+        }
+        check_plausible(
+            &self.config,
+            &x.fixed_rows::<3>(0).into_owned(),
+            &x.fixed_rows::<3>(3).into_owned(),
+        )?;
+        let repair = self.filter.set_state(*x, *p)?;
+        self.epoch = epoch;
+        Ok(repair)
+    }
+
     fn check_time(&mut self, t: Epoch, allow_backwards: bool) -> Result<f64, OrbitError> {
         let dt_s = t.seconds_since(self.epoch);
         if !allow_backwards && dt_s < 0.0 {
@@ -409,6 +440,24 @@ impl OrbitUkf {
     }
 }
 
+/// Checks a GCRF position (m) and velocity (m/s) against the configured plausible radius
+/// range and maximum speed.
+fn check_plausible(
+    config: &OrbitUkfConfig,
+    r: &Vector3<f64>,
+    v: &Vector3<f64>,
+) -> Result<(), OrbitError> {
+    let (radius_m, speed_m_s) = (r.norm(), v.norm());
+    let [r_min, r_max] = config.fix_radius_range_m;
+    if !(r_min..=r_max).contains(&radius_m) || speed_m_s > config.fix_max_speed_m_s {
+        return Err(OrbitError::ImplausibleFix {
+            radius_m,
+            speed_m_s,
+        });
+    }
+    Ok(())
+}
+
 /// Converts a fix to GCRF: `(epoch of the time tag, z = [r, v], R)`; checks finiteness and
 /// plausibility.
 fn measurement_in_gcrf(
@@ -434,14 +483,7 @@ fn measurement_in_gcrf(
     let omega = Vector3::new(0.0, 0.0, EARTH_ROTATION_RATE_RAD_S);
     let r = a * fix.r_ecef_m;
     let v = a * (fix.v_ecef_m_s + w * omega.cross(&(w.transpose() * fix.r_ecef_m)));
-    let (radius_m, speed_m_s) = (r.norm(), v.norm());
-    let [r_min, r_max] = config.fix_radius_range_m;
-    if !(r_min..=r_max).contains(&radius_m) || speed_m_s > config.fix_max_speed_m_s {
-        return Err(OrbitError::ImplausibleFix {
-            radius_m,
-            speed_m_s,
-        });
-    }
+    check_plausible(config, &r, &v)?;
     let coupling = a * w * omega.cross_matrix() * w.transpose();
     let mut jacobian = OrbitCovariance::zeros();
     jacobian.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);

@@ -21,6 +21,7 @@
 //!     pub fn predict_to(&mut self, t: Epoch) -> Result<(), OrbitError>;
 //!     pub fn update_gps(&mut self, fix: &GpsMeasurement) -> Result<UpdateReport<6>, OrbitError>;
 //!     pub fn estimate_at(&self, t: Epoch) -> Result<(OrbitState, OrbitCovariance), OrbitError>;
+//!     pub fn restore(&mut self, epoch: Epoch, x: &OrbitState, p: &OrbitCovariance) -> Result<Repair, OrbitError>;
 //!     pub fn engine_stats(&self) -> &UkfStats;  pub fn stats(&self) -> &OrbitStats;  pub fn config(&self) -> &OrbitUkfConfig;
 //! }
 //! pub fn process_noise(psd_m2_s3: f64, dt_s: f64) -> OrbitCovariance;

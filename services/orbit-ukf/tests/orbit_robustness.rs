@@ -1,6 +1,7 @@
 //! Robustness of the orbit filter: NaN/Inf and absurd fixes, a 5 km outlier, time going
-//! backwards or jumping, a non-positive-definite initial covariance, the frame conversion of a
-//! noise-free fix, and the state at requested times before and after the epoch.
+//! backwards or jumping, a non-positive-definite initial covariance, a restored state with an
+//! indefinite covariance, the frame conversion of a noise-free fix, and the state at requested
+//! times before and after the epoch.
 
 mod common;
 
@@ -8,7 +9,7 @@ use astro::forces::ForceModel;
 use common::*;
 use nalgebra::{SMatrix, SVector, Vector3};
 use orbit_ukf::{GpsMeasurement, OrbitError, OrbitUkf, position_sigma_3d_m};
-use ukf::UkfError;
+use ukf::{Repair, UkfError, cholesky_lower};
 
 const Q_PSD: f64 = 1e-8;
 
@@ -228,4 +229,74 @@ fn estimate_at_any_time_before_and_after_the_epoch() {
         "{}",
         position_error_m(g.state(), &before.0)
     );
+}
+
+/// `p` with its smallest eigenvalue replaced by `new_eigenvalue` (same eigenvector).
+fn with_smallest_eigenvalue(p: &SMatrix<f64, 6, 6>, new_eigenvalue: f64) -> SMatrix<f64, 6, 6> {
+    let eigen = p.symmetric_eigen();
+    let k = eigen.eigenvalues.imin();
+    let v = eigen.eigenvectors.column(k).into_owned();
+    p + (new_eigenvalue - eigen.eigenvalues[k]) * v * v.transpose()
+}
+
+#[test]
+fn restored_indefinite_covariance_is_repaired_or_refused_and_the_filter_keeps_running() {
+    let (mut f, mut truth, mut rx) = converged();
+    let (x, p, epoch) = snapshot(&f);
+    // Restoring the filter's own estimate (the critical-data-store round trip) changes nothing.
+    assert_eq!(f.restore(epoch, &x, &p), Ok(Repair::None));
+    assert_eq!(snapshot(&f), (x, p, epoch));
+
+    // Slightly indefinite, as storage rounding could leave it: the smallest eigenvalue
+    // lambda_min becomes -1e-9 lambda_min. Jitter eps * P_ii with eps <= 1e-6 exceeds that
+    // (every P_ii >= lambda_min), so the ladder must repair it.
+    let lambda_min = p.symmetric_eigen().eigenvalues.min();
+    let mut slightly = with_smallest_eigenvalue(&p, -1e-9 * lambda_min);
+    slightly[(0, 3)] *= 1.0 + 1e-12; // and a rounding asymmetry
+    assert!(
+        cholesky_lower(&slightly).is_none(),
+        "test matrix must be indefinite"
+    );
+    let repair = f.restore(epoch, &x, &slightly).expect("repaired");
+    assert!(matches!(repair, Repair::Jitter { .. }), "{repair:?}");
+    assert!(cholesky_lower(f.covariance()).is_some());
+    // The repair is tiny: the position sigma is unchanged to 1e-6 relative.
+    let sigma = position_sigma_3d_m(&p);
+    assert!((position_sigma_3d_m(f.covariance()) - sigma).abs() < 1e-6 * sigma);
+
+    // Badly indefinite (an eigenvalue of -100 m^2-scale), NaN, or an implausible state: refused,
+    // filter unchanged.
+    let repaired = snapshot(&f);
+    let badly = with_smallest_eigenvalue(&p, -100.0);
+    assert_eq!(
+        f.restore(epoch, &x, &badly),
+        Err(OrbitError::Ukf(UkfError::CovarianceNotPositiveDefinite))
+    );
+    let mut nan = p;
+    nan[(2, 2)] = f64::NAN;
+    assert_eq!(
+        f.restore(epoch, &x, &nan),
+        Err(OrbitError::Ukf(UkfError::NonFiniteInput {
+            what: "covariance"
+        }))
+    );
+    let mut inside_earth = x;
+    inside_earth.fixed_rows_mut::<3>(0).scale_mut(0.5);
+    assert!(matches!(
+        f.restore(epoch, &inside_earth, &p),
+        Err(OrbitError::ImplausibleFix { .. })
+    ));
+    assert_eq!(snapshot(&f), repaired);
+
+    // The filter keeps running on the repaired covariance: 30 more fixes (1 Hz) are all
+    // accepted and the position error stays below 3 sigma of the GPS noise (30 m).
+    for _ in 0..30 {
+        let t = f.epoch().plus_seconds(1.0);
+        truth.advance_to(t);
+        f.update_gps(&rx.fix(t, &truth.state))
+            .expect("fix accepted");
+    }
+    let error = position_error_m(f.state(), &truth.state);
+    assert!(error < 3.0 * GPS_SIGMA_POSITION_M, "error {error} m");
+    assert_eq!(f.engine_stats().rollbacks, 0);
 }
