@@ -1,6 +1,7 @@
 //! Zero heap allocations per filter step (predict + star tracker, magnetometer and Sun
-//! updates), counted by a global allocator wrapper. The counter is per thread, so the test
-//! harness's own threads cannot disturb it; only the filter calls run while it is armed.
+//! updates, and a restore of the estimate), counted by a global allocator wrapper. The
+//! counter is per thread, so the test harness's own threads cannot disturb it; only the
+//! filter calls run while it is armed.
 #![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System
 
 mod common;
@@ -79,9 +80,13 @@ fn a_filter_step_with_all_sensors_allocates_nothing() {
         })
         .collect();
     let mut accepted = 0;
+    let mut restored = true;
     ARMED.with(|a| a.set(true));
     for (t, torque, meas, refs) in &steps {
         let report = filter.step(*t, torque, meas, refs);
+        if let Some(estimate) = filter.estimate() {
+            restored &= filter.restore(&estimate).is_ok();
+        }
         if let Ok(r) = report {
             accepted += [r.star_tracker, r.magnetometer, r.sun]
                 .iter()
@@ -100,7 +105,9 @@ fn a_filter_step_with_all_sensors_allocates_nothing() {
         allocations + 1,
         "the counting allocator is not counting"
     );
-    // The counted work really ran the full update path: 3 accepted updates per step.
+    // The counted work really ran the full update path: 3 accepted updates per step, and a
+    // restore of the estimate (critical data store round trip) after each.
+    assert!(restored);
     assert_eq!(accepted, 3 * steps.len());
     assert_eq!(
         allocations,

@@ -1,6 +1,7 @@
 //! A counting global allocator proves that an orbit step (60 s prediction with EGM96 18x18,
 //! Sun, Moon, drag, SRP, plus a GPS update with the full frame conversion), a rejected fix
-//! and `estimate_at` do not touch the heap once the filter is built.
+//! `estimate_at` and `restore` do not touch the heap once the filter is built, with a control allocation
+//! proving that the counter counts.
 #![allow(unsafe_code)] // the GlobalAlloc impl below; it only forwards to the system allocator
 
 mod common;
@@ -9,15 +10,25 @@ use astro::forces::ForceModel;
 use common::*;
 use orbit_ukf::{GpsMeasurement, OrbitUkf};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// Counts the allocations of the current thread while it is armed (the harness's own threads
+/// cannot disturb the count). `realloc` and `alloc_zeroed` keep their default methods, which
+/// go through `alloc` and so are counted too.
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
-// SAFETY: forwards every call unchanged to `System`, only counting allocations.
+// SAFETY: every call forwards unchanged to `System`; the bookkeeping touches only
+// const-initialised thread-locals, which never allocate.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        if ARMED.with(Cell::get) {
+            ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        }
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -29,6 +40,15 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
+
+/// Heap allocations made by `work` on this thread.
+fn count_allocations(work: impl FnOnce()) -> u64 {
+    let before = ALLOCATIONS.with(Cell::get);
+    ARMED.with(|a| a.set(true));
+    work();
+    ARMED.with(|a| a.set(false));
+    ALLOCATIONS.with(Cell::get) - before
+}
 
 #[test]
 fn orbit_steps_do_not_allocate() {
@@ -58,15 +78,21 @@ fn orbit_steps_do_not_allocate() {
         ..fixes[0]
     };
 
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    for fix in &fixes {
-        filter.update_gps(fix).expect("fix accepted");
-        let _ = filter.update_gps(&nan_fix);
-        let _ = filter
-            .estimate_at(filter.epoch().plus_seconds(120.0))
-            .expect("estimate");
-    }
-    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let mut accepted_all = true;
+    let allocations = count_allocations(|| {
+        for fix in &fixes {
+            accepted_all &= filter.update_gps(fix).is_ok();
+            let _ = filter.update_gps(&nan_fix);
+            let _ = filter.estimate_at(filter.epoch().plus_seconds(120.0));
+            let (epoch, x, p) = (filter.epoch(), *filter.state(), *filter.covariance());
+            accepted_all &= filter.restore(epoch, &x, &p).is_ok();
+        }
+    });
+    // Control: one box made while armed is seen, so the zero below is a measurement.
+    let control = count_allocations(|| drop(std::hint::black_box(Box::new(42u64))));
+    assert_eq!(control, 1, "the counting allocator is not counting");
     assert_eq!(allocations, 0, "heap allocations in 30 orbit steps");
+    assert!(accepted_all);
     assert_eq!(filter.engine_stats().accepted, 30);
+    assert_eq!(filter.stats().rejected_non_finite, 30);
 }
