@@ -202,6 +202,8 @@ enum Outcome {
     Summary(Box<Summary>),
     /// A trace study's run.
     Trace(Box<trace::Trace>),
+    /// A run the engine stopped with this message (reported, not fatal to the campaign).
+    Failed(String),
 }
 
 /// One case of a study: its label, scenario and sensors.
@@ -366,16 +368,17 @@ fn study_jobs(
     Ok(jobs)
 }
 
-fn run_job(job: &Job) -> Result<Outcome, String> {
+fn run_job(job: &Job) -> Outcome {
     let spec = job.spec.clone();
-    match job.study.kind {
+    let result = match job.study.kind {
         Kind::AttitudeSummary | Kind::OrbitSummary => {
             engine::run(spec, None, &mut |_| {}).map(|s| Outcome::Summary(Box::new(s)))
         }
         Kind::AttitudeTrace | Kind::OrbitTrace => {
             trace::run(spec, job.study.trace_interval_s).map(|t| Outcome::Trace(Box::new(t)))
         }
-    }
+    };
+    result.unwrap_or_else(Outcome::Failed)
 }
 
 /// Progress on stderr: a bar, runs done, elapsed time.
@@ -394,10 +397,10 @@ fn show_progress(done: usize, total: usize, started: std::time::Instant) {
 }
 
 /// Runs every job on `threads` workers; results in job order.
-fn run_jobs(jobs: &[Job], threads: usize) -> Vec<Result<Outcome, String>> {
+fn run_jobs(jobs: &[Job], threads: usize) -> Vec<Outcome> {
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<Outcome, String>>>> = Mutex::new(vec![None; jobs.len()]);
+    let results: Mutex<Vec<Option<Outcome>>> = Mutex::new(vec![None; jobs.len()]);
     let started = std::time::Instant::now();
     show_progress(0, jobs.len(), started);
     std::thread::scope(|scope| {
@@ -421,7 +424,7 @@ fn run_jobs(jobs: &[Job], threads: usize) -> Vec<Result<Outcome, String>> {
         .into_inner()
         .unwrap_or_default()
         .into_iter()
-        .map(|slot| slot.unwrap_or_else(|| Err("worker did not finish".to_owned())))
+        .map(|slot| slot.unwrap_or_else(|| Outcome::Failed("worker did not finish".to_owned())))
         .collect()
 }
 
@@ -457,13 +460,7 @@ pub fn main(args: CampaignArgs) -> Result<(), String> {
     }
     std::fs::create_dir_all(&args.out).map_err(|e| format!("--out {}: {e}", args.out.display()))?;
     let started = std::time::Instant::now();
-    let outcomes = run_jobs(&jobs, args.threads)
-        .into_iter()
-        .zip(&jobs)
-        .map(|(r, job)| {
-            r.map_err(|e| format!("{} / {} / run {}: {e}", job.study.name, job.case, job.run))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let outcomes = run_jobs(&jobs, args.threads);
     let elapsed_s = started.elapsed().as_secs_f64();
     let runs: Vec<report::Run> = jobs
         .iter()
@@ -487,8 +484,13 @@ pub fn main(args: CampaignArgs) -> Result<(), String> {
         settings,
     };
     report::write_all(&args.out, &context, &runs)?;
+    let failed = outcomes
+        .iter()
+        .filter(|o| matches!(o, Outcome::Failed(_)))
+        .count();
     eprintln!(
-        "aods campaign: {} runs in {elapsed_s:.1} s, report in {}",
+        "aods campaign: {} runs ({failed} failed, listed in the report) in {elapsed_s:.1} s, \
+         report in {}",
         jobs.len(),
         args.out.join("report.md").display()
     );

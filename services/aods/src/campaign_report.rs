@@ -86,9 +86,9 @@ struct Metrics<'a> {
     gps_duty: f64,
 }
 
-fn metrics(outcome: &Outcome) -> Metrics<'_> {
+fn metrics(outcome: &Outcome) -> Option<Metrics<'_>> {
     match outcome {
-        Outcome::Summary(s) => Metrics {
+        Outcome::Summary(s) => Some(Metrics {
             attitude: &s.attitude_error_deg,
             position: &s.position_error_m,
             velocity: &s.velocity_error_m_s,
@@ -102,8 +102,8 @@ fn metrics(outcome: &Outcome) -> Metrics<'_> {
                 s.attitude_nis.star_tracker_boom.mean,
             ],
             gps_duty: s.gps_duty,
-        },
-        Outcome::Trace(t) => Metrics {
+        }),
+        Outcome::Trace(t) => Some(Metrics {
             attitude: &t.attitude_error_deg,
             position: &t.position_error_m,
             velocity: &t.velocity_error_m_s,
@@ -112,7 +112,8 @@ fn metrics(outcome: &Outcome) -> Metrics<'_> {
             orbit_nis: t.orbit_nis.mean,
             attitude_nis: [None; 4],
             gps_duty: t.gps_duty,
-        },
+        }),
+        Outcome::Failed(_) => None,
     }
 }
 
@@ -173,7 +174,7 @@ fn summaries<'a>(members: &[&'a Run<'_>]) -> Vec<&'a crate::engine::Summary> {
         .iter()
         .filter_map(|r| match r.outcome {
             Outcome::Summary(s) => Some(s.as_ref()),
-            Outcome::Trace(_) => None,
+            Outcome::Trace(_) | Outcome::Failed(_) => None,
         })
         .collect()
 }
@@ -183,7 +184,7 @@ fn traces<'a>(members: &[&'a Run<'_>]) -> Vec<&'a Trace> {
         .iter()
         .filter_map(|r| match r.outcome {
             Outcome::Trace(t) => Some(t.as_ref()),
-            Outcome::Summary(_) => None,
+            Outcome::Summary(_) | Outcome::Failed(_) => None,
         })
         .collect()
 }
@@ -283,19 +284,21 @@ fn attitude_summary_section(
     let _ = writeln!(
         report,
         "Attitude error after the convergence time, pooled over the runs.\n\n\
-         | case | runs initialised | RMS deg | p95 deg | max deg | sunlit RMS deg | \
+         | case | failed | runs initialised | RMS deg | p95 deg | max deg | sunlit RMS deg | \
          eclipse RMS deg | updates gated | RMS < 10 deg | RMS < 1 deg | max < 1 deg |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|"
+         |---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let _ = writeln!(
         csv,
-        "case,runs,runs_initialised,rms_deg,p95_deg,max_deg,sunlit_rms_deg,sunlit_p95_deg,\
+        "case,runs,runs_failed,runs_initialised,rms_deg,p95_deg,max_deg,sunlit_rms_deg,\
+         sunlit_p95_deg,\
          sunlit_max_deg,eclipse_rms_deg,eclipse_p95_deg,eclipse_max_deg,updates_gated_fraction,\
          rms_below_10deg,rms_below_1deg,max_below_1deg"
     );
     let mut pooled_cases = Vec::new();
     for (case, members) in cases(runs, study) {
         let s = summaries(&members);
+        let failed = members.len() - s.len();
         let all = pool(s.iter().map(|s| &s.attitude_error_deg));
         let sunlit = pool(s.iter().map(|s| &s.attitude_error_sunlit_deg));
         let eclipse = pool(s.iter().map(|s| &s.attitude_error_eclipse_deg));
@@ -315,7 +318,8 @@ fn attitude_summary_section(
         ];
         let _ = writeln!(
             report,
-            "| {case} | {initialised}/{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {gated:.3} | \
+            "| {case} | {failed} | {initialised}/{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | \
+             {gated:.3} | \
              {} | {} | {} |",
             s.len(),
             all.rms,
@@ -329,7 +333,7 @@ fn attitude_summary_section(
         );
         let _ = writeln!(
             csv,
-            "{},{},{initialised},{},{},{},{},{},{},{},{},{},{gated},{},{},{}",
+            "{},{},{failed},{initialised},{},{},{},{},{},{},{},{},{},{gated},{},{},{}",
             quoted(case),
             s.len(),
             all.rms,
@@ -370,18 +374,19 @@ fn orbit_summary_section(
         "Position error including convergence (statistics from the first fix), pooled over the \
          runs. Duty: fraction of the time the receiver is powered. Fixes: per run, mean over \
          the runs; a gated fix failed the filter's NIS gate.\n\n\
-         | case | duty | position RMS m | p95 m | max m | velocity RMS m/s | fixes used | \
+         | case | failed | duty | position RMS m | p95 m | max m | velocity RMS m/s | fixes used | \
          fixes gated | max < 1 km | max < 100 m |\n\
-         |---|---|---|---|---|---|---|---|---|---|"
+         |---|---|---|---|---|---|---|---|---|---|---|"
     );
     let _ = writeln!(
         csv,
-        "case,runs,duty,position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,\
+        "case,runs,runs_failed,duty,position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,\
          velocity_p95_m_s,velocity_max_m_s,fixes_used,fixes_gated,max_below_1km,max_below_100m"
     );
     let mut out = Vec::new();
     for (case, members) in cases(runs, study) {
         let s = summaries(&members);
+        let failed = members.len() - s.len();
         let position = pool(s.iter().map(|s| &s.position_error_m));
         let velocity = pool(s.iter().map(|s| &s.velocity_error_m_s));
         let duty = mean(s.iter().map(|s| Some(s.gps_duty)));
@@ -393,7 +398,8 @@ fn orbit_summary_section(
         ];
         let _ = writeln!(
             report,
-            "| {case} | {duty:.3} | {:.1} | {:.1} | {:.1} | {:.3} | {used:.0} | {gated:.0} | {} \
+            "| {case} | {failed} | {duty:.3} | {:.1} | {:.1} | {:.1} | {:.3} | {used:.0} | \
+             {gated:.0} | {} \
              | {} |",
             position.rms,
             position.p95,
@@ -404,7 +410,7 @@ fn orbit_summary_section(
         );
         let _ = writeln!(
             csv,
-            "{},{},{duty},{},{},{},{},{},{},{used},{gated},{},{}",
+            "{},{},{failed},{duty},{},{},{},{},{},{},{used},{gated},{},{}",
             quoted(case),
             s.len(),
             position.rms,
@@ -453,23 +459,25 @@ fn attitude_trace_section(
          Settled: the latest time, over the runs, from which the attitude error stays below the \
          line to the end of the run (runs that settle / runs). Error statistics after the \
          convergence time.\n\n\
-         | case | runs | settled < 10 deg | settled < 1 deg | RMS deg | p95 deg | max deg |\n\
-         |---|---|---|---|---|---|---|"
+         | case | runs | failed | settled < 10 deg | settled < 1 deg | RMS deg | p95 deg | \
+         max deg |\n\
+         |---|---|---|---|---|---|---|---|"
     );
     let _ = writeln!(
         csv,
-        "case,runs,settled_10deg_worst_s,settled_10deg_runs,settled_1deg_worst_s,\
+        "case,runs,runs_failed,settled_10deg_worst_s,settled_10deg_runs,settled_1deg_worst_s,\
          settled_1deg_runs,rms_deg,p95_deg,max_deg"
     );
     let mut curves = Vec::new();
     for (case, members) in cases(runs, study) {
         let t = traces(&members);
+        let failed = members.len() - t.len();
         let stats = pool(t.iter().map(|t| &t.attitude_error_deg));
         let coarse = settled_text(&t, 0);
         let fine = settled_text(&t, 1);
         let _ = writeln!(
             report,
-            "| {case} | {} | {} | {} | {:.4} | {:.4} | {:.4} |",
+            "| {case} | {} | {failed} | {} | {} | {:.4} | {:.4} | {:.4} |",
             t.len(),
             coarse.0,
             fine.0,
@@ -479,7 +487,7 @@ fn attitude_trace_section(
         );
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{}",
+            "{},{},{failed},{},{},{},{},{},{},{}",
             quoted(case),
             t.len(),
             coarse.1,
@@ -531,13 +539,14 @@ fn orbit_trace_section(
          show the ensemble RMS over the runs at each minute with the filter's 3D 1-sigma (root \
          of the covariance trace) of run 0. GPS residuals are not exposed by the engine: the \
          fix NIS in the consistency table stands for them.\n\n\
-         | case | runs | duty | position RMS m | p95 m | max m | velocity RMS m/s | p95 m/s | \
+         | case | runs | failed | duty | position RMS m | p95 m | max m | velocity RMS m/s | \
+         p95 m/s | \
          max m/s | max < 1 km |\n\
-         |---|---|---|---|---|---|---|---|---|---|"
+         |---|---|---|---|---|---|---|---|---|---|---|"
     );
     let _ = writeln!(
         csv,
-        "case,runs,duty,position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,\
+        "case,runs,runs_failed,duty,position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,\
          velocity_p95_m_s,velocity_max_m_s,max_below_1km"
     );
     let hours = |points: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
@@ -546,13 +555,15 @@ fn orbit_trace_section(
     let (mut position_curves, mut velocity_curves) = (Vec::new(), Vec::new());
     for (case, members) in cases(runs, study) {
         let t = traces(&members);
+        let failed = members.len() - t.len();
         let position = pool(t.iter().map(|t| &t.position_error_m));
         let velocity = pool(t.iter().map(|t| &t.velocity_error_m_s));
         let duty = mean(t.iter().map(|t| Some(t.gps_duty)));
         let ok = position.max < POSITION_REQUIREMENT_M;
         let _ = writeln!(
             report,
-            "| {case} | {} | {duty:.3} | {:.1} | {:.1} | {:.1} | {:.4} | {:.4} | {:.4} | {} |",
+            "| {case} | {} | {failed} | {duty:.3} | {:.1} | {:.1} | {:.1} | {:.4} | {:.4} | \
+             {:.4} | {} |",
             t.len(),
             position.rms,
             position.p95,
@@ -564,7 +575,7 @@ fn orbit_trace_section(
         );
         let _ = writeln!(
             csv,
-            "{},{},{duty},{},{},{},{},{},{},{ok}",
+            "{},{},{failed},{duty},{},{},{},{},{},{},{ok}",
             quoted(case),
             t.len(),
             position.rms,
@@ -776,7 +787,7 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
     );
     for study in studies {
         for (case, members) in cases(runs, study) {
-            let m: Vec<Metrics<'_>> = members.iter().map(|r| metrics(r.outcome)).collect();
+            let m: Vec<Metrics<'_>> = members.iter().filter_map(|r| metrics(r.outcome)).collect();
             let n = m.len();
             let att = mean(m.iter().map(|m| m.attitude_nees));
             let nees = mean(m.iter().map(|m| m.orbit_nees));
@@ -820,6 +831,39 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
     csv
 }
 
+/// The runs that stopped on an error: a finding of the campaign, listed with the engine's
+/// message (the tables pool the other runs and count these in their `failed` column).
+fn failed_section(runs: &[Run<'_>], report: &mut String) {
+    let failed: Vec<(&Run<'_>, &str)> = runs
+        .iter()
+        .filter_map(|r| match r.outcome {
+            Outcome::Failed(e) => Some((r, e.as_str())),
+            _ => None,
+        })
+        .collect();
+    let _ = writeln!(report, "## Failed runs\n");
+    if failed.is_empty() {
+        let _ = writeln!(report, "None.\n");
+        return;
+    }
+    let _ = writeln!(
+        report,
+        "| study | case | run | seed | error |\n|---|---|---|---|---|"
+    );
+    for (r, e) in failed {
+        let _ = writeln!(
+            report,
+            "| {} | {} | {} | {} | {} |",
+            r.study,
+            r.case,
+            r.run,
+            r.seed,
+            e.replace('|', "/")
+        );
+    }
+    let _ = writeln!(report);
+}
+
 fn opt(v: Option<f64>) -> String {
     v.map_or_else(|| "NaN".to_owned(), |v| v.to_string())
 }
@@ -831,10 +875,27 @@ fn runs_csv(runs: &[Run<'_>]) -> String {
          attitude_sunlit_rms_deg,attitude_eclipse_rms_deg,sun_vector_rms_deg,mag_bias_rms_nT,\
          position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,velocity_p95_m_s,\
          velocity_max_m_s,gps_duty,attitude_nees,orbit_nees,orbit_nis,gps_fixes_used,\
-         gps_fixes_gated\n",
+         gps_fixes_gated,error\n",
     );
     for run in runs {
-        let m = metrics(run.outcome);
+        let Some(m) = metrics(run.outcome) else {
+            let message = match run.outcome {
+                Outcome::Failed(e) => e.as_str(),
+                _ => "",
+            };
+            // The 19 number columns between the seed and the error.
+            let nan = ["NaN"; 19].join(",");
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{nan},{}",
+                run.study,
+                quoted(run.case),
+                run.run,
+                run.seed,
+                quoted(message)
+            );
+            continue;
+        };
         let (sunlit, eclipse, sun_vector, mag_bias, used, gated) = match run.outcome {
             Outcome::Summary(s) => (
                 opt(s.attitude_error_sunlit_deg.rms),
@@ -844,12 +905,12 @@ fn runs_csv(runs: &[Run<'_>]) -> String {
                 s.counters.gps_fixes_used.to_string(),
                 s.counters.gps_fixes_gated.to_string(),
             ),
-            Outcome::Trace(_) => Default::default(),
+            Outcome::Trace(_) | Outcome::Failed(_) => Default::default(),
         };
         let _ = writeln!(
             csv,
             "{},{},{},{},{},{},{},{sunlit},{eclipse},{sun_vector},{mag_bias},{},{},{},{},{},{},\
-             {},{},{},{},{used},{gated}",
+             {},{},{},{},{used},{gated},",
             run.study,
             quoted(run.case),
             run.run,
@@ -930,6 +991,7 @@ pub fn write_all(out: &Path, context: &Context, runs: &[Run<'_>]) -> Result<(), 
         write_file(&out.join(format!("{}.csv", s.name.replace('-', "_"))), &csv)?;
     }
     let consistency = consistency_section(runs, &studies, &mut report);
+    failed_section(runs, &mut report);
     write_file(&out.join("consistency.csv"), &consistency)?;
     write_file(&out.join("runs.csv"), &runs_csv(runs))?;
     write_file(&out.join("command.txt"), &format!("{}\n", context.command))?;
