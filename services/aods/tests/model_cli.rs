@@ -339,10 +339,35 @@ fn bad_input_fails_with_one_line_naming_the_argument() {
         propagate("86400", "0.01"),
         propagate("60", "601"),
     ];
+    // A re-entry (6400 km at 100 m/s, 22 km high) used to print 1e13 m with exit 0.
+    let re_entry = |forces: &'static str| -> Vec<&'static str> {
+        vec![
+            "propagate",
+            "--utc",
+            UTC,
+            "--eci-m",
+            "6400000",
+            "0",
+            "0",
+            "--eci-m-s",
+            "0",
+            "100",
+            "0",
+            "--duration-s",
+            "86400",
+            "--forces",
+            forces,
+        ]
+    };
+    let re_entries = [
+        (re_entry("egm96:18,drag"), "drag: geodetic height"),
+        (re_entry("egm96:18"), "geocentric radius"),
+    ];
     let cases: Vec<(&[&str], &str)> = cases
         .iter()
         .copied()
         .chain(step_cases.iter().map(|c| (c.as_slice(), "--step-s")))
+        .chain(re_entries.iter().map(|(c, name)| (c.as_slice(), *name)))
         .collect();
     for (args, name) in &cases {
         let out = aods(args);

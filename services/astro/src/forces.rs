@@ -29,6 +29,15 @@ pub const SOLAR_PRESSURE_1AU_N_M2: f64 = 4.56e-6;
 /// 1000 km is 3.6e-15 kg/m^3, 3e-5 of its 600 km value).
 pub const ATMOSPHERE_TOP_M: f64 = 1_000_000.0;
 
+/// Bottom of the drag model's domain, m of geodetic height: a state below it is refused
+/// ([`AstroError::OutOfRange`] "drag: geodetic height (m)"). Below 100 km the free-molecular
+/// drag law with a constant Cd no longer holds, a CubeSat re-enters within one revolution, and
+/// drag becomes stiff for the fixed-step RK7(8) (deceleration time 1/(1/2 rho Cd A/m |v|) of
+/// 3 s at 22 km, 2e4 s at 100 km with the default 3U), which without this bound turned a
+/// re-entry into an exploding state (the CLI printed 1e13 m with exit 0). It is also the
+/// bottom of the Harris-Priester table.
+pub const DRAG_FLOOR_M: f64 = 100_000.0;
+
 /// The central-body gravity model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum GravityModel {
@@ -275,9 +284,9 @@ impl ForceModel {
     /// (m/s), at the environment's time.
     ///
     /// For the integrators (whose right-hand side cannot fail): a state outside the models'
-    /// domain (non-finite, below the geopotential's minimum radius, under ground for drag)
-    /// gives NaN components, which the integrators reject with a named error. Use
-    /// [`ForceModel::try_accel_eci`] to get the reason.
+    /// domain (non-finite, below the geopotential's [`crate::gravity::MIN_RADIUS_M`], with drag
+    /// below [`DRAG_FLOOR_M`]) gives NaN components, which the integrators reject with a
+    /// named error. Use [`ForceModel::try_accel_eci`] to get the reason.
     pub fn accel_eci(
         &self,
         env: &Environment,
@@ -341,6 +350,14 @@ impl ForceModel {
         let (_, _, alt_m) = frames::ecef_to_geodetic(r_ecef);
         if alt_m > ATMOSPHERE_TOP_M {
             return Ok(Vector3::zeros());
+        }
+        if !(alt_m >= DRAG_FLOOR_M) {
+            return Err(AstroError::OutOfRange {
+                what: "drag: geodetic height (m)",
+                value: alt_m,
+                min: DRAG_FLOOR_M,
+                max: f64::INFINITY,
+            });
         }
         let rho = match (&self.harris_priester, env.r_sun_eci) {
             (Some(hp), Some(s)) => hp.density(r_eci, &s, alt_m)?,
@@ -681,6 +698,58 @@ mod tests {
             ForceModel::new(&cfg).err(),
             Some(AstroError::NonFinite("eop.ut1_utc_s"))
         );
+    }
+
+    /// A re-entry is refused with a named error instead of integrating an exploding state:
+    /// from r = 6400 km at 100 m/s (22 km high at the equator) the 30 s fixed-step RK7(8)
+    /// used to end at 2e12 m with a finite state; at 99 km the drag model refuses the
+    /// state by its height, at 101 km it accepts it; without drag the fall reaches the
+    /// geopotential's minimum radius and is refused by that name.
+    #[test]
+    fn re_entry_is_refused_by_name() {
+        use crate::integrators::{Tableau, propagate_fixed};
+        use nalgebra::SVector;
+        let t0 = epoch();
+        for (list, what) in [
+            ("egm96:18,drag", "drag: geodetic height (m)"),
+            ("egm96:18", "geocentric radius (m)"),
+        ] {
+            let model = ForceModel::new(&config(list)).expect("valid");
+            let mut first_error = None;
+            let mut rhs = |t_s: f64, x: &SVector<f64, 6>| {
+                let env = model.environment(t0.plus_seconds(t_s));
+                let r = x.fixed_rows::<3>(0).into_owned();
+                let v = x.fixed_rows::<3>(3).into_owned();
+                let a = model.try_accel_eci(&env, &r, &v).unwrap_or_else(|e| {
+                    first_error.get_or_insert(e);
+                    Vector3::repeat(f64::NAN)
+                });
+                SVector::<f64, 6>::new(v.x, v.y, v.z, a.x, a.y, a.z)
+            };
+            let x0 = SVector::<f64, 6>::new(6.4e6, 0.0, 0.0, 0.0, 100.0, 0.0);
+            let result = propagate_fixed(Tableau::Dp87, &mut rhs, 0.0, &x0, 86_400.0, 30.0);
+            assert_eq!(
+                result,
+                Err(AstroError::NonFinite("propagated state")),
+                "{list}"
+            );
+            match first_error {
+                Some(AstroError::OutOfRange { what: w, .. }) => assert_eq!(w, what, "{list}"),
+                other => panic!("{list}: {other:?}"),
+            }
+        }
+        let model = ForceModel::new(&config("point,drag")).expect("valid");
+        let env = model.environment(t0);
+        let at = |h: f64| env.gcrf_to_itrf.transpose() * frames::geodetic_to_ecef(0.2, 0.3, h);
+        let v = Vector3::new(0.0, 0.0, 7800.0);
+        assert!(matches!(
+            model.try_accel_eci(&env, &at(99e3), &v),
+            Err(AstroError::OutOfRange {
+                what: "drag: geodetic height (m)",
+                ..
+            })
+        ));
+        assert!(model.try_accel_eci(&env, &at(101e3), &v).is_ok());
     }
 
     #[test]
