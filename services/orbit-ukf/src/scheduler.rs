@@ -114,6 +114,17 @@ fn positive_finite(value: f64, field: &'static str) -> Result<f64, OrbitError> {
     }
 }
 
+/// The first of the slots `start + k period` (k = 1, 2, ...) strictly after `t >= start`, in
+/// O(1) and exact integer nanoseconds: `k = floor((t - start) / period) + 1` with the period
+/// rounded to whole nanoseconds, as stepping slot by slot with `Epoch::plus_seconds` would
+/// (saturating at the end of the `Epoch` range).
+fn first_slot_after(start: Epoch, period_s: f64, t: Epoch) -> Epoch {
+    let period_ns = ((period_s * 1e9).round() as i128).max(1);
+    let start_ns = i128::from(start.tai_ns());
+    let k = (i128::from(t.tai_ns()) - start_ns).div_euclid(period_ns) + 1;
+    Epoch::from_tai_ns(i64::try_from(start_ns + k * period_ns).unwrap_or(i64::MAX))
+}
+
 impl GpsScheduler {
     /// Validates `config` and starts at `t0` with the receiver off and a full window of credit
     /// (policy (a) opens its first window at `t0`). Errors: [`OrbitError::InvalidConfig`]
@@ -258,10 +269,9 @@ impl GpsScheduler {
         if self.on_since.is_none() && t >= self.next_decision {
             let wanted = match self.config.policy {
                 PowerPolicy::FixedInterval { period_s, .. } => {
-                    // Windows at t0 + k period; catch up if the caller skipped some.
-                    while self.next_decision <= t {
-                        self.next_decision = self.next_decision.plus_seconds(period_s);
-                    }
+                    // Windows at t0 + k period; the next slot after t is computed directly,
+                    // however many periods the caller skipped.
+                    self.next_decision = first_slot_after(self.start, period_s, t);
                     true
                 }
                 PowerPolicy::CovarianceDriven {

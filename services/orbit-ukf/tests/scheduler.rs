@@ -191,3 +191,55 @@ fn time_backwards_and_bad_config_are_rejected() {
         })
     );
 }
+
+#[test]
+fn fixed_interval_catches_up_after_skipped_periods_on_the_slot_grid() {
+    let policy = PowerPolicy::FixedInterval {
+        period_s: 900.0,
+        fixes_per_window: 50,
+    };
+    let mut s = GpsScheduler::new(config(policy), t0()).expect("valid");
+    assert_eq!(s.step(t0(), None), Ok(PowerCommand::On));
+    assert_eq!(s.step(t0().plus_seconds(85.0), None), Ok(PowerCommand::Off));
+    // The caller skips 11 slots: at t0 + 3 h + 100 s a (late) window opens at once, and the
+    // next one is back on the t0 + k 900 s grid, at k = 13 (11 700 s).
+    let late = t0().plus_seconds(3.0 * 3600.0 + 100.0);
+    assert_eq!(s.step(late, None), Ok(PowerCommand::On));
+    assert_eq!(s.next_event(), late.plus_seconds(85.0));
+    assert_eq!(s.step(late.plus_seconds(85.0), None), Ok(PowerCommand::Off));
+    assert_eq!(s.next_event(), t0().plus_seconds(11_700.0));
+    assert_eq!(s.report().windows, 2);
+}
+
+#[test]
+fn catch_up_is_constant_time_however_many_periods_were_skipped() {
+    // A 100 us period (window 2 us: duty 0.02) and a 95-year gap between calls: 3e13 skipped
+    // slots, which a period-by-period catch-up would take hours to walk. The next slot must
+    // be the first grid point after the call, within one period of it.
+    let tiny = SchedulerConfig {
+        receiver: ReceiverConfig {
+            power_w: 1.0,
+            ttff_s: 1e-6,
+            fix_interval_s: 1e-6,
+        },
+        policy: PowerPolicy::FixedInterval {
+            period_s: 1e-4,
+            fixes_per_window: 1,
+        },
+        duty_budget: 0.10,
+        orbit_period_s: 5802.0,
+    };
+    let mut s = GpsScheduler::new(tiny, t0()).expect("valid");
+    assert_eq!(s.step(t0(), None), Ok(PowerCommand::On));
+    let far = t0().plus_seconds(3.0e9 + 0.123_456_7);
+    assert_eq!(s.step(far, None), Ok(PowerCommand::On));
+    assert_eq!(s.step(far.plus_seconds(2e-6), None), Ok(PowerCommand::Off));
+    let next = s.next_event();
+    let ahead_s = next.seconds_since(far);
+    assert!(
+        ahead_s > 0.0 && ahead_s <= 1e-4,
+        "next slot {ahead_s} s after the call"
+    );
+    // Exactly on the grid: a whole number of 100 000 ns periods after t0.
+    assert_eq!((next.tai_ns() - t0().tai_ns()) % 100_000, 0);
+}
