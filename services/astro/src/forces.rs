@@ -185,7 +185,8 @@ fn positive(v: f64, what: &'static str, max: f64) -> Result<(), AstroError> {
 
 impl ForceModel {
     /// Builds the model; rejects non-finite or non-positive coefficients, areas and mass, and a
-    /// geopotential degree above the table.
+    /// geopotential degree above the table. With US76 drag it also builds the density table
+    /// ([`atmosphere::us76_prepare`]), so that no evaluation pays for it.
     pub fn new(cfg: &ForceModelConfig) -> Result<ForceModel, AstroError> {
         let geopotential = match cfg.gravity {
             GravityModel::PointMass => Geopotential::point_mass(),
@@ -208,8 +209,12 @@ impl ForceModel {
         if let Some(d) = cfg.drag {
             positive(d.cd, "drag cd", 10.0)?;
             positive(d.area_m2, "drag area_m2", 1e3)?;
-            if let AtmosphereModel::HarrisPriester { f107_sfu } = d.atmosphere {
-                harris_priester = Some(HarrisPriester::new(f107_sfu)?);
+            match d.atmosphere {
+                AtmosphereModel::HarrisPriester { f107_sfu } => {
+                    harris_priester = Some(HarrisPriester::new(f107_sfu)?);
+                }
+                // Integrate the US76 table here, not in the first filter step.
+                AtmosphereModel::Us76 => atmosphere::us76_prepare(),
             }
         }
         if let Some(s) = cfg.srp {

@@ -6,4 +6,4 @@ mod harris_priester;
 mod us76;
 
 pub use harris_priester::HarrisPriester;
-pub use us76::us76_density;
+pub use us76::{us76_density, us76_is_prepared, us76_prepare};

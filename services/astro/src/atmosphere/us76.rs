@@ -128,8 +128,10 @@ const COARSE_SUBSTEPS: usize = 20;
 /// US76 mass density, kg/m^3, at geometric altitude `alt_m` (m) in [0, 1000 km].
 ///
 /// Errors: [`AstroError::NonFinite`] for NaN/Inf, [`AstroError::OutOfRange`] outside
-/// [0, 1 000 000] m. The first call above 86 km builds a 12 kB static table (a few
-/// milliseconds; no heap allocation, here or per call).
+/// [0, 1 000 000] m. Above 86 km it reads a 12 kB static table that is integrated once per
+/// process (a few milliseconds, no heap allocation): by [`us76_prepare`], which
+/// `ForceModel::new` calls for a US76 drag model so that no filter step pays it, or else by
+/// the first call above 86 km.
 pub fn us76_density(alt_m: f64) -> Result<f64, AstroError> {
     if !alt_m.is_finite() {
         return Err(AstroError::NonFinite("altitude"));
@@ -145,7 +147,7 @@ pub fn us76_density(alt_m: f64) -> Result<f64, AstroError> {
     if alt_m <= Z7 {
         return Ok(low_altitude_density(alt_m));
     }
-    let table = TABLE.get_or_init(|| build_table(FINE_SUBSTEPS, COARSE_SUBSTEPS));
+    let table = table();
     let x = if alt_m <= Z_FINE_TOP {
         (alt_m - Z7) / FINE_STEP
     } else {
@@ -286,6 +288,22 @@ impl Point {
 }
 
 static TABLE: OnceLock<[f64; NODES]> = OnceLock::new();
+
+fn table() -> &'static [f64; NODES] {
+    TABLE.get_or_init(|| build_table(FINE_SUBSTEPS, COARSE_SUBSTEPS))
+}
+
+/// Integrates the 86-1000 km table of [`us76_density`] now, if it is not built yet (a few
+/// milliseconds once per process; later calls return at once). Call it at construction time
+/// (`ForceModel::new` does) so that no density evaluation inside a time-critical step builds it.
+pub fn us76_prepare() {
+    table();
+}
+
+/// Whether the table of [`us76_density`] has been built in this process.
+pub fn us76_is_prepared() -> bool {
+    TABLE.get().is_some()
+}
 
 /// Altitude of table node `i`, m.
 fn node_altitude(i: usize) -> f64 {
