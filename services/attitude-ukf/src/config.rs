@@ -4,6 +4,7 @@
 
 use astro::integrators::Tableau;
 
+use crate::dynamics::{MAX_STEPS_PER_PREDICTION, check_integrator_step};
 use crate::error::AttitudeError;
 
 /// Everything the attitude filter needs to know about the spacecraft, its sensors and the
@@ -14,7 +15,8 @@ pub struct AttitudeConfig {
     pub inertia_kg_m2: [[f64; 3]; 3],
     /// RK7(8) tableau used to propagate every sigma point (thesis: RK7(8)).
     pub integrator: Tableau,
-    /// Largest integrator step, s (the last step of an interval is shortened to land exactly).
+    /// Largest integrator step, s (the last step of an interval is shortened to land exactly),
+    /// within [`crate::dynamics::MIN_INTEGRATOR_STEP_S`, `MAX_INTEGRATOR_STEP_S`].
     pub integrator_max_step_s: f64,
     /// White torque noise density per body axis, N m / sqrt(Hz): unmodelled disturbance
     /// torques (gravity gradient, drag, residual dipole). Sets the process noise; see
@@ -42,7 +44,8 @@ pub struct AttitudeConfig {
     /// Initial magnetometer-bias sigma per axis, nT (the bias starts at zero).
     pub initial_mag_bias_sigma_nt: f64,
     /// Largest accepted prediction interval, s; a longer jump is rejected with
-    /// [`AttitudeError::TimeJump`].
+    /// [`AttitudeError::TimeJump`]. At most [`crate::dynamics::MAX_STEPS_PER_PREDICTION`]
+    /// integrator steps.
     pub max_predict_interval_s: f64,
     /// Smallest lit fraction (1 = full Sun, 0 = umbra) at which a sun vector is used.
     pub min_lit_fraction_for_sun: f64,
@@ -109,7 +112,7 @@ impl AttitudeConfig {
                 Err(AttitudeError::InvalidConfig { field, reason })
             }
         };
-        positive("integrator_max_step_s", self.integrator_max_step_s)?;
+        check_integrator_step("integrator_max_step_s", self.integrator_max_step_s)?;
         positive(
             "torque_noise_nm_per_sqrt_hz",
             self.torque_noise_nm_per_sqrt_hz,
@@ -141,6 +144,15 @@ impl AttitudeConfig {
         positive("initial_rate_sigma_rad_s", self.initial_rate_sigma_rad_s)?;
         positive("initial_mag_bias_sigma_nt", self.initial_mag_bias_sigma_nt)?;
         positive("max_predict_interval_s", self.max_predict_interval_s)?;
+        let steps = self.max_predict_interval_s / self.integrator_max_step_s;
+        if steps > MAX_STEPS_PER_PREDICTION {
+            return Err(AttitudeError::OutOfRange {
+                what: "max_predict_interval_s",
+                value: self.max_predict_interval_s,
+                min: 0.0,
+                max: MAX_STEPS_PER_PREDICTION * self.integrator_max_step_s,
+            });
+        }
         if !(0.0..=1.0).contains(&self.min_lit_fraction_for_sun) {
             return Err(AttitudeError::InvalidConfig {
                 field: "min_lit_fraction_for_sun",

@@ -50,9 +50,38 @@ pub struct RigidBody {
     max_step_s: f64,
 }
 
+/// Smallest accepted RK7(8) step, s. A smaller step would make a prediction of the longest
+/// accepted interval take too long (see [`MAX_STEPS_PER_PREDICTION`]); a step costs about
+/// 6 us for the 11 sigma points on this project's machine (attitude bench).
+pub const MIN_INTEGRATOR_STEP_S: f64 = 1e-3;
+/// Largest accepted RK7(8) step, s: ten times the SEAM default of 1 s, beyond which the
+/// fixed-step propagation of a tumbling CubeSat is no longer the RK7(8) of thesis 3.1.
+pub const MAX_INTEGRATOR_STEP_S: f64 = 10.0;
+/// Largest number of integrator steps one prediction may need,
+/// `max_predict_interval_s / integrator_max_step_s` (checked by
+/// [`crate::AttitudeConfig::validate`]): 60 000 steps, about 0.4 s at 6 us a step, bounds the
+/// time a step of the flight service can take (60 s at the smallest step).
+pub const MAX_STEPS_PER_PREDICTION: f64 = 60_000.0;
+
+/// Checks an integrator step against [`MIN_INTEGRATOR_STEP_S`] and [`MAX_INTEGRATOR_STEP_S`];
+/// NaN is out of range too. Error: [`AttitudeError::OutOfRange`] naming the field.
+pub fn check_integrator_step(field: &'static str, step_s: f64) -> Result<(), AttitudeError> {
+    if (MIN_INTEGRATOR_STEP_S..=MAX_INTEGRATOR_STEP_S).contains(&step_s) {
+        Ok(())
+    } else {
+        Err(AttitudeError::OutOfRange {
+            what: field,
+            value: step_s,
+            min: MIN_INTEGRATOR_STEP_S,
+            max: MAX_INTEGRATOR_STEP_S,
+        })
+    }
+}
+
 impl RigidBody {
     /// Builds a rigid body from its inertia tensor (kg m^2, body axes) and the RK7(8) tableau
-    /// and maximum step (s) used by [`RigidBody::propagate`].
+    /// and maximum step (s, within [`MIN_INTEGRATOR_STEP_S`, `MAX_INTEGRATOR_STEP_S`]) used by
+    /// [`RigidBody::propagate`].
     ///
     /// The tensor must be finite, symmetric (to 1e-9 relative), positive definite and obey the
     /// triangle inequality of principal moments (each at most the sum of the other two, with a
@@ -94,12 +123,7 @@ impl RigidBody {
                 reason: "singular",
             });
         };
-        if !(max_step_s.is_finite() && max_step_s > 0.0) {
-            return Err(AttitudeError::InvalidConfig {
-                field: "max_step_s",
-                reason: "must be finite and > 0",
-            });
-        }
+        check_integrator_step("max_step_s", max_step_s)?;
         Ok(Self {
             inertia_kg_m2,
             inertia_inv,

@@ -767,3 +767,58 @@ fn restored_indefinite_covariance_is_repaired_or_refused_and_the_filter_keeps_ru
     assert!(minute_rms < 0.01, "attitude error RMS {minute_rms} deg");
     assert_eq!(filter.engine_stats().expect("initialised").rollbacks, 0);
 }
+
+#[test]
+fn integrator_step_and_prediction_length_are_bounded() {
+    use attitude_ukf::dynamics::{
+        MAX_INTEGRATOR_STEP_S, MAX_STEPS_PER_PREDICTION, MIN_INTEGRATOR_STEP_S, RigidBody,
+    };
+    // A step below 1 ms (a 60 s prediction would take ages: the hang of a flight service),
+    // above 10 s, or not a number is refused naming the field and the bounds.
+    for bad in [0.0, 1e-4, 10.5, f64::NAN, f64::INFINITY, -1.0] {
+        let cfg = AttitudeConfig {
+            integrator_max_step_s: bad,
+            ..config()
+        };
+        match AttitudeUkf::new(&cfg) {
+            Err(AttitudeError::OutOfRange {
+                what: "integrator_max_step_s",
+                min,
+                max,
+                ..
+            }) => assert_eq!((min, max), (MIN_INTEGRATOR_STEP_S, MAX_INTEGRATOR_STEP_S)),
+            other => panic!("step {bad} s: {other:?}"),
+        }
+        let inertia = nalgebra::Matrix3::from_fn(|i, j| cfg.inertia_kg_m2[i][j]);
+        assert!(matches!(
+            RigidBody::new(inertia, cfg.integrator, bad),
+            Err(AttitudeError::OutOfRange {
+                what: "max_step_s",
+                ..
+            })
+        ));
+    }
+    // The bounds themselves are accepted (60 s at 1 ms is exactly the step budget).
+    for good in [MIN_INTEGRATOR_STEP_S, MAX_INTEGRATOR_STEP_S] {
+        let cfg = AttitudeConfig {
+            integrator_max_step_s: good,
+            max_predict_interval_s: 60.0,
+            ..config()
+        };
+        assert!(AttitudeUkf::new(&cfg).is_ok(), "step {good} s");
+    }
+    assert_eq!(60.0 / MIN_INTEGRATOR_STEP_S, MAX_STEPS_PER_PREDICTION);
+    // A prediction interval needing more steps than the budget is refused.
+    let cfg = AttitudeConfig {
+        integrator_max_step_s: MIN_INTEGRATOR_STEP_S,
+        max_predict_interval_s: 61.0,
+        ..config()
+    };
+    assert!(matches!(
+        AttitudeUkf::new(&cfg),
+        Err(AttitudeError::OutOfRange {
+            what: "max_predict_interval_s",
+            ..
+        })
+    ));
+}
