@@ -12,6 +12,19 @@ pub enum OrbitError {
         /// Field name, e.g. `"gps_sigma_position_m"`.
         field: &'static str,
     },
+    /// An integration step, or the longest prediction it implies, is outside its bounds
+    /// (`MIN_STEP_S`..=`MAX_STEP_S`, `MAX_STEPS_PER_PREDICTION` steps): a tiny step would
+    /// make a prediction take hours.
+    StepOutOfRange {
+        /// Field name, `"max_step_s"` or `"max_time_jump_s"`.
+        field: &'static str,
+        /// The rejected value (s).
+        value_s: f64,
+        /// Smallest accepted value (s).
+        min_s: f64,
+        /// Largest accepted value (s).
+        max_s: f64,
+    },
     /// An input contains NaN or Inf (named); state unchanged.
     NonFiniteInput {
         /// Which input.
@@ -78,6 +91,12 @@ impl fmt::Display for OrbitError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::InvalidConfig { field } => write!(f, "invalid configuration: {field}"),
+            Self::StepOutOfRange {
+                field,
+                value_s,
+                min_s,
+                max_s,
+            } => write!(f, "{field} = {value_s} s outside [{min_s}, {max_s}] s"),
             Self::NonFiniteInput { what } => write!(f, "non-finite {what} rejected"),
             Self::ImplausibleFix {
                 radius_m,

@@ -62,6 +62,18 @@ type SigmaMatrix = SMatrix<f64, 6, 13>;
 /// The 13 sigma points stacked into one vector for the integrator (6 i .. 6 i + 6 = point i).
 type StackedPoints = SVector<f64, 78>;
 
+/// Smallest accepted integration step `max_step_s` (s). With [`MAX_STEPS_PER_PREDICTION`] it
+/// bounds the work of one prediction, so a mistyped tiny step cannot hang the service.
+pub const MIN_STEP_S: f64 = 1.0;
+/// Largest accepted integration step `max_step_s` (s): twice the upper end of the 30-60 s that
+/// REFERENCE.md section 5 recommends for RK7(8) in a LEO filter.
+pub const MAX_STEP_S: f64 = 120.0;
+/// Largest number of integration steps one prediction may take,
+/// `max_time_jump_s / max_step_s`: 21 600 (6 h at 1 s), about 3.7 s of work at the 172 us a
+/// 13-point RK7(8) step with 18x18 gravity, Sun, Moon, drag and SRP takes on this project's
+/// machine (orbit bench); the SEAM configuration needs 360.
+pub const MAX_STEPS_PER_PREDICTION: f64 = 21_600.0;
+
 /// Configuration of the orbit filter. Every field is validated by [`OrbitUkf::new`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct OrbitUkfConfig {
@@ -69,7 +81,8 @@ pub struct OrbitUkfConfig {
     pub forces: ForceModelConfig,
     /// Integrator tableau (RK7(8), REFERENCE.md section 5).
     pub tableau: Tableau,
-    /// Largest fixed integration step (s); REFERENCE.md section 5: 30-60 s.
+    /// Largest fixed integration step (s); REFERENCE.md section 5: 30-60 s. Within
+    /// [`MIN_STEP_S`] ..= [`MAX_STEP_S`].
     pub max_step_s: f64,
     /// Process-noise PSD `q` of the white acceleration noise, per axis (m^2/s^3).
     pub process_noise_psd_m2_s3: f64,
@@ -79,7 +92,8 @@ pub struct OrbitUkfConfig {
     pub gps_sigma_velocity_m_s: f64,
     /// NIS gate probability for the 6-dof GPS innovation, e.g. 0.9999.
     pub gate_probability: f64,
-    /// Largest accepted time step between the filter epoch and a fix or request (s).
+    /// Largest accepted time step between the filter epoch and a fix or request (s); at most
+    /// [`MAX_STEPS_PER_PREDICTION`] integration steps.
     pub max_time_jump_s: f64,
     /// Plausible geocentric radius of a fix, `[min, max]` (m).
     pub fix_radius_range_m: [f64; 2],
@@ -131,8 +145,15 @@ impl OrbitUkfConfig {
 
     /// Validates the numeric fields; names the first bad one.
     fn validate(&self) -> Result<(), OrbitError> {
+        if !(MIN_STEP_S..=MAX_STEP_S).contains(&self.max_step_s) {
+            return Err(OrbitError::StepOutOfRange {
+                field: "max_step_s",
+                value_s: self.max_step_s,
+                min_s: MIN_STEP_S,
+                max_s: MAX_STEP_S,
+            });
+        }
         let positive = [
-            (self.max_step_s, "max_step_s"),
             (self.process_noise_psd_m2_s3, "process_noise_psd_m2_s3"),
             (self.gps_sigma_position_m, "gps_sigma_position_m"),
             (self.gps_sigma_velocity_m_s, "gps_sigma_velocity_m_s"),
@@ -143,6 +164,15 @@ impl OrbitUkfConfig {
             if !(value.is_finite() && value > 0.0) {
                 return Err(OrbitError::InvalidConfig { field });
             }
+        }
+        let longest_s = MAX_STEPS_PER_PREDICTION * self.max_step_s;
+        if self.max_time_jump_s > longest_s {
+            return Err(OrbitError::StepOutOfRange {
+                field: "max_time_jump_s",
+                value_s: self.max_time_jump_s,
+                min_s: 0.0,
+                max_s: longest_s,
+            });
         }
         let [r_min, r_max] = self.fix_radius_range_m;
         if !(r_min.is_finite() && r_max.is_finite() && 0.0 < r_min && r_min < r_max) {

@@ -12,6 +12,8 @@
 //!     gps_sigma_position_m, gps_sigma_velocity_m_s, gate_probability, max_time_jump_s,
 //!     fix_radius_range_m: [f64; 2], fix_max_speed_m_s }
 //! impl OrbitUkfConfig { pub fn seam(eop: EarthOrientation) -> Self; }        // the thesis set-up
+//! pub const MIN_STEP_S: f64 = 1.0; pub const MAX_STEP_S: f64 = 120.0;          // max_step_s bounds
+//! pub const MAX_STEPS_PER_PREDICTION: f64 = 21_600.0;                          // max_time_jump_s / max_step_s
 //! pub struct GpsMeasurement { gps_time_s: f64, r_ecef_m: Vector3<f64>, v_ecef_m_s: Vector3<f64> }
 //! pub struct OrbitUkf;
 //! impl OrbitUkf {
@@ -43,8 +45,8 @@ pub mod scheduler;
 
 pub use error::OrbitError;
 pub use filter::{
-    GpsMeasurement, OrbitCovariance, OrbitState, OrbitStats, OrbitUkf, OrbitUkfConfig,
-    position_sigma_3d_m, process_noise,
+    GpsMeasurement, MAX_STEP_S, MAX_STEPS_PER_PREDICTION, MIN_STEP_S, OrbitCovariance, OrbitState,
+    OrbitStats, OrbitUkf, OrbitUkfConfig, position_sigma_3d_m, process_noise,
 };
 pub use scheduler::{
     DutyReport, GpsScheduler, PowerCommand, PowerPolicy, ReceiverConfig, SchedulerConfig,

@@ -1,6 +1,6 @@
 //! Robustness of the orbit filter: NaN/Inf and absurd fixes, a 5 km outlier, time going
 //! backwards or jumping, a non-positive-definite initial covariance, a restored state with an
-//! indefinite covariance, the frame conversion of a noise-free fix, and the state at requested
+//! indefinite covariance, the integration-step bounds, the frame conversion of a noise-free fix, and the state at requested
 //! times before and after the epoch.
 
 mod common;
@@ -8,7 +8,10 @@ mod common;
 use astro::forces::ForceModel;
 use common::*;
 use nalgebra::{SMatrix, SVector, Vector3};
-use orbit_ukf::{GpsMeasurement, OrbitError, OrbitUkf, position_sigma_3d_m};
+use orbit_ukf::{
+    GpsMeasurement, MAX_STEP_S, MAX_STEPS_PER_PREDICTION, MIN_STEP_S, OrbitError, OrbitUkf,
+    position_sigma_3d_m,
+};
 use ukf::{Repair, UkfError, cholesky_lower};
 
 const Q_PSD: f64 = 1e-8;
@@ -299,4 +302,52 @@ fn restored_indefinite_covariance_is_repaired_or_refused_and_the_filter_keeps_ru
     let error = position_error_m(f.state(), &truth.state);
     assert!(error < 3.0 * GPS_SIGMA_POSITION_M, "error {error} m");
     assert_eq!(f.engine_stats().rollbacks, 0);
+}
+
+#[test]
+fn integration_step_and_prediction_length_are_bounded() {
+    let config = filter_config(filter_forces(), Q_PSD);
+    let build = |cfg: &orbit_ukf::OrbitUkfConfig| {
+        OrbitUkf::new(cfg, t0(), seam_initial_state(), SMatrix::identity())
+    };
+    // A step below 1 s (a 6 h prediction at 1 ms would take hours: the hang of a flight
+    // service), above 120 s, or not a number is refused naming the field and the bounds.
+    for bad in [0.0, 1e-3, 0.999, 120.5, f64::NAN, f64::INFINITY, -60.0] {
+        let cfg = orbit_ukf::OrbitUkfConfig {
+            max_step_s: bad,
+            ..config.clone()
+        };
+        match build(&cfg) {
+            Err(OrbitError::StepOutOfRange {
+                field: "max_step_s",
+                min_s,
+                max_s,
+                ..
+            }) => assert_eq!((min_s, max_s), (MIN_STEP_S, MAX_STEP_S)),
+            other => panic!("step {bad} s: {other:?}"),
+        }
+    }
+    // The bounds are accepted; 6 h at 1 s is exactly the step budget.
+    for good in [MIN_STEP_S, MAX_STEP_S] {
+        let cfg = orbit_ukf::OrbitUkfConfig {
+            max_step_s: good,
+            max_time_jump_s: 6.0 * 3600.0,
+            ..config.clone()
+        };
+        assert!(build(&cfg).is_ok(), "step {good} s");
+    }
+    assert_eq!(6.0 * 3600.0 / MIN_STEP_S, MAX_STEPS_PER_PREDICTION);
+    // A time-jump limit needing more steps than the budget is refused.
+    let cfg = orbit_ukf::OrbitUkfConfig {
+        max_step_s: MIN_STEP_S,
+        max_time_jump_s: 6.0 * 3600.0 + 1.0,
+        ..config
+    };
+    assert!(matches!(
+        build(&cfg),
+        Err(OrbitError::StepOutOfRange {
+            field: "max_time_jump_s",
+            ..
+        })
+    ));
 }
