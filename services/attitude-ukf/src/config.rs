@@ -1,19 +1,37 @@
 //! Configuration of the attitude filter: plain fields (arrays and scalars with units in their
-//! names, so a TOML loader can map them one to one), checked by [`AttitudeConfig::validate`]
-//! with an error naming the field.
+//! names, so a TOML loader maps them one to one through the serde derive), checked by
+//! [`AttitudeConfig::validate`] with an error naming the field.
 
 use astro::integrators::Tableau;
+use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{MAX_STEPS_PER_PREDICTION, check_integrator_step};
 use crate::error::AttitudeError;
 
+/// Serde form of `astro::integrators::Tableau` (the astro crate has no serde dependency):
+/// `"rkf78"` or `"dp87"` (serde's remote derive; a variant added to `Tableau` fails to compile
+/// here until it is added too).
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "Tableau", rename_all = "snake_case")]
+enum TableauDef {
+    Rkf78,
+    Dp87,
+}
+
 /// Everything the attitude filter needs to know about the spacecraft, its sensors and the
 /// filter tuning. Angles in radians unless the name says `_deg`; sigmas are 1-sigma.
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Serialisable (serde, e.g. a TOML `[attitude]` table with exactly these field names, the
+/// tableau as `"rkf78"`/`"dp87"`); unknown fields are refused. A deserialised configuration is
+/// checked like any other by [`AttitudeConfig::validate`] (called by
+/// [`crate::AttitudeUkf::new`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AttitudeConfig {
     /// Inertia tensor in body axes, kg m^2 (rows).
     pub inertia_kg_m2: [[f64; 3]; 3],
     /// RK7(8) tableau used to propagate every sigma point (thesis: RK7(8)).
+    #[serde(with = "TableauDef")]
     pub integrator: Tableau,
     /// Largest integrator step, s (the last step of an interval is shortened to land exactly),
     /// within [`crate::dynamics::MIN_INTEGRATOR_STEP_S`, `MAX_INTEGRATOR_STEP_S`].
