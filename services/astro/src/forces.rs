@@ -166,6 +166,10 @@ pub struct ForceModel {
     /// Interior mutability so that `environment(&self, t)` can move the cache along a
     /// propagation; `TimeCache` is `Copy`, the `Cell` never allocates.
     cache: Cell<TimeCache>,
+    /// The cache before `cache` (serves stage times that step back across its boundary).
+    previous_cache: Cell<TimeCache>,
+    /// How many times `environment` has built the cache.
+    cache_builds: Cell<u64>,
 }
 
 fn positive(v: f64, what: &'static str, max: f64) -> Result<(), AstroError> {
@@ -223,19 +227,23 @@ impl ForceModel {
         }
         let sun_needed = cfg.srp.is_some() || harris_priester.is_some();
         let sun_precision = cfg.sun.or(sun_needed.then_some(EphemerisPrecision::High));
+        let placeholder = TimeCache::new(Epoch::J2000, cfg.eop, sun_precision, cfg.moon);
         Ok(ForceModel {
             cfg: *cfg,
             geopotential,
             harris_priester,
             sun_precision,
             // Any epoch will do: the first `environment` call outside its span rebuilds it.
-            cache: Cell::new(TimeCache::new(
-                Epoch::J2000,
-                cfg.eop,
-                sun_precision,
-                cfg.moon,
-            )),
+            cache: Cell::new(placeholder),
+            previous_cache: Cell::new(placeholder),
+            cache_builds: Cell::new(0),
         })
+    }
+
+    /// How many times [`ForceModel::environment`] has (re)built its [`TimeCache`] since
+    /// construction: once per hour of propagation in either direction.
+    pub fn cache_builds(&self) -> u64 {
+        self.cache_builds.get()
     }
 
     /// The configuration this model was built from.
@@ -253,13 +261,35 @@ impl ForceModel {
     ///
     /// Served from the model's [`TimeCache`] (see its documentation for the method and its
     /// error: < 0.05 mas of rotation, < 3.7 m of Moon and < 0.5 m of Sun position); when `t`
-    /// leaves the cache's +-[`TimeCache::HALF_SPAN_S`] span the cache is rebuilt around `t`.
-    /// Allocation-free.
+    /// leaves the cache's +-[`TimeCache::HALF_SPAN_S`] span and that of the cache before it,
+    /// a new one is built ahead in the direction of travel: the span of 2H
+    /// (H = [`TimeCache::HALF_SPAN_S`]) adjoining the current one if `t` falls in it, else
+    /// (a jump) the span [t, t + 2H] forward or [t - 2H, t] backward; the current one is kept
+    /// as the previous one: RK stage times are not
+    /// monotonic within a step (DP8(7)'s c7 = 0.1475 < c6 = 0.375), so a step across the
+    /// boundary goes back into the previous span. A propagation in either direction thus
+    /// builds the cache once per 2H = 1 hour. Allocation-free.
     pub fn environment(&self, t: Epoch) -> Environment {
         let mut cache = self.cache.get();
         if !cache.covers(t) {
-            cache = TimeCache::new(t, self.cfg.eop, self.sun_precision, self.cfg.moon);
-            self.cache.set(cache);
+            let previous = self.previous_cache.get();
+            if previous.covers(t) {
+                cache = previous;
+            } else {
+                let h = TimeCache::HALF_SPAN_S;
+                let dt = t.seconds_since(cache.t0);
+                // The span next to the current one when `t` is in it (contiguous spans);
+                // after a jump, the span starting at `t`.
+                let centre = if dt.abs() <= 3.0 * h {
+                    cache.t0.plus_seconds(2.0 * h.copysign(dt))
+                } else {
+                    t.plus_seconds(h.copysign(dt))
+                };
+                self.previous_cache.set(cache);
+                cache = TimeCache::new(centre, self.cfg.eop, self.sun_precision, self.cfg.moon);
+                self.cache.set(cache);
+                self.cache_builds.set(self.cache_builds.get() + 1);
+            }
         }
         let gcrf_to_itrf = cache.frames.gcrf_to_itrf(t);
         let dt = t.seconds_since(cache.t0);
@@ -820,6 +850,51 @@ mod tests {
                 max_sun < 1.0 && max_moon < 5.0,
                 "{precision}: {max_sun} m, {max_moon} m"
             );
+        }
+    }
+
+    /// The cache is centred ahead in the direction of travel: a one-day propagation with
+    /// 30 s RK7(8) steps builds it 24 times forward and 25 backward (once per hour: a build
+    /// covers 2 H = 3600 s; centred at the first uncovered time it covered only the 1800 s
+    /// ahead, 48 builds; without the previous cache, or with spans starting at the first
+    /// uncovered stage time instead of adjoining, steps across a boundary built it more often:
+    /// 28-30 builds), and the environment still matches the full evaluation at the span's
+    /// edges (rotation within 1e-9 rad, as `cached_environment_matches_full_evaluation`).
+    #[test]
+    fn cache_is_rebuilt_once_per_hour_in_either_direction() {
+        use crate::integrators::{Tableau, propagate_fixed};
+        use nalgebra::SVector;
+        for direction in [1.0, -1.0] {
+            let model = ForceModel::new(&config("egm96:4,sun,moon")).expect("valid");
+            let t0 = epoch();
+            let mut rhs = |t_s: f64, x: &SVector<f64, 6>| {
+                let env = model.environment(t0.plus_seconds(t_s));
+                let r = x.fixed_rows::<3>(0).into_owned();
+                let v = x.fixed_rows::<3>(3).into_owned();
+                let a = model.accel_eci(&env, &r, &v);
+                SVector::<f64, 6>::new(v.x, v.y, v.z, a.x, a.y, a.z)
+            };
+            let x0 = SVector::<f64, 6>::new(6.978e6, 0.0, 0.0, 0.0, 1.0e3, 7.49e3);
+            let x1 = propagate_fixed(
+                Tableau::Dp87,
+                &mut rhs,
+                0.0,
+                &x0,
+                direction * 86_400.0,
+                30.0,
+            );
+            assert!(x1.is_ok());
+            // Backwards one more: the first build, from the placeholder cache, cannot know the
+            // direction and serves [t0, t0 + 2H].
+            let expected = if direction > 0.0 { 24 } else { 25 };
+            assert_eq!(model.cache_builds(), expected, "direction {direction}");
+            for dt in [0.0, 1799.0, 1800.0, 3599.0, 3600.0] {
+                let t = t0.plus_seconds(direction * (90_000.0 + dt));
+                let env = model.environment(t);
+                let full = model.environment_full(t);
+                let diff = (env.gcrf_to_itrf - full.gcrf_to_itrf).abs().max();
+                assert!(diff < 1e-9, "{direction} {dt}: {diff}");
+            }
         }
     }
 
