@@ -328,6 +328,16 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
         ModelCommand::Eclipse { utc, eci_m, model } => {
             let t = epoch(utc)?;
             let r = vector(eci_m, "--eci-m", MAX_POSITION_M)?;
+            // The shadow models assume a satellite outside the Earth (they would call a point
+            // inside it simply "in shadow").
+            let r_ecef = frames::gcrf_to_itrf(t, &EarthOrientation::default()) * r;
+            let (_, _, alt_m) = frames::ecef_to_geodetic(&r_ecef);
+            if !(alt_m >= 0.0) {
+                return Err(format!(
+                    "--eci-m: position inside the Earth (WGS-84 height {} m)",
+                    readable(alt_m)
+                ));
+            }
             let s = sun::position_high(t);
             let lit = match model.as_str() {
                 "conical" => eclipse::lit_fraction_conical(&r, &s),

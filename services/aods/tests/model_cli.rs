@@ -163,6 +163,15 @@ fn bad_input_fails_with_one_line_naming_the_argument() {
             ],
             "--model",
         ),
+        // Inside the Earth: used to print a lit fraction of 0 with exit 0.
+        (
+            &["eclipse", "--utc", UTC, "--eci-m", "1000", "0", "0"],
+            "--eci-m",
+        ),
+        (
+            &["eclipse", "--utc", UTC, "--eci-m", "0", "0", "6350000"],
+            "inside the Earth",
+        ),
         (&["density", "--alt-km", "1200"], "--alt-km"),
         (&["density", "--alt-km", "-5"], "--alt-km"),
         (&["sun", "--utc", "2026-02-30T00:00:00Z"], "--utc"),
@@ -394,4 +403,19 @@ fn bad_input_fails_with_one_line_naming_the_argument() {
         stderr.lines().next().is_some_and(|l| l.contains("wind")),
         "{stderr}"
     );
+}
+
+/// Just above the pole (6360 km from the centre, 3.2 km above the WGS-84 polar radius, far
+/// below the equatorial one) is outside the Earth: accepted, a fraction in [0, 1], equal to
+/// the library's. The inside-the-Earth check is geodetic, not spherical.
+#[test]
+fn eclipse_above_the_pole_is_accepted() {
+    let out = json(&["eclipse", "--utc", UTC, "--eci-m", "0", "0", "6360000"]);
+    let lit = out["lit_fraction"].as_f64().expect("number");
+    let expected = astro::eclipse::lit_fraction_conical(
+        &Vector3::new(0.0, 0.0, 6.36e6),
+        &sun::position_high(epoch()),
+    );
+    assert_eq!(lit, expected);
+    assert!((0.0..=1.0).contains(&lit));
 }
