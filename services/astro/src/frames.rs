@@ -397,14 +397,6 @@ pub fn gcrf_to_mod(t: f64) -> Matrix3<f64> {
     fukushima_williams_matrix(gamb, phib, psib, mean_obliquity_iau2006(t))
 }
 
-/// GCRF -> true equator and equinox of date (TOD): N P B with IAU 2000B nutation.
-/// `t` in Julian centuries TT.
-pub fn gcrf_to_tod(t: f64) -> Matrix3<f64> {
-    let (dpsi, deps) = nutation_iau2000b(t);
-    let (gamb, phib, psib) = fukushima_williams_angles(t);
-    fukushima_williams_matrix(gamb, phib, psib + dpsi, mean_obliquity_iau2006(t) + deps)
-}
-
 /// Earth rotation angle, radians in [0, 2 pi) (IERS Conventions 2010 eq. 5.15).
 pub fn earth_rotation_angle(t: Epoch, ut1_utc_s: f64) -> f64 {
     let du = t.ut1_days_since_j2000(ut1_utc_s);
@@ -434,16 +426,6 @@ fn gast_minus_era(t: f64, a: &MultipleAngles<5>, dpsi: f64, eps_a: f64) -> f64 {
         complementary += s * sa + c * ca;
     }
     gmst_poly + dpsi * eps_a.cos() + complementary * ARCSEC_TO_RAD
-}
-
-/// Greenwich apparent sidereal time, radians in [0, 2 pi), IAU 2006/2000B (SOFA `gst06a`
-/// with IAU 2000B nutation).
-pub fn gast(t: Epoch, ut1_utc_s: f64) -> f64 {
-    let tc = t.tt_centuries();
-    let a = MultipleAngles::new(&delaunay_arguments(tc));
-    let (dpsi, _) = nutation_from_arguments(tc, &a);
-    let eps_a = mean_obliquity_iau2006(tc);
-    (earth_rotation_angle(t, ut1_utc_s) + gast_minus_era(tc, &a, dpsi, eps_a)).rem_euclid(TWO_PI)
 }
 
 /// The slowly varying part C = R3(GAST - ERA) N P B, so that GCRF -> TIRS = R3(ERA) C.

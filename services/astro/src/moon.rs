@@ -108,8 +108,12 @@ fn almanac_series_mod_m(t: f64) -> Vector3<f64> {
 /// The Astronomical Almanac's low-precision Moon (Vallado 2013 Algorithm 31), GCRF, m: the
 /// cheapest series, the one Vallado's Example 5-3 uses. The Almanac states 0.3 deg in
 /// longitude, 0.2 deg in latitude and 0.2 Earth radii in distance; measured against DE421
-/// at 120 epochs over 2000-2035 (test `moon_against_de421`): 0.25 deg and 892 km. Prefer
-/// [`position_low`] (four times more accurate) unless the textbook reference is wanted.
+/// at 120 epochs over 2000-2035 (test `moon_against_de421`): 0.25 deg and 892 km. No model
+/// uses it: prefer [`position_low`] (four times more accurate). It is kept for validation
+/// only: issue 2 requires Vallado's Example 5-3, which is worked with this series, and
+/// reproducing it (test `vallado_example_5_3`) checks the time scales and the shared
+/// GCRF <-> MOD rotation ([`gcrf_to_mod`]) that [`position_high`] also uses against a
+/// published number.
 pub fn position_almanac(t: Epoch) -> Vector3<f64> {
     gcrf_to_mod(t.tt_centuries()).transpose() * almanac_series_mod_m(t.tdb_centuries())
 }

@@ -12,10 +12,10 @@
 //!   rotated from the mean ecliptic of date by the IAU 2006 mean obliquity and IAU 2006
 //!   precession to GCRF. Promised 2 arcsec and 1e-6 AU (150 km) over 1950-2050; measured
 //!   against DE421 over 2000-2035: 0.12" and 4.6e-7 AU.
-//! - [`EphemerisTable`]: either body's positions tabulated once and interpolated (~25 ns), for
-//!   force models that evaluate the ephemeris at every integrator stage.
+//!
+//! Force models evaluate these series once per cache span, not per stage
+//! (`crate::forces::TimeCache`).
 
-use crate::AstroError;
 use crate::constants::{ARCSEC_TO_RAD, AU_M};
 use crate::frames::{gcrf_to_mod, mean_obliquity_iau2006, rot1};
 use crate::time::Epoch;
@@ -378,101 +378,6 @@ pub fn position_high(t: Epoch) -> Vector3<f64> {
     gcrf_to_mod(tt).transpose() * r_mod
 }
 
-/// A body's geocentric GCRF position (m) as a function of time, e.g. [`position_high`].
-pub type BodyPosition = fn(Epoch) -> Vector3<f64>;
-
-/// Positions of a body (any [`BodyPosition`], e.g. [`position_high`] or
-/// [`crate::moon::position_high`]) tabulated at construction on a regular grid and
-/// interpolated by the centred three-point (quadratic) formula, so that a force model pays
-/// ~10 ns instead of the series' microseconds per evaluation. Allocates only in `new`.
-///
-/// Interpolation error (Abramowitz & Stegun 25.2.6): `|u (u^2 - 1)| / 6 h^3 max|d3r/dt3|`
-/// with |u| <= 1/2 the offset from the nearest sample in steps, i.e. <= h^3 max|d3r/dt3| / 16.
-/// For near-circular motion |d3r/dt3| ~ r w^3: the Moon (~1e-8 m/s^3 with its eccentricity)
-/// gives 29 m (0.016") at h = 1 h; the Sun (1.2e-9 m/s^3) 0.8 km (0.001") at h = 6 h. The
-/// test `ephemeris_table_interpolation_error` measures both. Outside the table the body's
-/// function is evaluated directly.
-#[derive(Clone, Debug)]
-pub struct EphemerisTable {
-    body: BodyPosition,
-    start: Epoch,
-    step_s: f64,
-    samples: Vec<Vector3<f64>>,
-}
-
-impl EphemerisTable {
-    /// Largest number of samples accepted (10 years at 1 h: 87700).
-    pub const MAX_SAMPLES: usize = 100_000;
-
-    /// Tabulates `body` from `start` to at least `end` every `step_s` seconds (one extra
-    /// sample on each side, so that the whole span interpolates centrally).
-    ///
-    /// # Errors
-    /// [`AstroError::NonFinite`] for a non-finite step, [`AstroError::OutOfRange`] for a step
-    /// <= 0, `end` before `start`, or more than [`EphemerisTable::MAX_SAMPLES`] samples.
-    pub fn new(
-        body: BodyPosition,
-        start: Epoch,
-        end: Epoch,
-        step_s: f64,
-    ) -> Result<Self, AstroError> {
-        if !step_s.is_finite() {
-            return Err(AstroError::NonFinite("step_s"));
-        }
-        if step_s <= 0.0 {
-            return Err(AstroError::OutOfRange {
-                what: "step_s",
-                value: step_s,
-                min: f64::MIN_POSITIVE,
-                max: f64::MAX,
-            });
-        }
-        let span_s = end.seconds_since(start);
-        if span_s < 0.0 {
-            return Err(AstroError::OutOfRange {
-                what: "end - start (s)",
-                value: span_s,
-                min: 0.0,
-                max: f64::MAX,
-            });
-        }
-        let intervals = (span_s / step_s).ceil() + 2.0;
-        if intervals + 1.0 > Self::MAX_SAMPLES as f64 {
-            return Err(AstroError::OutOfRange {
-                what: "table samples",
-                value: intervals + 1.0,
-                min: 3.0,
-                max: Self::MAX_SAMPLES as f64,
-            });
-        }
-        let first = start.plus_seconds(-step_s);
-        let samples = (0..=intervals as usize)
-            .map(|k| body(first.plus_seconds(k as f64 * step_s)))
-            .collect();
-        Ok(EphemerisTable {
-            body,
-            start: first,
-            step_s,
-            samples,
-        })
-    }
-
-    /// Interpolated position at `t` (same frame and units as the body function).
-    pub fn position(&self, t: Epoch) -> Vector3<f64> {
-        let x = t.seconds_since(self.start) / self.step_s;
-        let last = self.samples.len() - 1;
-        // Centre sample k in [1, last - 1] nearest to x; |u| <= 1/2 inside the table.
-        let k = x.round();
-        if !(1.0..=(last - 1) as f64).contains(&k) {
-            return (self.body)(t);
-        }
-        let k = k as usize;
-        let u = x - k as f64;
-        let (pm, p0, pp) = (self.samples[k - 1], self.samples[k], self.samples[k + 1]);
-        p0 + (pp - pm) * (0.5 * u) + (pp - 2.0 * p0 + pm) * (0.5 * u * u)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -490,34 +395,5 @@ mod tests {
         let t = Epoch::from_utc_iso("2006-04-02T00:00:00Z").expect("valid");
         let high_mod = gcrf_to_mod(t.tt_centuries()) * position_high(t) / AU_M;
         assert!(high_mod.angle(&expected) < 0.01_f64.to_radians());
-    }
-
-    #[test]
-    fn ephemeris_table_interpolation_error() {
-        // Bounds from the type documentation: Moon at 1 h steps 29 m, Sun at 6 h steps
-        // 0.8 km; asserted with 50 % margin over 10 days sampled every 433 s.
-        let start = Epoch::from_utc_iso("2026-03-20T00:00:00Z").expect("valid");
-        let end = start.plus_seconds(10.0 * 86_400.0);
-        let cases: [(BodyPosition, f64, f64); 2] = [
-            (crate::moon::position_high, 3_600.0, 45.0),
-            (position_high, 21_600.0, 1_200.0),
-        ];
-        for (body, step, bound_m) in cases {
-            let table = EphemerisTable::new(body, start, end, step).expect("valid table");
-            let mut worst: f64 = 0.0;
-            for i in 0..2_000 {
-                let t = start.plus_seconds(f64::from(i) * 433.0);
-                worst = worst.max((table.position(t) - body(t)).norm());
-            }
-            eprintln!("EphemerisTable step {step} s: worst {worst:.1} m");
-            assert!(worst < bound_m, "step {step}: {worst} m");
-            // Outside the table: exact.
-            let outside = end.plus_seconds(10.0 * step);
-            assert_eq!(table.position(outside), body(outside));
-        }
-        assert!(EphemerisTable::new(position_high, start, end, f64::NAN).is_err());
-        assert!(EphemerisTable::new(position_high, start, end, 0.0).is_err());
-        assert!(EphemerisTable::new(position_high, end, start, 60.0).is_err());
-        assert!(EphemerisTable::new(position_high, start, end, 1.0).is_err());
     }
 }
