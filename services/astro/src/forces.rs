@@ -15,6 +15,7 @@ use crate::constants::{AU_M, GM_MOON_M3_S2, GM_SUN_M3_S2};
 use crate::eclipse;
 use crate::frames::{self, EARTH_ROTATION_RATE_RAD_S, EarthOrientation, FrameCache};
 use crate::gravity::Geopotential;
+use crate::interpolation::Quadratic;
 use crate::moon;
 use crate::sun;
 use crate::time::Epoch;
@@ -421,28 +422,6 @@ fn moon_position(p: EphemerisPrecision, t: Epoch) -> Vector3<f64> {
     }
 }
 
-/// A vector quadratic in time through three samples at -H, 0, +H: c0 + c1 dt + c2 dt^2.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Quadratic {
-    c0: Vector3<f64>,
-    c1: Vector3<f64>,
-    c2: Vector3<f64>,
-}
-
-impl Quadratic {
-    fn through(minus: Vector3<f64>, centre: Vector3<f64>, plus: Vector3<f64>, h: f64) -> Self {
-        Quadratic {
-            c0: centre,
-            c1: (plus - minus) / (2.0 * h),
-            c2: (plus - 2.0 * centre + minus) / (2.0 * h * h),
-        }
-    }
-
-    fn at(&self, dt: f64) -> Vector3<f64> {
-        self.c0 + (self.c1 + self.c2 * dt) * dt
-    }
-}
-
 /// The time-only part of the force model around an epoch t0, valid for |t - t0| <= H with
 /// H = [`TimeCache::HALF_SPAN_S`] = 30 min:
 /// - the GCRF -> ITRF rotation from a [`FrameCache`] (quadratic celestial part, exact Earth
@@ -460,8 +439,8 @@ impl Quadratic {
 pub struct TimeCache {
     t0: Epoch,
     frames: FrameCache,
-    sun: Option<Quadratic>,
-    moon: Option<Quadratic>,
+    sun: Option<Quadratic<3, 1>>,
+    moon: Option<Quadratic<3, 1>>,
 }
 
 impl TimeCache {

@@ -30,6 +30,7 @@
 
 use crate::AstroError;
 use crate::constants::{ARCSEC_TO_RAD, WGS84_A_M, WGS84_B_M, WGS84_E2};
+use crate::interpolation::Quadratic;
 use crate::time::Epoch;
 use nalgebra::{Complex, Matrix3, Vector3};
 
@@ -516,9 +517,7 @@ pub struct FrameCache {
     eop: EarthOrientation,
     era0: f64,
     w: Matrix3<f64>,
-    c0: Matrix3<f64>,
-    c1: Matrix3<f64>,
-    c2: Matrix3<f64>,
+    celestial: Quadratic<3, 3>,
 }
 
 impl FrameCache {
@@ -538,9 +537,7 @@ impl FrameCache {
             eop,
             era0: earth_rotation_angle(t0, eop.ut1_utc_s),
             w: polar_motion(t0, &eop),
-            c0,
-            c1: (cp - cm) / (2.0 * h),
-            c2: (cp - 2.0 * c0 + cm) / (2.0 * h * h),
+            celestial: Quadratic::through(cm, c0, cp, h),
         }
     }
 
@@ -560,7 +557,7 @@ impl FrameCache {
         if dt.abs() > Self::HALF_SPAN_S {
             return gcrf_to_itrf(t, &self.eop);
         }
-        let c = self.c0 + (self.c1 + self.c2 * dt) * dt;
+        let c = self.celestial.at(dt);
         let era = self.era0 + EARTH_ROTATION_RATE_RAD_S * dt;
         self.w * (rot3(era) * c)
     }

@@ -13,6 +13,7 @@ pub mod frames;
 pub mod gravity;
 pub mod igrf;
 pub mod integrators;
+mod interpolation;
 pub mod moon;
 pub mod sun;
 pub mod time;
