@@ -592,7 +592,17 @@ topic!(
 );
 topic!(Truth, "eval/truth", qos(DATA_QUEUE, 2, 0));
 // Every stage publishes markers and health: 6 stages, the 5 services possibly restarted once.
-topic!(StepDone, "lockstep/step_done", qos(64, 12, 0));
+// A restarted stage must find the marker its upstream sent before it died, even when that
+// upstream sent markers of other phases after it (acquisition: step k, then relay k): each
+// publisher keeps its last 4 markers for late joiners.
+topic!(
+    StepDone,
+    "lockstep/step_done",
+    Qos {
+        history_size: 4,
+        ..qos(64, 12, 0)
+    }
+);
 topic!(Health, "health", qos(64, 12, 0));
 
 #[cfg(test)]
@@ -689,8 +699,10 @@ mod tests {
         assert!(frame.all_finite());
         frame.star_tracker_q_wxyz[1][3] = f64::NAN;
         assert!(!frame.all_finite());
-        let mut fix = GpsFix::default();
-        fix.gps_time_s = f64::INFINITY;
+        let fix = GpsFix {
+            gps_time_s: f64::INFINITY,
+            ..GpsFix::default()
+        };
         assert!(!fix.all_finite());
         let mut raw = RawSunSensors::default();
         raw.currents_a[8] = f64::NEG_INFINITY;

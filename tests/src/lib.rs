@@ -149,6 +149,10 @@ impl AodsRun {
                 break status;
             }
             if Instant::now() > deadline {
+                // Stop the services too: they are in their own process groups.
+                for pid in self.seen.iter().filter_map(|l| pid_in(l)) {
+                    let _ = bus::process::send_terminate(pid);
+                }
                 let _ = self.child.kill();
                 let status = self.child.wait().expect("aods can be reaped");
                 panic!(

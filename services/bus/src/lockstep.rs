@@ -2,14 +2,20 @@
 //!
 //! A [`LockstepGate`] collects the step markers of a stage's upstream stages and says when the
 //! stage may process a step. An upstream that stays behind for longer than the gate's timeout
-//! (it died, or hangs) is declared absent and no longer waited for, so the pipeline keeps
-//! running without it (its consumers propagate without its data and flag it stale); it becomes
-//! present again with its next marker (a restarted process, a new instance).
+//! *and* whose process is not alive (the caller's `alive` check: iceoryx2's node list) is
+//! declared absent and no longer waited for, so the pipeline keeps running without it (its
+//! consumers propagate without its data and flag it stale); it becomes present again with its
+//! next marker (a restarted process, a new instance). A live but slow stage (a loaded machine)
+//! is waited for up to ten timeouts, so a lockstep run stays deterministic unless a stage
+//! really hangs.
 
 use ipc_types::{Stage, StepDone};
 use std::time::{Duration, Instant};
 
 const STAGES: usize = Stage::ALL.len();
+/// A stage whose process lives but that stays behind for this many timeouts is declared
+/// absent anyway (it hangs), so a lockstep run can never deadlock.
+const HUNG_FACTOR: u32 = 10;
 
 /// Marker bookkeeping for the upstream stages of one stage.
 #[derive(Debug, Clone)]
@@ -77,18 +83,29 @@ impl LockstepGate {
             .max_by_key(|m| m.step)
     }
 
-    /// Declares absent the present upstreams whose latest step is below `step`, once the gate
-    /// has waited `timeout` for them.
-    fn expire_laggards(&mut self, step: u64, now: Instant) -> Vec<DeclaredAbsent> {
+    /// Declares absent the present upstreams whose latest step is below `step` and that are
+    /// not `alive`, once the gate has waited `timeout` for them.
+    fn expire_laggards(
+        &mut self,
+        step: u64,
+        now: Instant,
+        alive: &dyn Fn(Stage) -> bool,
+    ) -> Vec<DeclaredAbsent> {
         let since = *self.waiting_since.get_or_insert(now);
-        if now.duration_since(since) < self.timeout {
+        let waited = now.duration_since(since);
+        if waited < self.timeout {
             return Vec::new();
         }
-        self.waiting_since = None;
+        // A living stage is waited for up to HUNG_FACTOR timeouts (it hangs beyond that).
+        let hung = waited >= self.timeout * HUNG_FACTOR;
         let laggards: Vec<usize> = self
             .present()
             .filter(|&i| self.latest[i].is_none_or(|m| m.step < step))
+            .filter(|&i| hung || Stage::from_code(i as u8).is_some_and(|s| !alive(s)))
             .collect();
+        if !laggards.is_empty() {
+            self.waiting_since = None;
+        }
         laggards
             .into_iter()
             .filter_map(|i| {
@@ -101,13 +118,15 @@ impl LockstepGate {
             .collect()
     }
 
-    /// For a consumer: the next step every present upstream has marked and that this stage has
+    /// For a consumer (`alive` tells whether a stage's process lives): the next step every
+    /// present upstream has marked and that this stage has
     /// not processed yet, with the marker that defines it (its time and final flag). Steps
     /// an upstream skipped are skipped too (their samples are still drained). `absent`
     /// receives the upstreams declared absent by this call.
     pub fn next_ready(
         &mut self,
         now: Instant,
+        alive: &dyn Fn(Stage) -> bool,
         absent: &mut Vec<DeclaredAbsent>,
     ) -> Option<StepDone> {
         let leader = self.leader()?;
@@ -139,7 +158,7 @@ impl LockstepGate {
                     return Some(leader);
                 }
                 _ => {
-                    let expired = self.expire_laggards(leader.step, now);
+                    let expired = self.expire_laggards(leader.step, now, alive);
                     if expired.is_empty() {
                         return None;
                     }
@@ -155,6 +174,7 @@ impl LockstepGate {
         &mut self,
         step: u64,
         now: Instant,
+        alive: &dyn Fn(Stage) -> bool,
         absent: &mut Vec<DeclaredAbsent>,
     ) -> bool {
         loop {
@@ -165,7 +185,7 @@ impl LockstepGate {
                 self.waiting_since = None;
                 return true;
             }
-            let expired = self.expire_laggards(step, now);
+            let expired = self.expire_laggards(step, now, alive);
             if expired.is_empty() {
                 return false;
             }
@@ -197,20 +217,35 @@ mod tests {
 
     const TIMEOUT: Duration = Duration::from_millis(100);
 
+    fn dead(_: Stage) -> bool {
+        false
+    }
+
+    fn living(_: Stage) -> bool {
+        true
+    }
+
     #[test]
     fn consumer_waits_for_every_upstream_then_processes_each_step_once() {
         let t0 = Instant::now();
         let mut absent = Vec::new();
         let mut gate = LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT);
-        assert_eq!(gate.next_ready(t0, &mut absent), None);
+        assert_eq!(gate.next_ready(t0, &dead, &mut absent), None);
         gate.observe(marker(Stage::Prefilter, 0));
-        assert_eq!(gate.next_ready(t0, &mut absent), None);
+        assert_eq!(gate.next_ready(t0, &dead, &mut absent), None);
         gate.observe(marker(Stage::OrbitUkf, 0));
-        assert_eq!(gate.next_ready(t0, &mut absent).map(|m| m.step), Some(0));
-        assert_eq!(gate.next_ready(t0, &mut absent), None, "processed once");
+        assert_eq!(
+            gate.next_ready(t0, &dead, &mut absent).map(|m| m.step),
+            Some(0)
+        );
+        assert_eq!(
+            gate.next_ready(t0, &dead, &mut absent),
+            None,
+            "processed once"
+        );
         // Markers of other stages do not count.
         gate.observe(marker(Stage::Sim, 1));
-        assert_eq!(gate.next_ready(t0, &mut absent), None);
+        assert_eq!(gate.next_ready(t0, &dead, &mut absent), None);
         assert!(absent.is_empty());
     }
 
@@ -221,12 +256,15 @@ mod tests {
         let mut gate = LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT);
         gate.observe(marker(Stage::Prefilter, 0));
         gate.observe(marker(Stage::OrbitUkf, 0));
-        assert!(gate.next_ready(t0, &mut absent).is_some());
+        assert!(gate.next_ready(t0, &dead, &mut absent).is_some());
         // The prefilter dies: only the orbit UKF marks step 1.
         gate.observe(marker(Stage::OrbitUkf, 1));
-        assert_eq!(gate.next_ready(t0, &mut absent), None);
+        assert_eq!(gate.next_ready(t0, &dead, &mut absent), None);
         let later = t0 + TIMEOUT + Duration::from_millis(1);
-        assert_eq!(gate.next_ready(later, &mut absent).map(|m| m.step), Some(1));
+        assert_eq!(
+            gate.next_ready(later, &dead, &mut absent).map(|m| m.step),
+            Some(1)
+        );
         assert_eq!(
             absent,
             vec![DeclaredAbsent {
@@ -237,13 +275,52 @@ mod tests {
         assert_eq!(gate.absent_stages(), vec![Stage::Prefilter]);
         // While absent it is not waited for.
         gate.observe(marker(Stage::OrbitUkf, 2));
-        assert_eq!(gate.next_ready(later, &mut absent).map(|m| m.step), Some(2));
+        assert_eq!(
+            gate.next_ready(later, &dead, &mut absent).map(|m| m.step),
+            Some(2)
+        );
         // A restarted prefilter marks step 3: present again, waited for from now on.
         gate.observe(marker(Stage::Prefilter, 3));
         assert!(gate.absent_stages().is_empty());
-        assert_eq!(gate.next_ready(later, &mut absent), None);
+        assert_eq!(gate.next_ready(later, &dead, &mut absent), None);
         gate.observe(marker(Stage::OrbitUkf, 3));
-        assert_eq!(gate.next_ready(later, &mut absent).map(|m| m.step), Some(3));
+        assert_eq!(
+            gate.next_ready(later, &dead, &mut absent).map(|m| m.step),
+            Some(3)
+        );
+    }
+
+    #[test]
+    fn a_slow_but_living_upstream_is_waited_for_past_the_timeout() {
+        let t0 = Instant::now();
+        let mut absent = Vec::new();
+        let mut gate = LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT);
+        gate.observe(marker(Stage::OrbitUkf, 0));
+        let much_later = t0 + 9 * TIMEOUT;
+        assert_eq!(gate.next_ready(t0, &living, &mut absent), None);
+        assert_eq!(gate.next_ready(much_later, &living, &mut absent), None);
+        assert!(absent.is_empty());
+        gate.observe(marker(Stage::Prefilter, 0));
+        assert_eq!(
+            gate.next_ready(much_later, &living, &mut absent)
+                .map(|m| m.step),
+            Some(0)
+        );
+    }
+
+    #[test]
+    fn a_living_upstream_that_hangs_is_dropped_after_ten_timeouts() {
+        let t0 = Instant::now();
+        let mut absent = Vec::new();
+        let mut gate = LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT);
+        gate.observe(marker(Stage::OrbitUkf, 0));
+        assert_eq!(gate.next_ready(t0, &living, &mut absent), None);
+        let hung = t0 + 10 * TIMEOUT;
+        assert_eq!(
+            gate.next_ready(hung, &living, &mut absent).map(|m| m.step),
+            Some(0)
+        );
+        assert_eq!(absent.len(), 1);
     }
 
     #[test]
@@ -253,12 +330,12 @@ mod tests {
         let consumers = [Stage::Acquisition, Stage::Prefilter];
         let mut gate = LockstepGate::new(&consumers, TIMEOUT);
         gate.observe(marker(Stage::Acquisition, 0));
-        assert!(!gate.all_reached(0, t0, &mut absent));
+        assert!(!gate.all_reached(0, t0, &dead, &mut absent));
         gate.observe(marker(Stage::Prefilter, 0));
-        assert!(gate.all_reached(0, t0, &mut absent));
+        assert!(gate.all_reached(0, t0, &dead, &mut absent));
         gate.observe(marker(Stage::Acquisition, 1));
-        assert!(!gate.all_reached(1, t0, &mut absent));
-        assert!(gate.all_reached(1, t0 + 2 * TIMEOUT, &mut absent));
+        assert!(!gate.all_reached(1, t0, &dead, &mut absent));
+        assert!(gate.all_reached(1, t0 + 2 * TIMEOUT, &dead, &mut absent));
         assert_eq!(absent.len(), 1);
         assert_eq!(absent[0].stage, Stage::Prefilter);
     }

@@ -1,6 +1,7 @@
 //! The iceoryx2 node of one process, its domain, and the typed ports.
 
 use crate::BusError;
+use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
@@ -191,6 +192,26 @@ impl Bus {
     /// The process's domain.
     pub fn domain(&self) -> &Domain {
         &self.domain
+    }
+
+    /// Whether a node named `name` of this domain belongs to a live process (iceoryx2's
+    /// `Node::list`: a SIGKILLed process is seen as dead within milliseconds).
+    pub fn node_alive(&self, name: &str) -> bool {
+        let mut alive = false;
+        let listed = Node::<ipc::Service>::list(self.node.config(), |state| {
+            if let iceoryx2::node::NodeState::Alive(view) = &state
+                && view
+                    .details()
+                    .as_ref()
+                    .is_some_and(|d| d.name().as_str() == name)
+            {
+                alive = true;
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        });
+        // A failed listing says nothing about the stage: assume it lives (keep waiting).
+        alive || listed.is_err()
     }
 
     /// Removes the resources of dead nodes of the domain; returns how many were cleaned.
@@ -389,6 +410,16 @@ impl<T: TopicPayload> Publisher<T> {
                 detail: format!("{e:?}"),
             }),
         }
+    }
+
+    /// Connects subscribers that appeared since the last send and delivers their history
+    /// (iceoryx2 connects lazily, at a send): called periodically so a restarted consumer
+    /// gets the history of a publisher that is waiting, not sending.
+    pub fn update_connections(&self) -> Result<(), BusError> {
+        self.port.update_connections().map_err(|e| BusError::Send {
+            service: T::TOPIC.name,
+            detail: format!("update_connections: {e:?}"),
+        })
     }
 
     /// Times this publisher sent later than its topic's deadline (real-time mode).

@@ -114,6 +114,8 @@ impl StageShell {
         let published = self.publication_time(t);
         let health = self.health;
         self.health_out.send(t, published, &health)?;
+        // Marker history reaches a restarted consumer even while this stage waits.
+        self.markers_out.update_connections()?;
         Ok(())
     }
 
@@ -191,7 +193,12 @@ impl StageShell {
                 }
             }
             for (index, (phase, gate)) in phases.iter().zip(gates.iter_mut()).enumerate() {
-                while let Some(step) = gate.next_ready(Instant::now(), &mut absent) {
+                loop {
+                    let ready = {
+                        let alive = |stage: Stage| self.bus.node_alive(stage.host().binary_name());
+                        gate.next_ready(Instant::now(), &alive, &mut absent)
+                    };
+                    let Some(step) = ready else { break };
                     self.log_absent(&mut absent);
                     report = on_step(&self, index, &step)?;
                     if step.final_step != 0 {
@@ -292,8 +299,9 @@ impl StageShell {
                 }
                 // Health every HEALTH_PERIOD, whatever the tick period.
                 if lockstep
-                    || ticks % (HEALTH_PERIOD.as_nanos() / tick.as_nanos().max(1)).max(1) as u64
-                        == 0
+                    || ticks.is_multiple_of(
+                        (HEALTH_PERIOD.as_nanos() / tick.as_nanos().max(1)).max(1) as u64,
+                    )
                 {
                     self.publish_health(StepReport::default())?;
                 }
@@ -302,7 +310,9 @@ impl StageShell {
                 // Advance as far as the consumers allow.
                 while !finished {
                     if next_step > 0 {
-                        let reached = gate.all_reached(next_step - 1, Instant::now(), &mut absent);
+                        let alive = |stage: Stage| self.bus.node_alive(stage.host().binary_name());
+                        let reached =
+                            gate.all_reached(next_step - 1, Instant::now(), &alive, &mut absent);
                         self.log_absent(&mut absent);
                         if !reached {
                             break;
