@@ -323,6 +323,12 @@ pub struct OrbitFilterConfig {
     pub r_position_m: f64,
     /// GPS velocity measurement sigma per axis (m/s).
     pub r_velocity_m_s: f64,
+    /// Least time between two GPS fixes the orbit filter uses (s): fixes closer to the last
+    /// used one are skipped. The receiver's error is white plus a first-order Gauss-Markov
+    /// process; fixes closer than its correlation time share most of the Gauss-Markov error,
+    /// so a filter with white measurement noise may only use about one fix per correlation
+    /// time, with `r_position_m`, `r_velocity_m_s` the root-sum-square of both parts.
+    pub min_fix_spacing_s: f64,
     /// Initial position sigma per axis (m).
     pub initial_sigma_position_m: f64,
     /// Initial velocity sigma per axis (m/s).
@@ -592,6 +598,12 @@ impl Scenario {
         non_negative(&format!("{p}.q_accel_m2_s3"), o.q_accel_m2_s3)?;
         open_closed(&format!("{p}.r_position_m"), o.r_position_m, 0.0, 10_000.0)?;
         open_closed(&format!("{p}.r_velocity_m_s"), o.r_velocity_m_s, 0.0, 100.0)?;
+        closed(
+            &format!("{p}.min_fix_spacing_s"),
+            o.min_fix_spacing_s,
+            0.0,
+            86_400.0,
+        )?;
         open_closed(
             &format!("{p}.initial_sigma_position_m"),
             o.initial_sigma_position_m,

@@ -15,7 +15,8 @@
 //!    (`World::set_gps_power` at `t_k`), so it acts on the samples of step `k + 1`;
 //! 4. attitude filter, from the first orbit output on: reference vectors from
 //!    `attitude_ukf::reference::ReferenceModel` (IGRF degree 13) at the last orbit output
-//!    extrapolated to `t_k` (`orbit::OrbitOutput::extrapolate`), then either
+//!    extrapolated to `t_k` (`orbit::OrbitOutput::extrapolate`, one RKF7(8) step of the J2
+//!    field), then either
 //!    `AttitudeUkf::initialise` (with either tracker's quaternion) or one `AttitudeUkf::step`
 //!    (frame tracker, magnetometer, Sun) under the gravity-gradient torque of
 //!    [`gravity_gradient_torque_nm`] at the filter's own estimate, followed by
@@ -33,6 +34,7 @@ pub mod record;
 pub mod stats;
 pub mod world;
 
+use astro::gravity::EGM96_GM;
 use astro::time::Epoch;
 use attitude_ukf::reference::ReferenceModel;
 use attitude_ukf::{AttitudeConfig, AttitudeUkf, Measurements, StepReport, UpdateOutcome};
@@ -45,8 +47,6 @@ use sim::scenario::SUN_SENSOR_COUNT;
 use record::{CsvWriter, StepRecord};
 use stats::{ErrorSeries, ErrorStats, MeanStat};
 
-/// Earth's gravitational parameter for the orbital period, m^3/s^2 (EGM96).
-const GM_EARTH: f64 = 3.986_004_415e14;
 /// IGRF degree of the attitude filter's field model (thesis 3.1.1: 13th order).
 const IGRF_DEGREE: usize = 13;
 /// Lit fraction at or above which a step counts as sunlit in the statistics.
@@ -177,7 +177,7 @@ impl RunSpec {
 
 /// Keplerian period of the scenario's initial orbit, s.
 pub fn orbital_period_s(scenario: &Scenario) -> f64 {
-    std::f64::consts::TAU * (scenario.semi_major_axis_m().powi(3) / GM_EARTH).sqrt()
+    std::f64::consts::TAU * (scenario.semi_major_axis_m().powi(3) / EGM96_GM).sqrt()
 }
 
 /// The prefilter configuration of a scenario: its sun-sensor mounting and instrument figures
@@ -275,6 +275,8 @@ pub struct RunCounters {
     pub gps_fixes_gated: u64,
     /// GPS fixes refused by the orbit filter's checks.
     pub gps_fixes_refused: u64,
+    /// GPS fixes skipped as too close to the last one used (`filter.orbit.min_fix_spacing_s`).
+    pub gps_fixes_skipped: u64,
 }
 
 /// The JSON summary of one run (`aods sim --json`).
@@ -450,7 +452,7 @@ pub fn gravity_gradient_torque_nm(
     inertia_kg_m2: &Matrix3<f64>,
 ) -> Vector3<f64> {
     let r_body = q_body_from_eci * r_eci_m;
-    r_body.cross(&(inertia_kg_m2 * r_body)) * (3.0 * GM_EARTH / r_body.norm().powi(5))
+    r_body.cross(&(inertia_kg_m2 * r_body)) * (3.0 * EGM96_GM / r_body.norm().powi(5))
 }
 
 fn sigmas(cov: &Matrix3<f64>) -> [f64; 3] {
@@ -519,6 +521,7 @@ impl Engine {
         self.counters.gps_fixes_used = fixes.used;
         self.counters.gps_fixes_gated = fixes.gated;
         self.counters.gps_fixes_refused = fixes.refused;
+        self.counters.gps_fixes_skipped = fixes.skipped;
         // 4. Attitude filter, once a position is known: predict, star tracker on the frame,
         // magnetometer, Sun (one `step`), then the boom tracker with its own covariance (its
         // boresight, and so its weak roll axis, is body -Y).
@@ -533,10 +536,7 @@ impl Engine {
             mag_body_nt: pre.mag.and_then(Result::ok).map(|m| m.field_body_nt),
             star_tracker: frame_tracker,
         };
-        let orbit_now = self
-            .orbit
-            .last_output()
-            .map(|o| (o.extrapolate(t), o.covariance));
+        let orbit_now = self.orbit.extrapolated(t)?;
         let mut report = StepReport::default();
         let mut boom_report = None;
         if let Some(((r_est, _), _)) = &orbit_now {

@@ -2,14 +2,32 @@
 //! scheduler, configured from the scenario's `[filter.orbit]` and `[gps_policy]`.
 //!
 //! The filter starts from the first fix (covariance: the fix's own, inflated by
-//! [`FIRST_FIX_INFLATION`]), takes every later fix (prediction to its time tag and update), and
-//! outputs its estimate at each fix and otherwise every [`OUTPUT_INTERVAL_S`]; consumers between
-//! outputs extrapolate it with [`OrbitOutput::extrapolate`] (the attitude filter's reference
-//! vectors, the evaluation). This bounds the cost to one 13-point propagation per output.
+//! [`FIRST_FIX_INFLATION`]), takes every later fix that is at least the scenario's
+//! `filter.orbit.min_fix_spacing_s` after the last one it took (prediction to its time tag and
+//! update), and outputs its estimate at each fix it takes and otherwise every
+//! [`OUTPUT_INTERVAL_S`]; consumers between outputs extrapolate it with
+//! [`OrbitOutput::extrapolate`] (the attitude filter's reference vectors, the evaluation). This
+//! bounds the cost to one 13-point propagation per output.
+//!
+//! # Why fixes are skipped
+//!
+//! The receiver's error is white noise plus a first-order Gauss-Markov process (SEAM: 6 m white
+//! and 6 m Gauss-Markov per axis, 300 s correlation time), while `orbit-ukf` models the fix
+//! error as white with covariance `R`. The 40 to 55 fixes of one 90 s power-on window share
+//! nearly all of their Gauss-Markov error (correlation `exp(-55/300) = 0.83` or more), so
+//! feeding them all as independent would shrink the filter's position sigma by about
+//! `sqrt(40)` below its real error (mean orbit NEES in the hundreds, measured). With fixes at
+//! least one correlation time apart (one per SEAM window, windows 900 s apart: correlation
+//! `exp(-3) = 0.05`) and `R` per axis the root-sum-square of the white and Gauss-Markov sigmas
+//! (`filter.orbit.r_position_m`, `r_velocity_m_s`), the white model is honest. The cost is the
+//! white-noise averaging within a window (6 m / sqrt(40) = 0.9 m) that a filter with
+//! Gauss-Markov states would keep; `orbit-ukf` has no such states.
 
 use astro::forces::parse_force_list;
+use astro::gravity::Geopotential;
+use astro::integrators::{Tableau, propagate_fixed};
 use astro::time::Epoch;
-use nalgebra::{Matrix6, Vector3};
+use nalgebra::{Matrix6, SVector, Vector3};
 use orbit_ukf::{
     GpsMeasurement, GpsScheduler, OrbitError, OrbitUkf, OrbitUkfConfig, PowerCommand, PowerPolicy,
     ReceiverConfig, SchedulerConfig, position_sigma_3d_m,
@@ -17,8 +35,6 @@ use orbit_ukf::{
 use sim::Scenario;
 use sim::scenario::GpsPolicyMode;
 
-/// Earth's gravitational parameter of the extrapolation, m^3/s^2 (EGM96).
-const GM_EARTH: f64 = 3.986_004_415e14;
 /// Interval between orbit outputs without a fix, s.
 pub const OUTPUT_INTERVAL_S: f64 = 10.0;
 /// Inflation of the first fix's covariance for the initial filter covariance: the first fix is
@@ -41,16 +57,46 @@ pub struct OrbitOutput {
 }
 
 impl OrbitOutput {
-    /// Position and velocity at `t` by a second-order two-body Taylor step from the output:
-    /// the error over the 10 s between outputs is the neglected J2 and jerk terms, below 1 m.
-    pub fn extrapolate(&self, t: Epoch) -> (Vector3<f64>, Vector3<f64>) {
+    /// Position and velocity at `t` by one RKF7(8) step of the J2 field `gravity`
+    /// ([`Geopotential::j2_only`]) evaluated with the GCRF position as if it were ECEF: J2 is
+    /// symmetric about the pole, so only the GCRF-to-ITRF pole offset (precession and nutation
+    /// since J2000, about 0.15 deg in 2026) is neglected, about 3e-5 m/s^2 of the 1.1e-2 m/s^2
+    /// J2 term, plus the higher harmonics, drag and the third bodies (below 1e-4 m/s^2 at
+    /// 600 km). Over the 10 s between outputs that is below 1 mm/s and 5 mm, far under the
+    /// filter's own error. (A second-order two-body Taylor step misses the J2 term and the jerk:
+    /// 0.18 m/s and about 1.5 m, measured over 3 orbits.)
+    ///
+    /// # Errors
+    /// A message if the integrator refuses the state (non-finite numbers).
+    pub fn extrapolate(
+        &self,
+        t: Epoch,
+        gravity: &Geopotential,
+    ) -> Result<(Vector3<f64>, Vector3<f64>), String> {
         let dt = t.seconds_since(self.t);
-        let r = self.r_eci_m;
-        let a = r * (-GM_EARTH / r.norm().powi(3));
-        (
-            r + self.v_eci_m_s * dt + a * (0.5 * dt * dt),
-            self.v_eci_m_s + a * dt,
+        let mut x0 = SVector::<f64, 6>::zeros();
+        x0.fixed_rows_mut::<3>(0).copy_from(&self.r_eci_m);
+        x0.fixed_rows_mut::<3>(3).copy_from(&self.v_eci_m_s);
+        let mut derivative = |_t: f64, x: &SVector<f64, 6>| {
+            let r = x.fixed_rows::<3>(0).into_owned();
+            let mut dx = SVector::<f64, 6>::zeros();
+            dx.fixed_rows_mut::<3>(0).copy_from(&x.fixed_rows::<3>(3));
+            dx.fixed_rows_mut::<3>(3).copy_from(&gravity.accel_ecef(&r));
+            dx
+        };
+        let x = propagate_fixed(
+            Tableau::Rkf78,
+            &mut derivative,
+            0.0,
+            &x0,
+            dt,
+            OUTPUT_INTERVAL_S,
         )
+        .map_err(|e| format!("orbit extrapolation over {dt} s: {e:?}"))?;
+        Ok((
+            x.fixed_rows::<3>(0).into_owned(),
+            x.fixed_rows::<3>(3).into_owned(),
+        ))
     }
 }
 
@@ -128,6 +174,8 @@ pub struct FixCounts {
     pub gated: u64,
     /// Fixes refused for another reason (implausible, time order).
     pub refused: u64,
+    /// Fixes skipped because they came less than `min_fix_spacing_s` after the last used one.
+    pub skipped: u64,
 }
 
 /// The orbit stage (see the module documentation).
@@ -139,6 +187,9 @@ pub struct OrbitStage {
     covariance_policy: bool,
     last_output: Option<OrbitOutput>,
     fixes: FixCounts,
+    min_fix_spacing_s: f64,
+    last_fix_taken: Option<Epoch>,
+    extrapolation_gravity: Geopotential,
 }
 
 /// The step's result.
@@ -171,6 +222,9 @@ impl OrbitStage {
             ),
             last_output: None,
             fixes: FixCounts::default(),
+            min_fix_spacing_s: scenario.filter.orbit.min_fix_spacing_s,
+            last_fix_taken: None,
+            extrapolation_gravity: Geopotential::j2_only(),
         })
     }
 
@@ -184,18 +238,43 @@ impl OrbitStage {
         self.fixes
     }
 
-    /// The latest output.
-    pub fn last_output(&self) -> Option<&OrbitOutput> {
-        self.last_output.as_ref()
+    /// The latest output's position and velocity moved to `t` with
+    /// [`OrbitOutput::extrapolate`], and the output's covariance (`None` before the first fix).
+    ///
+    /// # Errors
+    /// A message if the extrapolation fails.
+    pub fn extrapolated(
+        &self,
+        t: Epoch,
+    ) -> Result<Option<((Vector3<f64>, Vector3<f64>), Matrix6<f64>)>, String> {
+        self.last_output
+            .map(|o| Ok((o.extrapolate(t, &self.extrapolation_gravity)?, o.covariance)))
+            .transpose()
     }
 
-    /// One step at `t`: the fix (if any) into the filter, an output if one is due, and the
-    /// power command from `t` to the next step.
+    /// The fix if the filter is to take it: none closer than `min_fix_spacing_s` to the last
+    /// fix taken (by GPS time tag; see the module documentation).
+    fn spaced<'a>(&mut self, fix: Option<&'a GpsMeasurement>) -> Option<&'a GpsMeasurement> {
+        let fix = fix?;
+        let tag = Epoch::from_gps_seconds(fix.gps_time_s);
+        if let Some(last) = self.last_fix_taken
+            && tag.seconds_since(last) < self.min_fix_spacing_s
+        {
+            self.fixes.skipped += 1;
+            return None;
+        }
+        self.last_fix_taken = Some(tag);
+        Some(fix)
+    }
+
+    /// One step at `t`: the fix (if any, and if spaced enough from the last one taken) into
+    /// the filter, an output if one is due, and the power command from `t` to the next step.
     ///
     /// # Errors
     /// A message if the filter cannot propagate or the scheduler refuses its input.
     pub fn step(&mut self, t: Epoch, fix: Option<&GpsMeasurement>) -> Result<OrbitStep, String> {
         let mut nis = None;
+        let fix = self.spaced(fix);
         if let Some(fix) = fix {
             match self.filter.as_mut() {
                 None => match OrbitUkf::from_first_fix(&self.config, fix, FIRST_FIX_INFLATION) {
@@ -259,5 +338,79 @@ impl OrbitStage {
             nis,
             power_on: command == PowerCommand::On,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use astro::forces::ForceModel;
+    use sim::truth::Truth;
+
+    /// Gap between GPS windows of the SEAM scenario, s (`gps_policy.period_s`).
+    const GAP_S: f64 = 900.0;
+
+    /// The scenario's process noise against the error it stands for: the filter's force model
+    /// is propagated for one GPS gap from true states along an orbit and compared with the
+    /// richer truth (EGM96 40x40, Harris-Priester, accurate Sun and Moon, conical SRP). For
+    /// white acceleration noise of PSD `q` the position error variance per axis after `T` is
+    /// `q T^3 / 3` (Bar-Shalom et al. 2001, eq. 6.2.3-8), so `q_est = 3 <e^2> / T^3`. The
+    /// white-noise model of a deterministic, orbit-correlated error holds only to a factor of a
+    /// few, so the scenario's `q` must lie within a factor 3 of `q_est`; the measured values
+    /// are printed.
+    #[test]
+    fn scenario_process_noise_matches_the_truth_model_difference() {
+        let scenario = Scenario::default_seam().expect("built-in scenario");
+        let epoch = scenario.epoch().expect("epoch");
+        let config = orbit_config(&scenario).expect("orbit config");
+        let forces = ForceModel::new(&config.forces).expect("filter force model");
+        let mut truth = Truth::new(&scenario).expect("truth");
+        let period_s = super::super::orbital_period_s(&scenario);
+        let mut sum_sq = 0.0;
+        let mut samples = 0_u32;
+        let mut t0_s = 0.0;
+        while t0_s + GAP_S <= period_s + 1.0 {
+            let t0 = epoch.plus_seconds(t0_s);
+            truth.advance_to(t0).expect("truth");
+            let start = truth.state();
+            let end = truth.state_at(t0.plus_seconds(GAP_S)).expect("truth");
+            let mut x0 = SVector::<f64, 6>::zeros();
+            x0.fixed_rows_mut::<3>(0).copy_from(&start.r_eci_m);
+            x0.fixed_rows_mut::<3>(3).copy_from(&start.v_eci_m_s);
+            let mut derivative = |t_s: f64, x: &SVector<f64, 6>| {
+                let env = forces.environment(t0.plus_seconds(t_s));
+                let r = x.fixed_rows::<3>(0).into_owned();
+                let v = x.fixed_rows::<3>(3).into_owned();
+                let mut dx = SVector::<f64, 6>::zeros();
+                dx.fixed_rows_mut::<3>(0).copy_from(&v);
+                dx.fixed_rows_mut::<3>(3)
+                    .copy_from(&forces.accel_eci(&env, &r, &v));
+                dx
+            };
+            let x1 = propagate_fixed(
+                config.tableau,
+                &mut derivative,
+                0.0,
+                &x0,
+                GAP_S,
+                config.max_step_s,
+            )
+            .expect("filter model propagation");
+            let e = x1.fixed_rows::<3>(0) - end.r_eci_m;
+            sum_sq += e.norm_squared() / 3.0;
+            samples += 1;
+            t0_s += 300.0;
+        }
+        let q_est = 3.0 * (sum_sq / f64::from(samples)) / GAP_S.powi(3);
+        let q = scenario.filter.orbit.q_accel_m2_s3;
+        println!(
+            "{samples} gaps of {GAP_S} s: rms position error per axis {:.3} m, q_est {q_est:.3e}, \
+             scenario q {q:.3e} m^2/s^3",
+            (sum_sq / f64::from(samples)).sqrt()
+        );
+        assert!(
+            q > q_est / 3.0 && q < 3.0 * q_est,
+            "q {q:e} vs q_est {q_est:e}"
+        );
     }
 }
