@@ -101,6 +101,23 @@ fn same_seed_same_output_different_seed_different_noise() {
     );
 }
 
+/// The number `"field":<number>` inside the JSON object `"object":{...}` of `text` (an object
+/// without nested objects), parsed by `str::parse::<f64>` (correctly rounded).
+fn exact_number(text: &str, object: &str, field: &str) -> f64 {
+    let start = text
+        .find(&format!("\"{object}\":{{"))
+        .unwrap_or_else(|| panic!("{object} in {text}"));
+    let body = &text[start..start + text[start..].find('}').expect("object closed")];
+    let value_start = body
+        .find(&format!("\"{field}\":"))
+        .unwrap_or_else(|| panic!("{object}.{field} in {text}"))
+        + field.len()
+        + 3;
+    let value = &body[value_start..];
+    let end = value.find(',').unwrap_or(value.len());
+    value[..end].parse().expect("a JSON number")
+}
+
 #[test]
 fn csv_time_series_and_json_summary_agree() {
     let out = std::env::temp_dir().join(format!("aods-sim-csv-{}", std::process::id()));
@@ -117,10 +134,9 @@ fn csv_time_series_and_json_summary_agree() {
         &out_arg,
     ]);
     let text = std::fs::read_to_string(out.join("timeseries.csv")).expect("CSV written");
-    let written: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("summary.json")).expect("summary written"),
-    )
-    .expect("summary.json is JSON");
+    let written_text = std::fs::read_to_string(out.join("summary.json")).expect("summary written");
+    let written: serde_json::Value =
+        serde_json::from_str(&written_text).expect("summary.json is JSON");
     std::fs::remove_dir_all(&out).expect("temp dir removed");
     assert_eq!(written, summary, "summary.json is what --json printed");
     let mut lines = text.lines();
@@ -152,8 +168,16 @@ fn csv_time_series_and_json_summary_agree() {
     let rms = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt();
     let json = |path: [&str; 2]| summary[path[0]][path[1]].as_f64().expect("a number");
     // The CSV holds every value with round-trip precision and the statistics use the same
-    // samples in the same order, so the RMS agree to the last bit.
-    assert_eq!(rms(&attitude), json(["attitude_error_deg", "rms"]));
-    assert_eq!(rms(&positions), json(["position_error_m", "rms"]));
+    // samples in the same order, so the RMS agree to the last bit. The RMS is read from the
+    // JSON text with the standard library's correctly rounded parser: serde_json without its
+    // `float_roundtrip` feature may parse a 17-digit number one ulp off.
+    assert_eq!(
+        rms(&attitude),
+        exact_number(&written_text, "attitude_error_deg", "rms")
+    );
+    assert_eq!(
+        rms(&positions),
+        exact_number(&written_text, "position_error_m", "rms")
+    );
     assert_eq!(attitude.len() as f64, json(["attitude_error_deg", "count"]));
 }
