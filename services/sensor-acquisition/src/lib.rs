@@ -493,7 +493,7 @@ impl ReplayDriver {
 }
 
 fn flag(value: f64) -> Option<u8> {
-    (value >= 0.0 && value <= 255.0 && value.fract() == 0.0).then_some(value as u8)
+    ((0.0..=255.0).contains(&value) && value.fract() == 0.0).then_some(value as u8)
 }
 
 fn reading_time(reading: &RawReading) -> i64 {
