@@ -20,6 +20,12 @@
 //! the same noise draws, so their differences are the cases', not the draws'). Each run is
 //! deterministic and results are collected by job index, so a rerun with the same arguments
 //! reproduces every number (only the wall-clock time in `report.md` differs).
+//!
+//! Cost measured on this machine (2 cores shared with other builds, dev profile): `--quick`
+//! 48 runs in 23-37 s; the full campaign 259 runs (about 6.4 million engine steps) in
+//! 14.7 min. The initial-state study covers rate errors only: initial attitude errors of 10,
+//! 45, 90 and 180 deg need the engine to start its attitude filter from a given offset, which
+//! [`engine::RunSpec`] does not offer yet.
 
 #[path = "campaign_plots.rs"]
 mod plots;

@@ -2,8 +2,8 @@
 //! requirement-level bounds of issue 6 (thesis abstract: position under 1 km with a GPS window
 //! every 15 min; attitude under 1 deg with a star tracker), and reproducibility by seed.
 //!
-//! No timing is asserted (CI machines differ); the quick campaign takes about 40 s on this
-//! machine's 2 cores.
+//! No timing is asserted (CI machines differ); the quick campaign took 23-37 s on this
+//! machine's 2 cores (shared with other builds), both tests together 50 s.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
