@@ -99,44 +99,56 @@ fn quick_campaign_meets_the_requirement_lines() {
     assert!(report.contains("Command: `") && report.contains("seeds 1 to"));
 }
 
-#[test]
-fn same_seed_gives_the_same_numbers() {
-    let files = [
-        "gps_noise.csv",
-        "runs.csv",
-        "consistency.csv",
-        "fig_gps_noise_position.csv",
-    ];
-    let args = [
-        "--study",
-        "gps-noise",
-        "--quick",
-        "--orbits",
-        "0.3",
-        "--seed",
-        "7",
-    ];
-    let first = campaign("campaign_seed_a", &args);
-    let second = campaign("campaign_seed_b", &args);
+/// Runs `study` twice with seed 7 and once with seed 8 over `orbits` orbits, one run per case;
+/// `files` must be byte-identical between the first two and `study_csv` differ in the third.
+fn check_reproducible(study: &str, orbits: &str, files: &[&str], study_csv: &str) {
+    let run = |name: &str, seed: &str| {
+        campaign(
+            &format!("campaign_{study}_{name}"),
+            &[
+                "--study", study, "--quick", "--runs", "1", "--orbits", orbits, "--seed", seed,
+            ],
+        )
+    };
+    let (first, second, other) = (run("a", "7"), run("b", "7"), run("c", "8"));
     for file in files {
         let a = std::fs::read(first.join(file)).expect("written");
         let b = std::fs::read(second.join(file)).expect("written");
-        assert!(a == b, "{file} differs between two runs with seed 7");
+        assert!(
+            a == b,
+            "{study}: {file} differs between two runs with seed 7"
+        );
     }
     // The seed matters: another one draws other noise.
-    let other = campaign(
-        "campaign_seed_c",
+    let a = std::fs::read_to_string(first.join(study_csv)).expect("written");
+    let c = std::fs::read_to_string(other.join(study_csv)).expect("written");
+    assert_ne!(a, c, "{study}: seeds 7 and 8 gave the same numbers");
+}
+
+#[test]
+fn same_seed_gives_the_same_numbers() {
+    // A trace study (engine stepped by the campaign) over 0.3 orbits from the epoch ...
+    check_reproducible(
+        "gps-noise",
+        "0.3",
         &[
-            "--study",
-            "gps-noise",
-            "--quick",
-            "--orbits",
-            "0.3",
-            "--seed",
-            "8",
+            "gps_noise.csv",
+            "runs.csv",
+            "consistency.csv",
+            "fig_gps_noise_position.csv",
         ],
+        "gps_noise.csv",
     );
-    let a = std::fs::read_to_string(first.join("gps_noise.csv")).expect("written");
-    let c = std::fs::read_to_string(other.join("gps_noise.csv")).expect("written");
-    assert_ne!(a, c, "seeds 7 and 8 gave the same numbers");
+    // ... and a summary study (engine::run), just past its 1800 s convergence time.
+    check_reproducible(
+        "st-rate",
+        "0.35",
+        &[
+            "st_rate.csv",
+            "runs.csv",
+            "consistency.csv",
+            "fig_st_rate.csv",
+        ],
+        "st_rate.csv",
+    );
 }
