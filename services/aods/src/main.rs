@@ -12,7 +12,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
-#[command(name = "aods", version, about = "Attitude and orbit determination system for a 3U CubeSat")]
+#[command(
+    name = "aods",
+    version,
+    about = "Attitude and orbit determination system for a 3U CubeSat"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -31,7 +35,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(error) => return usage_error(&error),
+    };
     let result = match cli.command {
         Command::Model(args) => model::main(args),
         Command::Sim(args) => sim_cmd::main(args),
@@ -45,4 +52,29 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Help and version go to stdout as usual; a bad command line becomes the one-line
+/// `aods: <what is wrong>` on stderr and exit status 1, like every other bad input.
+fn usage_error(error: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        error.kind(),
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion
+    ) {
+        // Printing help can only fail on a closed stdout, where there is no one to tell.
+        let _ = error.print();
+        return ExitCode::SUCCESS;
+    }
+    // clap's message is the text before its "Usage:" block; a list of missing arguments
+    // spans several lines, which are joined so that the one line names them.
+    let rendered = error.to_string();
+    let message: Vec<&str> = rendered
+        .lines()
+        .map(str::trim)
+        .take_while(|line| !line.starts_with("Usage:") && !line.starts_with("For more information"))
+        .filter(|line| !line.is_empty())
+        .collect();
+    eprintln!("aods: {}", message.join(" ").trim_start_matches("error: "));
+    ExitCode::FAILURE
 }

@@ -395,14 +395,23 @@ fn bad_input_fails_with_one_line_naming_the_argument() {
         // Bounds print readably (no 300-digit f64::MIN_POSITIVE).
         assert!(stderr.len() < 200, "{args:?}: {stderr}");
     }
-    // An unknown model name is a clap error (usage text follows); it still fails and names it.
-    let out = aods(&["wind"]);
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.lines().next().is_some_and(|l| l.contains("wind")),
-        "{stderr}"
-    );
+    // Command-line errors found by the parser (unknown model, missing argument, wrong count of
+    // numbers) follow the same rule: exit 1 with one line naming the bad argument.
+    let parser_cases: [(&[&str], &str); 3] = [
+        (&["wind"], "wind"),
+        (&["sun"], "--utc"),
+        (&["frame", "--utc", UTC, "--ecef-m", "1", "2"], "--ecef-m"),
+    ];
+    for (args, name) in parser_cases {
+        let out = aods(args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{args:?}: {stderr}");
+        assert!(
+            stderr.starts_with("aods: ") && stderr.contains(name),
+            "{args:?}: {stderr}"
+        );
+    }
 }
 
 /// Just above the pole (6360 km from the centre, 3.2 km above the WGS-84 polar radius, far
