@@ -372,11 +372,14 @@ fn orbit_summary_section(
     let _ = writeln!(
         report,
         "Position error including convergence (statistics from the first fix), pooled over the \
-         runs. Duty: fraction of the time the receiver is powered. Fixes: per run, mean over \
-         the runs; a gated fix failed the filter's NIS gate.\n\n\
+         runs. Fixed-interval cases power the receiver for a window of at most {} s (time to \
+         first fix, then fixes) at each interval, so the 1-min case is always on. Duty: \
+         fraction of the time the receiver is powered. Fixes: per run, mean over the runs; a \
+         gated fix failed the filter's NIS gate.\n\n\
          | case | failed | duty | position RMS m | p95 m | max m | velocity RMS m/s | fixes used | \
          fixes gated | max < 1 km | max < 100 m |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|"
+         |---|---|---|---|---|---|---|---|---|---|---|",
+        super::MAX_WINDOW_S
     );
     let _ = writeln!(
         csv,
@@ -955,8 +958,16 @@ pub fn write_all(out: &Path, context: &Context, runs: &[Run<'_>]) -> Result<(), 
     for s in &context.settings {
         let _ = writeln!(
             report,
-            "| {} | {} | {:.0} | {} |",
-            s.name, s.runs, s.duration_s, s.convergence_s
+            "| {} | {} | {:.0} | {}{} |",
+            s.name,
+            s.runs,
+            s.duration_s,
+            s.convergence_s,
+            if s.convergence_s >= s.duration_s {
+                " (after the end: no statistics)"
+            } else {
+                ""
+            }
         );
     }
     let _ = writeln!(report);
