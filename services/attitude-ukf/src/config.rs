@@ -71,6 +71,12 @@ pub struct AttitudeConfig {
     pub mag_axis_range_nt: f64,
     /// Smallest angle between the sun and field directions for TRIAD/QUEST, deg.
     pub min_vector_separation_deg: f64,
+    /// Largest plausible body rate magnitude, rad/s. An update or prediction whose mean rate
+    /// exceeds it (or is not finite) is rolled back with
+    /// [`AttitudeError::ImplausibleState`]: such a rate is a divergence of the filter, not a
+    /// spacecraft motion (a CubeSat's tip-off rate is a few deg/s), and left in the state it
+    /// would make every later sigma-point propagation fail.
+    pub max_body_rate_rad_s: f64,
 }
 
 impl AttitudeConfig {
@@ -97,6 +103,9 @@ impl AttitudeConfig {
             min_lit_fraction_for_sun: 0.99,
             mag_axis_range_nt: 64_000.0,
             min_vector_separation_deg: 5.0,
+            // 0.5 rad/s = 28.6 deg/s, five times a pessimistic CubeSat tip-off rate
+            // (Wertz 1978 ch. 19: tip-off a few deg/s), and resolved by the 1 s RK7(8) step.
+            max_body_rate_rad_s: 0.5,
         }
     }
 
@@ -178,6 +187,7 @@ impl AttitudeConfig {
             });
         }
         positive("mag_axis_range_nt", self.mag_axis_range_nt)?;
+        positive("max_body_rate_rad_s", self.max_body_rate_rad_s)?;
         if !(self.min_vector_separation_deg > 0.0 && self.min_vector_separation_deg < 90.0) {
             return Err(AttitudeError::InvalidConfig {
                 field: "min_vector_separation_deg",

@@ -53,6 +53,17 @@ pub enum AttitudeError {
         /// Configured maximum, s.
         max_s: f64,
     },
+    /// A step produced a state outside the physically plausible range (a divergence, e.g. a
+    /// body rate beyond `max_body_rate_rad_s` after an update on a non-Gaussian error); the
+    /// step was rolled back to the last good state and counted.
+    ImplausibleState {
+        /// Which quantity, e.g. `"updated body rate (rad/s)"`.
+        what: &'static str,
+        /// Its value (a norm for vectors; NaN if not finite).
+        value: f64,
+        /// The largest accepted value.
+        max: f64,
+    },
     /// The unscented engine refused a step (covariance could not be factored or repaired,
     /// non-finite propagation, singular innovation covariance).
     Engine(ukf::UkfError),
@@ -98,6 +109,10 @@ impl fmt::Display for AttitudeError {
                     "time jump of {dt_s} s exceeds the configured maximum {max_s} s"
                 )
             }
+            Self::ImplausibleState { what, value, max } => write!(
+                f,
+                "{what}: {value} exceeds the plausible {max}; step rolled back"
+            ),
             Self::Engine(e) => write!(f, "unscented engine: {e}"),
             Self::Astro(e) => write!(f, "environment model: {e}"),
         }

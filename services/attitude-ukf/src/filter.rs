@@ -110,6 +110,10 @@ pub struct SensorCounters {
     pub consecutive_gated: u64,
     /// Samples rejected as NaN/Inf/absurd, or refused by the engine; state unchanged.
     pub invalid: u64,
+    /// Updates that passed the gate but left an implausible state (a body rate beyond
+    /// `max_body_rate_rad_s`, the mark of a divergence) and were rolled back to the state
+    /// before the update ([`AttitudeError::ImplausibleState`]).
+    pub rolled_back: u64,
     /// Sun samples skipped in eclipse.
     pub skipped_eclipse: u64,
 }
@@ -119,7 +123,8 @@ pub struct SensorCounters {
 pub struct FilterCounters {
     /// Completed predictions.
     pub predictions: u64,
-    /// Predictions refused (time backwards, time jump, bad torque, propagation failure).
+    /// Predictions refused (time backwards, time jump, bad torque, propagation failure, or an
+    /// implausible predicted rate, rolled back).
     pub rejected_predictions: u64,
     /// Sun sensor.
     pub sun: SensorCounters,
@@ -527,6 +532,9 @@ impl AttitudeUkf {
         };
         let q_ref = running.q_ref;
         let mut new_ref = q_ref;
+        // The last good state: restored if the predicted mean is implausible (a fixed-size
+        // copy, no allocation).
+        let before = running.engine.clone();
         running.engine.predict(
             &q_noise,
             |chi: &mut SMatrix<f64, STATE_DIM, SIGMA_POINTS>| {
@@ -550,6 +558,16 @@ impl AttitudeUkf {
                 Ok::<(), AttitudeError>(())
             },
         )?;
+        let rate = running.engine.state().fixed_rows::<3>(3).norm();
+        let max = self.config.max_body_rate_rad_s;
+        if !(rate <= max) {
+            running.engine = before;
+            return Err(AttitudeError::ImplausibleState {
+                what: "predicted body rate (rad/s)",
+                value: rate,
+                max,
+            });
+        }
         running.q_ref = new_ref;
         running.t = t;
         Ok(())
@@ -565,12 +583,29 @@ impl AttitudeUkf {
         h: impl Fn(&ErrorState, &UnitQuaternion<f64>) -> Vector3<f64>,
     ) -> Result<UpdateOutcome, AttitudeError> {
         let gate = self.gate;
+        let max_rate = self.config.max_body_rate_rad_s;
         let running = self.running.as_mut().ok_or(AttitudeError::NotInitialised)?;
         let q_ref = running.q_ref;
+        // The last good state, restored if the update leaves an implausible one.
+        let before = running.engine.clone();
         let report = running.engine.update(z, r, &gate, |chi| h(chi, &q_ref));
         let counters = self.counters.sensor_mut(sensor);
         match report {
             Ok(report) => {
+                // A gain built on a strongly non-Gaussian prior (e.g. the first sample after
+                // a long outage, through a large attitude-rate correlation) can pass the gate
+                // and still throw the rate far beyond anything physical; left in the state it
+                // makes every later propagation fail. Such an update is undone.
+                let rate = running.engine.state().fixed_rows::<3>(3).norm();
+                if !(rate <= max_rate) {
+                    running.engine = before;
+                    counters.rolled_back += 1;
+                    return Err(AttitudeError::ImplausibleState {
+                        what: "updated body rate (rad/s)",
+                        value: rate,
+                        max: max_rate,
+                    });
+                }
                 counters.accepted += 1;
                 counters.consecutive_gated = 0;
                 // Multiplicative reset: fold dp into q_ref, keep P. On the (unreachable in

@@ -822,3 +822,63 @@ fn integrator_step_and_prediction_length_are_bounded() {
         })
     ));
 }
+
+/// Regression for the NaN of the campaign (sensors study, boom tracker only; reproduced with
+/// `aods sim --sensors st2 --duration-orbits 3 --seed 7`, also seeds 11, 13, 16, 19: "attitude
+/// filter at t = 6873 s: environment model: propagated state: not a finite number"). The first
+/// star-tracker sample after a long outage met a prior with a large attitude sigma strongly
+/// correlated with the rate; the update passed the gate and its gain threw the rate far beyond
+/// anything physical, the next sigma-point propagation overflowed, and every later prediction
+/// failed the same way. Here the same situation is built directly: an update that would leave
+/// a rate beyond `max_body_rate_rad_s` is rolled back, named and counted, and the filter
+/// keeps running from the last good state.
+#[test]
+fn an_update_that_throws_the_rate_beyond_plausible_is_rolled_back() {
+    let cfg = config();
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let t0 = astro::time::Epoch::from_utc_iso("2026-03-20T00:00:00Z").expect("epoch");
+    // Attitude sigma 1 rad, rate sigma 0.2 rad/s, correlation -0.95 on x (a long outage).
+    let mut covariance = nalgebra::SMatrix::<f64, 9, 9>::zeros();
+    for i in 0..3 {
+        covariance[(i, i)] = 1.0;
+        covariance[(i + 3, i + 3)] = 0.04;
+        covariance[(i + 6, i + 6)] = 500.0 * 500.0;
+    }
+    covariance[(0, 3)] = -0.95 * 1.0 * 0.2;
+    covariance[(3, 0)] = covariance[(0, 3)];
+    let start = AttitudeEstimate {
+        t: t0,
+        q_body_from_eci: UnitQuaternion::identity(),
+        omega_body_rad_s: Vector3::new(-0.3, 0.0, 0.0),
+        mag_bias_nt: Vector3::zeros(),
+        covariance,
+    };
+    filter.restore(&start).expect("valid estimate");
+    // A tracker sample 1.5 rad about x away: NIS about 4 tan(1.5/4)^2 = 2.5 (gate 21.1 at
+    // 3 dof, 0.9999), but the gain on w_x (about -0.19 s^-1) would take the rate to about
+    // -0.6 rad/s, beyond the configured 0.5 rad/s.
+    let q_meas = UnitQuaternion::from_scaled_axis(Vector3::new(1.5, 0.0, 0.0));
+    let result = filter.update_star_tracker(q_meas.quaternion());
+    match result {
+        Err(AttitudeError::ImplausibleState { value, max, .. }) => {
+            assert_eq!(max, cfg.max_body_rate_rad_s);
+            assert!(value > max && value.is_finite(), "rate {value}");
+        }
+        other => panic!("expected a rollback, got {other:?}"),
+    }
+    // Rolled back exactly: the last good state, counted once.
+    assert_eq!(filter.estimate().expect("initialised"), start);
+    assert_eq!(filter.counters().star_tracker.rolled_back, 1);
+    assert_eq!(filter.counters().star_tracker.accepted, 0);
+    // The filter keeps running: a prediction and a plausible sample go through.
+    filter
+        .predict(t0.plus_seconds(1.0), &Vector3::zeros())
+        .expect("prediction from the last good state");
+    let est = filter.estimate().expect("initialised");
+    assert!(est.omega_body_rad_s.norm() <= cfg.max_body_rate_rad_s);
+    let near = UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, 0.01)) * est.q_body_from_eci;
+    assert!(matches!(
+        filter.update_star_tracker(near.quaternion()),
+        Ok(UpdateOutcome::Accepted { .. })
+    ));
+}
