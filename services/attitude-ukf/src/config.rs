@@ -77,6 +77,13 @@ pub struct AttitudeConfig {
     /// spacecraft motion (a CubeSat's tip-off rate is a few deg/s), and left in the state it
     /// would make every later sigma-point propagation fail.
     pub max_body_rate_rad_s: f64,
+    /// Longest interval between two star-tracker samples from which the body rate is
+    /// acquired (no gyro: the rate comes from the quaternion sequence), s; see
+    /// [`crate::filter`], "Rate acquisition and recovery".
+    pub star_tracker_pair_max_interval_s: f64,
+    /// Consecutive gate rejections of star-tracker samples after which the filter, which
+    /// trusts the tracker, re-acquires from it (attitude, and the rate from the last pair).
+    pub star_tracker_reacquire_after_gated: u32,
 }
 
 impl AttitudeConfig {
@@ -103,9 +110,14 @@ impl AttitudeConfig {
             min_lit_fraction_for_sun: 0.99,
             mag_axis_range_nt: 64_000.0,
             min_vector_separation_deg: 5.0,
-            // 0.5 rad/s = 28.6 deg/s, five times a pessimistic CubeSat tip-off rate
-            // (Wertz 1978 ch. 19: tip-off a few deg/s), and resolved by the 1 s RK7(8) step.
-            max_body_rate_rad_s: 0.5,
+            // 1 rad/s = 57 deg/s, ten times a pessimistic CubeSat tip-off rate (a few deg/s),
+            // and one radian per default 1 s step is still resolved by RK7(8).
+            max_body_rate_rad_s: 1.0,
+            // Two samples of the 0.1-0.25 Hz boom tracker; over 30 s the gyroscopic change of
+            // the rate is followed by the RK7(8) shooting of the pair, not assumed constant.
+            star_tracker_pair_max_interval_s: 30.0,
+            // Three samples in a row beyond the 99.99 % gate: chance probability 1e-12.
+            star_tracker_reacquire_after_gated: 3,
         }
     }
 
@@ -188,6 +200,16 @@ impl AttitudeConfig {
         }
         positive("mag_axis_range_nt", self.mag_axis_range_nt)?;
         positive("max_body_rate_rad_s", self.max_body_rate_rad_s)?;
+        positive(
+            "star_tracker_pair_max_interval_s",
+            self.star_tracker_pair_max_interval_s,
+        )?;
+        if self.star_tracker_reacquire_after_gated == 0 {
+            return Err(AttitudeError::InvalidConfig {
+                field: "star_tracker_reacquire_after_gated",
+                reason: "must be at least 1",
+            });
+        }
         if !(self.min_vector_separation_deg > 0.0 && self.min_vector_separation_deg < 90.0) {
             return Err(AttitudeError::InvalidConfig {
                 field: "min_vector_separation_deg",

@@ -42,6 +42,31 @@
 //! update in eclipse (lit fraction below the configured minimum). Measurements with NaN/Inf or
 //! absurd values are
 //! rejected before they reach the engine, with the state unchanged and a counter incremented.
+//!
+//! # Rate acquisition and recovery (star tracker without gyro)
+//! Without a gyro the rate is observed only through the quaternion sequence. Initialised from
+//! one tracker sample the rate is unknown (sigma `initial_rate_sigma_rad_s`, ~1 deg/s), and
+//! sigma points that far apart in rate are bent by the gyroscopic coupling of Euler's
+//! equations over even a few seconds, so a filter left to learn the rate by itself starts
+//! with a biased rate and an over-confident covariance (measured on the simulated boom tracker:
+//! 0.03 deg/s error against a 0.003 deg/s sigma after two samples). Instead:
+//! - **Pair acquisition.** While the rate is not acquired, the next tracker sample taken
+//!   within `star_tracker_pair_max_interval_s` of the previous one replaces the estimate (after
+//!   its normal, gated update) by the pair solution: the rate `w1` at the first sample that
+//!   carries `q1` onto `q2` under Euler's equations (shooting with the RK7(8) propagation,
+//!   started from `-rotvec(q2 q1^-1) / dt`), propagated to `t2`, with `q_ref = q2`. With
+//!   `q_mi = exp(e_i) q_i`, `e_i ~ N(0, R_i)` in body axes and `C` the body-1-to-body-2
+//!   rotation, the error of the rate is `(e2 - C e1) / dt`, so the covariance is
+//!   `P_pp = R2`, `P_ww = (R2 + C R1 C^T) / dt^2`, `P_pw = -R2 / dt`, plus the process noise
+//!   over `dt`; the bias keeps its estimate and variance (uncorrelated).
+//! - **Recovery.** After `star_tracker_reacquire_after_gated` consecutive gate rejections of
+//!   the trusted tracker, the filter re-acquires from it: the pair solution if the previous
+//!   sample is recent enough, otherwise the attitude alone (`P_pp = R`, the rate kept with
+//!   sigma `initial_rate_sigma_rad_s`, to be acquired from the next pair). Both are counted in
+//!   [`FilterCounters`].
+//!
+//! The sample given to [`AttitudeUkf::initialise`] has no covariance of its own (it may come
+//! from either tracker); in its pair the second sample's covariance stands for both.
 
 use astro::time::Epoch;
 use nalgebra::{Matrix3, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3};
@@ -132,6 +157,10 @@ pub struct FilterCounters {
     pub magnetometer: SensorCounters,
     /// Star tracker.
     pub star_tracker: SensorCounters,
+    /// Body rates acquired from a pair of star-tracker samples (see [`crate::filter`]).
+    pub tracker_rate_acquisitions: u64,
+    /// Re-acquisitions from the star tracker after consecutive gate rejections.
+    pub tracker_reacquisitions: u64,
 }
 
 impl FilterCounters {
@@ -196,7 +225,28 @@ struct Running {
     engine: Ukf<STATE_DIM, SIGMA_POINTS>,
     q_ref: UnitQuaternion<f64>,
     t: Epoch,
+    /// Known torque of the last prediction, N m (held for the pair shooting).
+    torque_body_nm: Vector3<f64>,
+    /// Whether the rate has been acquired (false after a single-sample tracker start).
+    rate_acquired: bool,
 }
+
+/// The last plausible star-tracker sample, for the pair acquisition.
+#[derive(Clone, Copy, Debug)]
+struct TrackerSample {
+    t: Epoch,
+    q: UnitQuaternion<f64>,
+    /// Its covariance, rad^2 (`None` for the sample of [`AttitudeUkf::initialise`]).
+    r: Option<Matrix3<f64>>,
+    /// Whether it was used (initialisation or an accepted update); a gated sample may be an
+    /// outlier and pairs only for a recovery, where consecutive gated samples are trusted.
+    accepted: bool,
+}
+
+/// Shooting iterations of the pair acquisition: each one divides the miss by about the
+/// relative change of the rate over the interval (< 0.1 for 30 s at 0.7 deg/s), so three
+/// bring it far below the tracker noise.
+const PAIR_SHOOTING_ITERATIONS: usize = 3;
 
 /// The attitude UKF. Construct with [`AttitudeUkf::new`], initialise once with
 /// [`AttitudeUkf::initialise`] (or one of its two explicit forms), then call
@@ -212,6 +262,7 @@ pub struct AttitudeUkf {
     r_star: Matrix3<f64>,
     accel_noise_psd: Matrix3<f64>,
     running: Option<Running>,
+    last_tracker: Option<TrackerSample>,
     counters: FilterCounters,
 }
 
@@ -247,6 +298,7 @@ impl AttitudeUkf {
             r_star: Matrix3::from_diagonal(&Vector3::new(s[0] * s[0], s[1] * s[1], s[2] * s[2])),
             accel_noise_psd: inv * inv.transpose() * sigma_l2,
             running: None,
+            last_tracker: None,
             counters: FilterCounters::default(),
         })
     }
@@ -305,6 +357,7 @@ impl AttitudeUkf {
         t: Epoch,
         q: UnitQuaternion<f64>,
         attitude_rad2: &Matrix3<f64>,
+        rate_acquired: bool,
     ) -> Result<(), AttitudeError> {
         let engine = Ukf::new(
             self.points.clone(),
@@ -315,6 +368,8 @@ impl AttitudeUkf {
             engine,
             q_ref: q,
             t,
+            torque_body_nm: Vector3::zeros(),
+            rate_acquired,
         });
         Ok(())
     }
@@ -328,7 +383,14 @@ impl AttitudeUkf {
     ) -> Result<(), AttitudeError> {
         let q = check_star_tracker(q_meas)?;
         let attitude_rad2 = Matrix3::identity() * self.config.initial_attitude_sigma_rad.powi(2);
-        self.start(t, q, &attitude_rad2)
+        self.start(t, q, &attitude_rad2, false)?;
+        self.last_tracker = Some(TrackerSample {
+            t,
+            q,
+            r: None,
+            accepted: true,
+        });
+        Ok(())
     }
 
     /// (Re-)initialises by QUEST from a body sun unit vector and a magnetometer vector (nT)
@@ -378,7 +440,7 @@ impl AttitudeUkf {
                 min_deg: c.min_vector_separation_deg,
             },
         )?;
-        self.start(t, q, &attitude_rad2)
+        self.start(t, q, &attitude_rad2, true)
     }
 
     /// Restores a stored estimate (e.g. read back from the critical data store after a reboot,
@@ -431,6 +493,8 @@ impl AttitudeUkf {
             engine,
             q_ref: q,
             t: estimate.t,
+            torque_body_nm: Vector3::zeros(),
+            rate_acquired: true,
         });
         Ok(repair)
     }
@@ -570,7 +634,110 @@ impl AttitudeUkf {
         }
         running.q_ref = new_ref;
         running.t = t;
+        running.torque_body_nm = *torque_body_nm;
         Ok(())
+    }
+
+    /// The pair solution (see [`crate::filter`]): reference quaternion, error state and
+    /// covariance at `t2` from the samples `first` and (`t2`, `q2`, `r2`). Errors: a
+    /// propagation failure, or an implausible rate (a bad sample), with nothing changed.
+    fn pair_solution(
+        &self,
+        first: &TrackerSample,
+        t2: Epoch,
+        q2: &UnitQuaternion<f64>,
+        r2: &Matrix3<f64>,
+        running: &Running,
+    ) -> Result<(ErrorState, StateCovariance), AttitudeError> {
+        let dt = t2.seconds_since(first.t);
+        let torque = running.torque_body_nm;
+        let mut w1 = -(q2 * first.q.inverse()).scaled_axis() / dt;
+        for _ in 0..PAIR_SHOOTING_ITERATIONS {
+            let x = self
+                .body
+                .propagate(&pack_body_state(&first.q, &w1), &torque, dt)?;
+            let (q_end, _) = unpack_body_state(&x);
+            w1 -= (q2 * q_end.inverse()).scaled_axis() / dt;
+        }
+        let x = self
+            .body
+            .propagate(&pack_body_state(&first.q, &w1), &torque, dt)?;
+        let (_, w2) = unpack_body_state(&x);
+        let max = self.config.max_body_rate_rad_s;
+        if !(w2.norm() <= max) {
+            return Err(AttitudeError::ImplausibleState {
+                what: "body rate from a star-tracker pair (rad/s)",
+                value: w2.norm(),
+                max,
+            });
+        }
+        let c = (q2 * first.q.inverse()).to_rotation_matrix().into_inner();
+        let r1 = first.r.unwrap_or(*r2);
+        let mut p = self.process_noise(dt);
+        let mut pp = p.fixed_view_mut::<3, 3>(0, 0);
+        pp += r2;
+        let mut pw = p.fixed_view_mut::<3, 3>(0, 3);
+        pw -= r2 / dt;
+        let mut wp = p.fixed_view_mut::<3, 3>(3, 0);
+        wp -= r2 / dt;
+        let mut ww = p.fixed_view_mut::<3, 3>(3, 3);
+        ww += (r2 + c * r1 * c.transpose()) / (dt * dt);
+        let prior = running.engine.covariance();
+        p.fixed_view_mut::<3, 3>(6, 6)
+            .copy_from(&prior.fixed_view::<3, 3>(6, 6));
+        let mut x = *running.engine.state();
+        x.fixed_rows_mut::<3>(0).fill(0.0);
+        x.fixed_rows_mut::<3>(3).copy_from(&w2);
+        Ok((x, p))
+    }
+
+    /// `previous` if it was taken before the filter time and within
+    /// `star_tracker_pair_max_interval_s` of it (a pair for the rate acquisition).
+    fn recent(&self, previous: Option<TrackerSample>) -> Option<TrackerSample> {
+        let t = self.running.as_ref()?.t;
+        let max_dt = self.config.star_tracker_pair_max_interval_s;
+        previous.filter(|p| {
+            let dt = t.seconds_since(p.t);
+            dt > 0.0 && dt <= max_dt
+        })
+    }
+
+    /// Acquisition from the star-tracker sample (`q`, `r`) at the filter time: the pair
+    /// solution with `pair` if given, otherwise the attitude alone with the rate kept at sigma
+    /// `initial_rate_sigma_rad_s`. Returns whether the rate was acquired.
+    fn acquire_from_tracker(
+        &mut self,
+        pair: Option<&TrackerSample>,
+        q: &UnitQuaternion<f64>,
+        r: &Matrix3<f64>,
+    ) -> Result<bool, AttitudeError> {
+        let Some(running) = self.running.as_ref() else {
+            return Err(AttitudeError::NotInitialised);
+        };
+        let t = running.t;
+        let (x, p, acquired) = match pair {
+            Some(first) => {
+                let (x, p) = self.pair_solution(first, t, q, r, running)?;
+                (x, p, true)
+            }
+            None => {
+                let mut x = *running.engine.state();
+                x.fixed_rows_mut::<3>(0).fill(0.0);
+                let mut p = *running.engine.covariance();
+                p.fixed_view_mut::<6, 3>(0, 6).fill(0.0);
+                p.fixed_view_mut::<3, 6>(6, 0).fill(0.0);
+                p.fixed_view_mut::<6, 6>(0, 0)
+                    .copy_from(&self.initial_covariance(r).fixed_view::<6, 6>(0, 0));
+                (x, p, false)
+            }
+        };
+        let Some(running) = self.running.as_mut() else {
+            return Err(AttitudeError::NotInitialised);
+        };
+        running.engine.set_state(x, p)?;
+        running.q_ref = *q;
+        running.rate_acquired = acquired;
+        Ok(acquired)
     }
 
     /// One 3-dimensional update through the engine, then the multiplicative reset. `h` maps a
@@ -731,9 +898,44 @@ impl AttitudeUkf {
             return Err(AttitudeError::NotInitialised);
         };
         let z = attitude_residual(&q_meas, &running.q_ref);
-        self.update3(Sensor::StarTracker, &z, r_body_rad2, |chi, _| {
+        let (t, rate_acquired) = (running.t, running.rate_acquired);
+        let outcome = self.update3(Sensor::StarTracker, &z, r_body_rad2, |chi, _| {
             chi.fixed_rows::<3>(0).into_owned()
-        })
+        })?;
+        let accepted = matches!(outcome, UpdateOutcome::Accepted { .. });
+        let previous = self.last_tracker.replace(TrackerSample {
+            t,
+            q: q_meas,
+            r: Some(*r_body_rad2),
+            accepted,
+        });
+        let pair = self.recent(previous);
+        let reacquire = self.counters.star_tracker.consecutive_gated
+            >= u64::from(self.config.star_tracker_reacquire_after_gated);
+        match outcome {
+            // Only a pair acquires the rate; a lone sample has just updated normally.
+            UpdateOutcome::Accepted { .. } if !rate_acquired => {
+                if let Some(first) = pair.filter(|p| p.accepted) {
+                    // A pair that fails (implausible rate, propagation) leaves the accepted
+                    // update standing and the rate still to be acquired by the next pair.
+                    if self
+                        .acquire_from_tracker(Some(&first), &q_meas, r_body_rad2)
+                        .is_ok()
+                    {
+                        self.counters.tracker_rate_acquisitions += 1;
+                    }
+                }
+            }
+            UpdateOutcome::Gated { .. } if reacquire => {
+                if self.acquire_from_tracker(pair.as_ref(), &q_meas, r_body_rad2)? {
+                    self.counters.tracker_rate_acquisitions += 1;
+                }
+                self.counters.tracker_reacquisitions += 1;
+                self.counters.star_tracker.consecutive_gated = 0;
+            }
+            _ => {}
+        }
+        Ok(outcome)
     }
 
     /// One filter cycle: predict to `t` under the known torque, then update sequentially with

@@ -849,14 +849,14 @@ fn an_update_that_throws_the_rate_beyond_plausible_is_rolled_back() {
     let start = AttitudeEstimate {
         t: t0,
         q_body_from_eci: UnitQuaternion::identity(),
-        omega_body_rad_s: Vector3::new(-0.3, 0.0, 0.0),
+        omega_body_rad_s: Vector3::new(-0.8, 0.0, 0.0),
         mag_bias_nt: Vector3::zeros(),
         covariance,
     };
     filter.restore(&start).expect("valid estimate");
     // A tracker sample 1.5 rad about x away: NIS about 4 tan(1.5/4)^2 = 2.5 (gate 21.1 at
     // 3 dof, 0.9999), but the gain on w_x (about -0.19 s^-1) would take the rate to about
-    // -0.6 rad/s, beyond the configured 0.5 rad/s.
+    // -1.1 rad/s, beyond the configured 1 rad/s.
     let q_meas = UnitQuaternion::from_scaled_axis(Vector3::new(1.5, 0.0, 0.0));
     let result = filter.update_star_tracker(q_meas.quaternion());
     match result {

@@ -111,9 +111,14 @@ impl Truth {
     /// filter holds it) plus a disturbance torque constant over the interval with variance
     /// `sigma_L^2 / dt` per axis (the white-noise density sampled at `dt`).
     pub fn advance(&mut self, dt_s: f64) {
+        self.advance_under(dt_s, &known_torque(self.t_s));
+    }
+
+    /// As [`Truth::advance`] with the known torque `known_nm` (N m) instead of the profile.
+    pub fn advance_under(&mut self, dt_s: f64, known_nm: &Vector3<f64>) {
         let disturbance =
             self.gaussian3() * (self.sensors.torque_noise_nm_per_sqrt_hz / dt_s.sqrt());
-        let torque = known_torque(self.t_s) + disturbance;
+        let torque = known_nm + disturbance;
         let x = self
             .body
             .propagate(&pack_body_state(&self.q, &self.w), &torque, dt_s)
