@@ -2,7 +2,7 @@
 //!
 //! `deploy/scenarios/seam.toml` is the default; it is compiled into the crate so a binary runs
 //! without its deploy folder. Every struct rejects unknown fields, and [`Scenario::validate`]
-//! checks every value: an invalid one yields [`SimError::InvalidField`] naming its dotted TOML
+//! checks every value: an invalid one yields [`MissionError::InvalidField`] naming its dotted TOML
 //! path (for example `orbit.altitude_km: must be in (100, 2000]`), and nothing starts.
 //!
 //! Conventions: SI units unless the field name says otherwise (`_km`, `_deg`, `_nt`, `_ma`,
@@ -14,7 +14,7 @@ use astro::frames::EarthOrientation;
 use astro::time::Epoch;
 use serde::Deserialize;
 
-use crate::error::SimError;
+use crate::error::MissionError;
 
 /// Compiled-in scenarios, by name: `Scenario::load("seam")` needs no file system.
 const BUILTIN_SCENARIOS: &[(&str, &str)] =
@@ -369,11 +369,11 @@ impl Scenario {
     /// Parses and validates a scenario from TOML text.
     ///
     /// # Errors
-    /// [`SimError::ScenarioSyntax`] for malformed TOML, unknown or missing fields and wrong
-    /// types; [`SimError::InvalidField`] naming the first out-of-range value.
-    pub fn from_toml_str(text: &str) -> Result<Scenario, SimError> {
+    /// [`MissionError::ScenarioSyntax`] for malformed TOML, unknown or missing fields and wrong
+    /// types; [`MissionError::InvalidField`] naming the first out-of-range value.
+    pub fn from_toml_str(text: &str) -> Result<Scenario, MissionError> {
         let scenario: Scenario =
-            toml::from_str(text).map_err(|e| SimError::ScenarioSyntax(e.to_string()))?;
+            toml::from_str(text).map_err(|e| MissionError::ScenarioSyntax(e.to_string()))?;
         scenario.validate()?;
         Ok(scenario)
     }
@@ -382,7 +382,7 @@ impl Scenario {
     ///
     /// # Errors
     /// Only if the compiled-in file is invalid, which the crate's tests rule out.
-    pub fn default_seam() -> Result<Scenario, SimError> {
+    pub fn default_seam() -> Result<Scenario, MissionError> {
         Self::load("seam")
     }
 
@@ -390,13 +390,13 @@ impl Scenario {
     /// `name_or_path` is not such a name, reads and validates that TOML file.
     ///
     /// # Errors
-    /// [`SimError::UnknownScenario`] if it is neither; otherwise as [`Self::from_toml_str`].
-    pub fn load(name_or_path: &str) -> Result<Scenario, SimError> {
+    /// [`MissionError::UnknownScenario`] if it is neither; otherwise as [`Self::from_toml_str`].
+    pub fn load(name_or_path: &str) -> Result<Scenario, MissionError> {
         if let Some((_, text)) = BUILTIN_SCENARIOS.iter().find(|(n, _)| *n == name_or_path) {
             return Self::from_toml_str(text);
         }
         let text = std::fs::read_to_string(name_or_path)
-            .map_err(|_| SimError::UnknownScenario(name_or_path.to_owned()))?;
+            .map_err(|_| MissionError::UnknownScenario(name_or_path.to_owned()))?;
         Self::from_toml_str(&text)
     }
 
@@ -408,9 +408,9 @@ impl Scenario {
     /// The scenario epoch.
     ///
     /// # Errors
-    /// [`SimError::InvalidField`] (`epoch_utc`) if the string is not a valid UTC time.
-    pub fn epoch(&self) -> Result<Epoch, SimError> {
-        Epoch::from_utc_iso(self.epoch_utc.trim()).map_err(|e| SimError::InvalidField {
+    /// [`MissionError::InvalidField`] (`epoch_utc`) if the string is not a valid UTC time.
+    pub fn epoch(&self) -> Result<Epoch, MissionError> {
+        Epoch::from_utc_iso(self.epoch_utc.trim()).map_err(|e| MissionError::InvalidField {
             field: "epoch_utc".into(),
             reason: format!("must be a UTC ISO-8601 time such as 2026-03-20T00:00:00Z ({e})"),
         })
@@ -446,8 +446,8 @@ impl Scenario {
     /// Checks every value; the error names the first offending field by its TOML path.
     ///
     /// # Errors
-    /// [`SimError::InvalidField`].
-    pub fn validate(&self) -> Result<(), SimError> {
+    /// [`MissionError::InvalidField`].
+    pub fn validate(&self) -> Result<(), MissionError> {
         check(!self.name.trim().is_empty(), "name", "must not be empty")?;
         let epoch = self.epoch()?;
         open_closed("duration_s", self.duration_s, 0.0, 30.0 * 86_400.0)?;
@@ -470,14 +470,14 @@ impl Scenario {
         self.validate_gps_policy()
     }
 
-    fn validate_earth_orientation(&self) -> Result<(), SimError> {
+    fn validate_earth_orientation(&self) -> Result<(), MissionError> {
         let e = &self.earth_orientation;
         closed("earth_orientation.ut1_utc_s", e.ut1_utc_s, -0.9, 0.9)?;
         closed("earth_orientation.xp_arcsec", e.xp_arcsec, -1.0, 1.0)?;
         closed("earth_orientation.yp_arcsec", e.yp_arcsec, -1.0, 1.0)
     }
 
-    fn validate_orbit(&self) -> Result<(), SimError> {
+    fn validate_orbit(&self) -> Result<(), MissionError> {
         let o = &self.orbit;
         open_closed("orbit.altitude_km", o.altitude_km, 100.0, 2000.0)?;
         closed_open("orbit.eccentricity", o.eccentricity, 0.0, 0.1)?;
@@ -502,7 +502,7 @@ impl Scenario {
         closed_open("orbit.true_anomaly_deg", o.true_anomaly_deg, 0.0, 360.0)
     }
 
-    fn validate_spacecraft(&self) -> Result<(), SimError> {
+    fn validate_spacecraft(&self) -> Result<(), MissionError> {
         let s = &self.spacecraft;
         open_closed("spacecraft.mass_kg", s.mass_kg, 0.0, 100.0)?;
         open_closed("spacecraft.drag_area_m2", s.drag_area_m2, 0.0, 10.0)?;
@@ -518,13 +518,13 @@ impl Scenario {
         vector_within("spacecraft.cp_offset_m", &s.cp_offset_m, 1.0)
     }
 
-    fn validate_initial_attitude(&self) -> Result<(), SimError> {
+    fn validate_initial_attitude(&self) -> Result<(), MissionError> {
         let a = &self.initial_attitude;
         unit_quaternion("initial_attitude.q_body_from_eci", &a.q_body_from_eci)?;
         vector_within("initial_attitude.w_body_deg_s", &a.w_body_deg_s, 30.0)
     }
 
-    fn validate_truth(&self) -> Result<(), SimError> {
+    fn validate_truth(&self) -> Result<(), MissionError> {
         let t = &self.truth;
         let max = astro::gravity::MAX_DEGREE;
         check(
@@ -538,7 +538,7 @@ impl Scenario {
         open_closed("truth.max_step_s", t.max_step_s, 0.0, 300.0)
     }
 
-    fn validate_sensors(&self) -> Result<(), SimError> {
+    fn validate_sensors(&self) -> Result<(), MissionError> {
         let s = &self.sensors;
         validate_sun_sensors(&s.sun)?;
         validate_magnetometer(&s.magnetometer)?;
@@ -547,7 +547,7 @@ impl Scenario {
         validate_gps(&s.gps)
     }
 
-    fn validate_filter(&self) -> Result<(), SimError> {
+    fn validate_filter(&self) -> Result<(), MissionError> {
         let a = &self.filter.attitude;
         let p = "filter.attitude";
         non_negative(&format!("{p}.q_rate_rad2_s3"), a.q_rate_rad2_s3)?;
@@ -589,7 +589,7 @@ impl Scenario {
         let o = &self.filter.orbit;
         let p = "filter.orbit";
         if let Err(e) = astro::forces::parse_force_list(&o.force_model) {
-            return Err(SimError::InvalidField {
+            return Err(MissionError::InvalidField {
                 field: format!("{p}.force_model"),
                 reason: format!("{e} (expected e.g. \"egm96:18,sun,moon,drag,srp\")"),
             });
@@ -619,7 +619,7 @@ impl Scenario {
         probability(&format!("{p}.gate_probability"), o.gate_probability)
     }
 
-    fn validate_gps_policy(&self) -> Result<(), SimError> {
+    fn validate_gps_policy(&self) -> Result<(), MissionError> {
         let g = &self.gps_policy;
         open_closed("gps_policy.period_s", g.period_s, 0.0, 86_400.0)?;
         open_closed("gps_policy.on_duration_s", g.on_duration_s, 0.0, 86_400.0)?;
@@ -661,7 +661,7 @@ pub fn sun_synchronous_inclination_deg(a_m: f64, e: f64) -> f64 {
     cos_i.acos().to_degrees()
 }
 
-fn validate_sun_sensors(s: &SunSensorConfig) -> Result<(), SimError> {
+fn validate_sun_sensors(s: &SunSensorConfig) -> Result<(), MissionError> {
     let p = "sensors.sun";
     open_closed(&format!("{p}.period_s"), s.period_s, 0.0, 3600.0)?;
     open_closed(&format!("{p}.i_max_ma"), s.i_max_ma, 0.0, 1000.0)?;
@@ -685,7 +685,7 @@ fn validate_sun_sensors(s: &SunSensorConfig) -> Result<(), SimError> {
     Ok(())
 }
 
-fn validate_magnetometer(m: &MagnetometerConfig) -> Result<(), SimError> {
+fn validate_magnetometer(m: &MagnetometerConfig) -> Result<(), MissionError> {
     let p = "sensors.magnetometer";
     open_closed(&format!("{p}.period_s"), m.period_s, 0.0, 3600.0)?;
     non_negative(&format!("{p}.noise_sigma_nt"), m.noise_sigma_nt)?;
@@ -699,7 +699,7 @@ fn validate_magnetometer(m: &MagnetometerConfig) -> Result<(), SimError> {
     )
 }
 
-fn validate_star_tracker(p: &str, s: &StarTrackerConfig) -> Result<(), SimError> {
+fn validate_star_tracker(p: &str, s: &StarTrackerConfig) -> Result<(), MissionError> {
     open_closed(&format!("{p}.period_s"), s.period_s, 0.0, 3600.0)?;
     unit_quaternion(&format!("{p}.q_sensor_from_body"), &s.q_sensor_from_body)?;
     non_negative(&format!("{p}.cross_sigma_arcsec"), s.cross_sigma_arcsec)?;
@@ -727,7 +727,7 @@ fn validate_star_tracker(p: &str, s: &StarTrackerConfig) -> Result<(), SimError>
     )
 }
 
-fn validate_gps(g: &GpsConfig) -> Result<(), SimError> {
+fn validate_gps(g: &GpsConfig) -> Result<(), MissionError> {
     let p = "sensors.gps";
     open_closed(&format!("{p}.period_s"), g.period_s, 0.0, 3600.0)?;
     closed(&format!("{p}.ttff_min_s"), g.ttff_min_s, 0.0, 3600.0)?;
@@ -755,7 +755,7 @@ fn validate_gps(g: &GpsConfig) -> Result<(), SimError> {
 
 /// The inertia must be symmetric (to 1e-9 relative) and physical: positive principal moments
 /// obeying the triangle inequality (each at most the sum of the other two).
-fn validate_inertia(field: &str, j: &[[f64; 3]; 3]) -> Result<(), SimError> {
+fn validate_inertia(field: &str, j: &[[f64; 3]; 3]) -> Result<(), MissionError> {
     check(
         j.iter().flatten().all(|v| v.is_finite()),
         field,
@@ -783,11 +783,11 @@ fn validate_inertia(field: &str, j: &[[f64; 3]; 3]) -> Result<(), SimError> {
     )
 }
 
-fn check(ok: bool, field: &str, reason: &str) -> Result<(), SimError> {
+fn check(ok: bool, field: &str, reason: &str) -> Result<(), MissionError> {
     if ok {
         Ok(())
     } else {
-        Err(SimError::InvalidField {
+        Err(MissionError::InvalidField {
             field: field.to_owned(),
             reason: reason.to_owned(),
         })
@@ -795,7 +795,7 @@ fn check(ok: bool, field: &str, reason: &str) -> Result<(), SimError> {
 }
 
 /// `x` in the half-open interval (lo, hi].
-fn open_closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SimError> {
+fn open_closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), MissionError> {
     check(
         x.is_finite() && x > lo && x <= hi,
         field,
@@ -804,7 +804,7 @@ fn open_closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SimError> {
 }
 
 /// `x` in the half-open interval [lo, hi).
-fn closed_open(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SimError> {
+fn closed_open(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), MissionError> {
     check(
         x.is_finite() && x >= lo && x < hi,
         field,
@@ -813,7 +813,7 @@ fn closed_open(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SimError> {
 }
 
 /// `x` in the closed interval [lo, hi].
-fn closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SimError> {
+fn closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), MissionError> {
     check(
         x.is_finite() && x >= lo && x <= hi,
         field,
@@ -821,11 +821,11 @@ fn closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SimError> {
     )
 }
 
-fn non_negative(field: &str, x: f64) -> Result<(), SimError> {
+fn non_negative(field: &str, x: f64) -> Result<(), MissionError> {
     check(x.is_finite() && x >= 0.0, field, "must be finite and >= 0")
 }
 
-fn probability(field: &str, x: f64) -> Result<(), SimError> {
+fn probability(field: &str, x: f64) -> Result<(), MissionError> {
     check(
         x.is_finite() && x > 0.0 && x < 1.0,
         field,
@@ -833,7 +833,7 @@ fn probability(field: &str, x: f64) -> Result<(), SimError> {
     )
 }
 
-fn vector_within(field: &str, v: &[f64; 3], bound: f64) -> Result<(), SimError> {
+fn vector_within(field: &str, v: &[f64; 3], bound: f64) -> Result<(), MissionError> {
     check(
         v.iter().all(|x| x.is_finite() && x.abs() <= bound),
         field,
@@ -841,7 +841,7 @@ fn vector_within(field: &str, v: &[f64; 3], bound: f64) -> Result<(), SimError> 
     )
 }
 
-fn unit_vector(field: &str, v: &[f64; 3]) -> Result<(), SimError> {
+fn unit_vector(field: &str, v: &[f64; 3]) -> Result<(), MissionError> {
     let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
     check(
         n.is_finite() && (n - 1.0).abs() <= 1e-3,
@@ -850,7 +850,7 @@ fn unit_vector(field: &str, v: &[f64; 3]) -> Result<(), SimError> {
     )
 }
 
-fn unit_quaternion(field: &str, q: &[f64; 4]) -> Result<(), SimError> {
+fn unit_quaternion(field: &str, q: &[f64; 4]) -> Result<(), MissionError> {
     let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
     check(
         n.is_finite() && (n - 1.0).abs() <= 1e-6,

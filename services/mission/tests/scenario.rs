@@ -1,7 +1,7 @@
 //! Scenario loading and validation.
 
-use sim::SimError;
-use sim::scenario::{Scenario, sun_synchronous_inclination_deg};
+use mission::MissionError;
+use mission::scenario::{Scenario, sun_synchronous_inclination_deg};
 
 const SEAM_TOML: &str = include_str!("../../../deploy/scenarios/seam.toml");
 
@@ -18,7 +18,7 @@ fn seam_with(from: &str, to: &str) -> String {
 
 fn invalid_field(text: &str) -> (String, String) {
     match Scenario::from_toml_str(text) {
-        Err(SimError::InvalidField { field, reason }) => (field, reason),
+        Err(MissionError::InvalidField { field, reason }) => (field, reason),
         other => panic!("expected InvalidField, got {other:?}"),
     }
 }
@@ -44,7 +44,7 @@ fn default_scenario_loads_by_every_route() {
 fn unknown_scenario_name_is_refused() {
     assert_eq!(
         Scenario::load("no-such-scenario"),
-        Err(SimError::UnknownScenario("no-such-scenario".into()))
+        Err(MissionError::UnknownScenario("no-such-scenario".into()))
     );
 }
 
@@ -194,25 +194,25 @@ fn schema_errors_name_the_offending_key() {
     // Unknown field.
     let text = seam_with("cd = 2.2", "cd = 2.2\ncdd = 2.2");
     match Scenario::from_toml_str(&text) {
-        Err(SimError::ScenarioSyntax(msg)) => assert!(msg.contains("cdd"), "{msg}"),
+        Err(MissionError::ScenarioSyntax(msg)) => assert!(msg.contains("cdd"), "{msg}"),
         other => panic!("expected ScenarioSyntax, got {other:?}"),
     }
     // Missing field.
     let text = seam_with("cr = 1.3\n", "");
     match Scenario::from_toml_str(&text) {
-        Err(SimError::ScenarioSyntax(msg)) => assert!(msg.contains("cr"), "{msg}"),
+        Err(MissionError::ScenarioSyntax(msg)) => assert!(msg.contains("cr"), "{msg}"),
         other => panic!("expected ScenarioSyntax, got {other:?}"),
     }
     // Wrong number of sun sensors.
     let text = seam_with("  { name = \"+X wing\",  normal = [1.0, 0.0, 0.0] },\n", "");
     assert!(matches!(
         Scenario::from_toml_str(&text),
-        Err(SimError::ScenarioSyntax(_))
+        Err(MissionError::ScenarioSyntax(_))
     ));
     // Unknown GPS policy mode.
     let text = seam_with("mode = \"fixed_interval\"", "mode = \"sometimes\"");
     match Scenario::from_toml_str(&text) {
-        Err(SimError::ScenarioSyntax(msg)) => assert!(msg.contains("sometimes"), "{msg}"),
+        Err(MissionError::ScenarioSyntax(msg)) => assert!(msg.contains("sometimes"), "{msg}"),
         other => panic!("expected ScenarioSyntax, got {other:?}"),
     }
 }

@@ -131,7 +131,7 @@ impl RangeLimits {
     /// magnetometer's range, a LEO radius band (6 378 km to 42 164 km, i.e. surface to GEO),
     /// 11.2 km/s (escape speed at the surface bounds any orbit), quaternions unit to 1e-3
     /// (a 16-bit quantised output is unit to ~1e-4), and 1 s between GPS tag and latch time.
-    pub fn for_scenario(scenario: &sim::Scenario) -> RangeLimits {
+    pub fn for_scenario(scenario: &mission::Scenario) -> RangeLimits {
         RangeLimits {
             sun_current_full_scale_a: scenario.sensors.sun.full_scale_ma * 1e-3,
             mag_range_nT: scenario.sensors.magnetometer.range_nt,

@@ -25,7 +25,7 @@ fn run() -> Result<(), AcquisitionError> {
         .as_ref()
         .map_or_else(|| "seam".to_string(), |p| p.display().to_string());
     let scenario =
-        sim::Scenario::load(&scenario_name).map_err(|e| AcquisitionError::Io(e.to_string()))?;
+        mission::Scenario::load(&scenario_name).map_err(|e| AcquisitionError::Io(e.to_string()))?;
     let mut acquisition = Acquisition::new(RangeLimits::for_scenario(&scenario))?;
 
     let shell = StageShell::open(Stage::Acquisition, &args)?;

@@ -79,17 +79,9 @@ pub fn quaternion_rate(q: &Quaternion<f64>, w_body: &Vector3<f64>) -> Quaternion
     Quaternion::from_imag(*w_body) * q * -0.5
 }
 
-/// Gravity-gradient torque (N m): 3 mu / |r|^3 (r_hat x I r_hat), `r_body` the position in body
-/// axes (m), `gm` the Earth's gravitational parameter (m^3/s^2).
-pub fn gravity_gradient_torque(
-    gm: f64,
-    r_body: &Vector3<f64>,
-    inertia: &Matrix3<f64>,
-) -> Vector3<f64> {
-    let r = r_body.norm();
-    let r_hat = r_body / r;
-    r_hat.cross(&(inertia * r_hat)) * (3.0 * gm / (r * r * r))
-}
+/// Gravity-gradient torque (N m): the one formula the attitude filter uses too
+/// (`mission::gravity_gradient_torque`, Wertz 1978, eq. 17-32).
+pub use mission::gravity_gradient_torque;
 
 /// Residual-dipole torque (N m): m x B, dipole in A m^2 and field in tesla, body axes.
 pub fn magnetic_torque(dipole_a_m2: &Vector3<f64>, b_body_t: &Vector3<f64>) -> Vector3<f64> {

@@ -3,23 +3,22 @@
 use core::fmt;
 
 use astro::AstroError;
+use mission::MissionError;
 
 /// Why the simulator refused a scenario, an input or a step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SimError {
-    /// The scenario text is not valid TOML or does not match the schema (unknown field, wrong
-    /// type, missing field); the message is the TOML parser's and names the place.
-    ScenarioSyntax(String),
-    /// A scenario value is out of its allowed range; `field` is the dotted TOML path
-    /// (e.g. `orbit.altitude_km`) and `reason` says what is allowed.
+    /// The scenario was refused (syntax, a field out of range, or not found); see
+    /// [`MissionError`].
+    Scenario(MissionError),
+    /// A scenario value passed the scenario's own checks but the simulator cannot use it (a
+    /// singular inertia); `field` is the dotted TOML path and `reason` says what is needed.
     InvalidField {
         /// Dotted TOML path of the offending value.
         field: String,
         /// What the value must satisfy.
         reason: String,
     },
-    /// `Scenario::load` found neither a compiled-in scenario of that name nor a readable file.
-    UnknownScenario(String),
     /// A time argument went backwards: the world only moves forward.
     TimeWentBackwards {
         /// Current world time, seconds since the scenario epoch.
@@ -44,12 +43,8 @@ pub enum SimError {
 impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::ScenarioSyntax(msg) => write!(f, "scenario: {msg}"),
+            Self::Scenario(e) => write!(f, "{e}"),
             Self::InvalidField { field, reason } => write!(f, "{field}: {reason}"),
-            Self::UnknownScenario(name) => write!(
-                f,
-                "scenario {name:?}: neither a compiled-in scenario name nor a readable file"
-            ),
             Self::TimeWentBackwards { now_s, requested_s } => write!(
                 f,
                 "time went backwards: world is at {now_s} s, asked for {requested_s} s"
@@ -70,5 +65,11 @@ impl std::error::Error for SimError {}
 impl From<AstroError> for SimError {
     fn from(e: AstroError) -> Self {
         Self::Astro(e)
+    }
+}
+
+impl From<MissionError> for SimError {
+    fn from(e: MissionError) -> Self {
+        Self::Scenario(e)
     }
 }

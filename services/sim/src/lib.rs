@@ -6,7 +6,8 @@
 //! a sensor does not change another sensor's noise. The process wrapper lives in `main.rs`
 //! (the bus shell).
 //!
-//! - [`scenario`]: the typed, validated TOML scenario (`deploy/scenarios/seam.toml` compiled in).
+//! - [`scenario`]: the typed, validated TOML scenario (`deploy/scenarios/seam.toml` compiled in),
+//!   re-exported from the `mission` crate (the flight side loads it without the truth).
 //! - [`truth`]: the coupled 13-state truth (EGM96 to >= 36x36, VSOP87D Sun, Meeus Moon,
 //!   Harris-Priester drag, conical-shadow SRP; Euler's equations with gravity-gradient,
 //!   residual-dipole, aerodynamic and SRP torques ([`attitude`]); adaptive RK7(8)).
@@ -33,13 +34,13 @@
 pub mod attitude;
 pub mod error;
 pub mod rng;
-pub mod scenario;
 pub mod schedule;
 pub mod sensors;
 pub mod truth;
 pub mod world;
 
 pub use error::SimError;
+pub use mission::scenario;
 pub use scenario::Scenario;
 pub use truth::{Truth, TruthState};
 pub use world::{SensorSample, StepSamples, TruthSnapshot, World};

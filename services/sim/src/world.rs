@@ -154,7 +154,7 @@ impl World {
     /// Builds the world of a scenario (validated again here), at its epoch.
     ///
     /// # Errors
-    /// [`SimError::InvalidField`] for an invalid scenario, [`SimError::Astro`] if a model
+    /// [`SimError::Scenario`] for an invalid scenario, [`SimError::Astro`] if a model
     /// cannot be built.
     pub fn new(scenario: &Scenario) -> Result<World, SimError> {
         scenario.validate()?;

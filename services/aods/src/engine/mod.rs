@@ -19,7 +19,7 @@
 //!    field), then either
 //!    `AttitudeUkf::initialise` (with either tracker's quaternion) or one `AttitudeUkf::step`
 //!    (frame tracker, magnetometer, Sun) under the gravity-gradient torque of
-//!    [`gravity_gradient_torque_nm`] at the filter's own estimate, followed by
+//!    `mission::known_torque_nm` (gravity gradient) at the filter's own estimate, followed by
 //!    `update_star_tracker_with_covariance` for the boom tracker with
 //!    [`boom_tracker_covariance`];
 //! 5. evaluation: errors against the truth, into the CSV and the statistics.
@@ -34,12 +34,11 @@ pub mod record;
 pub mod stats;
 pub mod world;
 
-use astro::gravity::EGM96_GM;
 use astro::time::Epoch;
 use attitude_ukf::reference::ReferenceModel;
-use attitude_ukf::{AttitudeConfig, AttitudeUkf, Measurements, StepReport, UpdateOutcome};
-use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
-use prefilter::{Prefilter, PrefilterConfig, PrefilterCounters, SensorFigures};
+use attitude_ukf::{AttitudeUkf, Measurements, StepReport, UpdateOutcome};
+use nalgebra::{Matrix3, Quaternion, Vector3};
+use prefilter::{Prefilter, PrefilterCounters};
 use serde::Serialize;
 use sim::Scenario;
 use sim::scenario::SUN_SENSOR_COUNT;
@@ -47,8 +46,6 @@ use sim::scenario::SUN_SENSOR_COUNT;
 use record::{CsvWriter, StepRecord};
 use stats::{ErrorSeries, ErrorStats, MeanStat};
 
-/// IGRF degree of the attitude filter's field model (thesis 3.1.1: 13th order).
-const IGRF_DEGREE: usize = 13;
 /// Lit fraction at or above which a step counts as sunlit in the statistics.
 const SUNLIT_MIN_LIT_FRACTION: f64 = 0.99;
 /// Lit fraction at or below which a step counts as eclipse (penumbra is in neither split).
@@ -175,67 +172,8 @@ impl RunSpec {
     }
 }
 
-/// Keplerian period of the scenario's initial orbit, s.
-pub fn orbital_period_s(scenario: &Scenario) -> f64 {
-    std::f64::consts::TAU * (scenario.semi_major_axis_m().powi(3) / EGM96_GM).sqrt()
-}
-
-/// The prefilter configuration of a scenario: its sun-sensor mounting and instrument figures
-/// through [`PrefilterConfig::from_figures`] (the prefilter service must build its
-/// configuration the same way for the bus run to reproduce this one).
-pub fn prefilter_config(scenario: &Scenario) -> PrefilterConfig<SUN_SENSOR_COUNT> {
-    let sun = &scenario.sensors.sun;
-    PrefilterConfig::from_figures(&SensorFigures {
-        sun_normals_body: sun.faces.clone().map(|face| Vector3::from(face.normal)),
-        sun_max_current_a: sun.i_max_ma * 1e-3,
-        sun_noise_sigma_a: sun.noise_sigma_ma * 1e-3,
-        sun_offset_a: sun.bias_ma * 1e-3,
-        sun_full_scale_a: sun.full_scale_ma * 1e-3,
-        mag_range_nt: scenario.sensors.magnetometer.range_nt,
-    })
-}
-
-/// The attitude filter configuration of a scenario (its `[filter.attitude]` tuning and the
-/// spacecraft inertia; the rest from [`AttitudeConfig::seam`]).
-///
-/// The scenario gives the angular-acceleration noise PSD `q_rate` (rad^2/s^3); the filter wants
-/// a torque noise density, `sqrt(q_rate) * I_mean` with `I_mean` the mean principal moment.
-/// The frame star tracker's sigmas are used (its axes are the body axes).
-pub fn attitude_config(scenario: &Scenario) -> AttitudeConfig {
-    let f = &scenario.filter.attitude;
-    let inertia = scenario.spacecraft.inertia_kg_m2;
-    let mean_moment = (inertia[0][0] + inertia[1][1] + inertia[2][2]) / 3.0;
-    let arcsec = std::f64::consts::PI / (180.0 * 3600.0);
-    AttitudeConfig {
-        inertia_kg_m2: inertia,
-        torque_noise_nm_per_sqrt_hz: f.q_rate_rad2_s3.sqrt() * mean_moment,
-        mag_bias_random_walk_nt_per_sqrt_s: f.q_mag_bias_nt2_s.sqrt(),
-        sun_sigma_rad: f.r_sun_rad,
-        mag_sigma_nt: f.r_mag_nt,
-        star_tracker_sigma_rad: f.r_star_tracker_frame_arcsec.map(|s| s * arcsec),
-        gate_probability: f.gate_probability,
-        initial_attitude_sigma_rad: f.initial_sigma_attitude_deg.to_radians(),
-        initial_rate_sigma_rad_s: f.initial_sigma_rate_deg_s.to_radians(),
-        initial_mag_bias_sigma_nt: f.initial_sigma_mag_bias_nt,
-        mag_axis_range_nt: scenario.sensors.magnetometer.range_nt,
-        ..AttitudeConfig::seam()
-    }
-}
-
-/// The boom star tracker's measurement covariance in body axes, rad^2:
-/// `R_body = M diag(s_x^2, s_y^2, s_roll^2) M^T` with `M` the tracker-to-body rotation (the
-/// inverse of its `q_sensor_from_body`) and the sigmas of `[filter.attitude]`
-/// `r_star_tracker_boom_arcsec` about the tracker's x, y and boresight z axes.
-pub fn boom_tracker_covariance(scenario: &Scenario) -> Matrix3<f64> {
-    let arcsec = std::f64::consts::PI / (180.0 * 3600.0);
-    let [w, x, y, z] = scenario.sensors.star_tracker_boom.q_sensor_from_body;
-    let body_from_sensor = UnitQuaternion::new_normalize(Quaternion::new(w, x, y, z))
-        .inverse()
-        .to_rotation_matrix();
-    let sigma = Vector3::from(scenario.filter.attitude.r_star_tracker_boom_arcsec) * arcsec;
-    let m = body_from_sensor.matrix();
-    m * Matrix3::from_diagonal(&sigma.component_mul(&sigma)) * m.transpose()
-}
+// The scenario-to-configuration mappings live in `mission`, shared with the bus services.
+pub use mission::{attitude_config, boom_tracker_covariance, orbital_period_s, prefilter_config};
 
 /// Mean NIS per attitude sensor.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -442,19 +380,6 @@ pub struct StepExtras {
     pub orbit_nis: Option<f64>,
 }
 
-/// Gravity-gradient torque on the spacecraft, body axes, N m: `3 mu / |r|^5 (r_b x I r_b)`
-/// with `r_b` the position in body axes (Wertz 1978, eq. 17-32; point-mass Earth). The attitude
-/// filter's known torque, from its own attitude estimate and the orbit estimate: at 600 km it
-/// is about 5e-7 N m for SEAM's booms, ten times the scenario's torque noise.
-pub fn gravity_gradient_torque_nm(
-    q_body_from_eci: &UnitQuaternion<f64>,
-    r_eci_m: &Vector3<f64>,
-    inertia_kg_m2: &Matrix3<f64>,
-) -> Vector3<f64> {
-    let r_body = q_body_from_eci * r_eci_m;
-    r_body.cross(&(inertia_kg_m2 * r_body)) * (3.0 * EGM96_GM / r_body.norm().powi(5))
-}
-
 fn sigmas(cov: &Matrix3<f64>) -> [f64; 3] {
     [cov[(0, 0)].sqrt(), cov[(1, 1)].sqrt(), cov[(2, 2)].sqrt()]
 }
@@ -475,12 +400,15 @@ impl Engine {
             epoch,
             world: world::WorldStage::new(scenario)?,
             prefilter,
-            orbit: orbit::OrbitStage::new(scenario, epoch)?,
-            references: ReferenceModel::new(IGRF_DEGREE, scenario.earth_orientation())
-                .map_err(|e| format!("attitude reference models: {e}"))?,
+            orbit: orbit::OrbitStage::new(scenario, epoch).map_err(|e| e.to_string())?,
+            references: ReferenceModel::new(
+                mission::REFERENCE_IGRF_DEGREE,
+                scenario.earth_orientation(),
+            )
+            .map_err(|e| format!("attitude reference models: {e}"))?,
             boom_tracker_r_body_rad2: boom_tracker_covariance(scenario),
             attitude,
-            inertia: Matrix3::from(scenario.spacecraft.inertia_kg_m2).transpose(),
+            inertia: mission::inertia_matrix(scenario),
             attitude_initialised_s: None,
             counters: RunCounters::default(),
             spec,
@@ -515,7 +443,10 @@ impl Engine {
         }
         self.count_prefilter(&before);
         // 3. Orbit stage; its power command takes effect now, for the next step's samples.
-        let orbit_step = self.orbit.step(t, sample.gps.as_ref())?;
+        let orbit_step = self
+            .orbit
+            .step(t, sample.gps.as_ref())
+            .map_err(|e| format!("at t = {t_s} s: {e}"))?;
         self.world.set_gps_power(orbit_step.power_on);
         let fixes = self.orbit.fixes();
         self.counters.gps_fixes_used = fixes.used;
@@ -536,7 +467,10 @@ impl Engine {
             mag_body_nt: pre.mag.and_then(Result::ok).map(|m| m.field_body_nt),
             star_tracker: frame_tracker,
         };
-        let orbit_now = self.orbit.extrapolated(t)?;
+        let orbit_now = self
+            .orbit
+            .extrapolated(t)
+            .map_err(|e| format!("at t = {t_s} s: {e}"))?;
         let mut report = StepReport::default();
         let mut boom_report = None;
         if let Some(((r_est, _), _)) = &orbit_now {
@@ -546,7 +480,7 @@ impl Engine {
                 .map_err(|e| format!("attitude reference vectors at t = {t_s} s: {e}"))?;
             if self.attitude.is_initialised() {
                 let torque = self.attitude.estimate().map_or_else(Vector3::zeros, |est| {
-                    gravity_gradient_torque_nm(&est.q_body_from_eci, r_est, &self.inertia)
+                    mission::known_torque_nm(&est.q_body_from_eci, r_est, &self.inertia)
                 });
                 report = self
                     .attitude

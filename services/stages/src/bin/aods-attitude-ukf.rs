@@ -8,70 +8,34 @@
 //! propagates without a measurement and flags its estimate stale once no measurement was
 //! accepted for [`STALE_AFTER_NS`].
 //!
-//! The scenario-to-filter mapping ([`attitude_config`]) and the torque are the same formulas as
-//! the in-process engine's (`services/aods/src/engine`): to be moved into one shared place.
+//! The scenario-to-filter mapping (`mission::attitude_config`) and the known torque
+//! (`mission::known_torque_nm`) are the in-process engine's.
 
+use astro::gravity::Geopotential;
 use astro::time::Epoch;
 use attitude_ukf::reference::ReferenceModel;
-use attitude_ukf::{AttitudeConfig, AttitudeUkf, Measurements, UpdateOutcome};
+use attitude_ukf::{AttitudeUkf, Measurements, UpdateOutcome};
 use bus::{InputGuard, Publisher, ServiceArgs, StageShell, StepReport, Subscriber};
 use ipc_types::{
     ATTITUDE_STATE_DIM, AttitudeEstimate, MagVector, OrbitEstimate, Stage, StarTrackerQuat,
     SunVector,
 };
-use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use mission::orbit::OrbitOutput;
+use nalgebra::{Matrix6, Quaternion, Vector3};
 use std::process::ExitCode;
 
 /// Without an accepted measurement for this long the estimate is flagged stale, ns (10 s: ten
 /// star-tracker periods).
 const STALE_AFTER_NS: i64 = 10_000_000_000;
-/// IGRF degree of the flight reference model (thesis 3.1.1: 13).
-const IGRF_DEGREE: usize = 13;
-/// Earth's gravitational parameter, m^3/s^2 (EGM96).
-const GM_EARTH_M3_S2: f64 = 3.986_004_415e14;
 
-/// The attitude filter configuration of a scenario (its `[filter.attitude]` tuning and the
-/// spacecraft inertia; the rest from [`AttitudeConfig::seam`]); the angular-acceleration PSD
-/// `q_rate` becomes a torque noise density `sqrt(q_rate) * I_mean`.
-fn attitude_config(scenario: &sim::Scenario) -> AttitudeConfig {
-    let f = &scenario.filter.attitude;
-    let inertia = scenario.spacecraft.inertia_kg_m2;
-    let mean_moment = (inertia[0][0] + inertia[1][1] + inertia[2][2]) / 3.0;
-    let arcsec = std::f64::consts::PI / (180.0 * 3600.0);
-    AttitudeConfig {
-        inertia_kg_m2: inertia,
-        torque_noise_nm_per_sqrt_hz: f.q_rate_rad2_s3.sqrt() * mean_moment,
-        mag_bias_random_walk_nt_per_sqrt_s: f.q_mag_bias_nt2_s.sqrt(),
-        sun_sigma_rad: f.r_sun_rad,
-        mag_sigma_nt: f.r_mag_nt,
-        star_tracker_sigma_rad: f.r_star_tracker_frame_arcsec.map(|s| s * arcsec),
-        gate_probability: f.gate_probability,
-        initial_attitude_sigma_rad: f.initial_sigma_attitude_deg.to_radians(),
-        initial_rate_sigma_rad_s: f.initial_sigma_rate_deg_s.to_radians(),
-        initial_mag_bias_sigma_nt: f.initial_sigma_mag_bias_nt,
-        mag_axis_range_nt: scenario.sensors.magnetometer.range_nt,
-        ..AttitudeConfig::seam()
+/// The orbit output an estimate on the bus carries (valid at its header's time).
+fn orbit_output(t_valid_ns: i64, orbit: &OrbitEstimate) -> OrbitOutput {
+    OrbitOutput {
+        t: Epoch::from_tai_ns(t_valid_ns),
+        r_eci_m: Vector3::from(orbit.r_eci_m),
+        v_eci_m_s: Vector3::from(orbit.v_eci_m_s),
+        covariance: Matrix6::from_row_slice(&orbit.covariance_rv),
     }
-}
-
-/// Gravity-gradient torque, body axes, N m: `3 mu / |r|^5 (r_b x I r_b)` (Wertz 1978,
-/// eq. 17-32; point-mass Earth), from the attitude and orbit estimates.
-fn gravity_gradient_torque_nm(
-    q_body_from_eci: &UnitQuaternion<f64>,
-    r_eci_m: &Vector3<f64>,
-    inertia_kg_m2: &Matrix3<f64>,
-) -> Vector3<f64> {
-    let r_body = q_body_from_eci * r_eci_m;
-    r_body.cross(&(inertia_kg_m2 * r_body)) * (3.0 * GM_EARTH_M3_S2 / r_body.norm().powi(5))
-}
-
-/// Position at `t_ns` from an orbit estimate valid at `t_est_ns`: a second-order two-body
-/// Taylor step (below 1 m over the 10 s between orbit outputs).
-fn position_at(t_ns: i64, t_est_ns: i64, orbit: &OrbitEstimate) -> Vector3<f64> {
-    let dt = (t_ns - t_est_ns) as f64 * 1e-9;
-    let r = Vector3::from(orbit.r_eci_m);
-    let a = r * (-GM_EARTH_M3_S2 / r.norm().powi(3));
-    r + Vector3::from(orbit.v_eci_m_s) * dt + a * (0.5 * dt * dt)
 }
 
 fn accepted(outcome: &Option<Result<UpdateOutcome, attitude_ukf::AttitudeError>>) -> bool {
@@ -84,11 +48,15 @@ fn run() -> Result<(), String> {
         .scenario
         .as_ref()
         .map_or_else(|| "seam".to_string(), |p| p.display().to_string());
-    let scenario = sim::Scenario::load(&scenario_name).map_err(|e| e.to_string())?;
-    let mut filter = AttitudeUkf::new(&attitude_config(&scenario)).map_err(|e| e.to_string())?;
-    let references = ReferenceModel::new(IGRF_DEGREE, scenario.earth_orientation())
-        .map_err(|e| e.to_string())?;
-    let inertia = Matrix3::from(scenario.spacecraft.inertia_kg_m2).transpose();
+    let scenario = mission::Scenario::load(&scenario_name).map_err(|e| e.to_string())?;
+    let mut filter =
+        AttitudeUkf::new(&mission::attitude_config(&scenario)).map_err(|e| e.to_string())?;
+    let references =
+        ReferenceModel::new(mission::REFERENCE_IGRF_DEGREE, scenario.earth_orientation())
+            .map_err(|e| e.to_string())?;
+    let inertia = mission::inertia_matrix(&scenario);
+    let boom_tracker_r_body_rad2 = mission::boom_tracker_covariance(&scenario);
+    let extrapolation_gravity = Geopotential::j2_only();
 
     let shell = StageShell::open(Stage::AttitudeUkf, &args).map_err(|e| e.to_string())?;
     let bus = shell.bus();
@@ -99,7 +67,7 @@ fn run() -> Result<(), String> {
     let mut estimate_out: Publisher<AttitudeEstimate> =
         bus.publisher().map_err(|e| e.to_string())?;
     let mut guards: [InputGuard; 4] = Default::default();
-    let mut last_orbit: Option<(i64, OrbitEstimate)> = None;
+    let mut last_orbit: Option<(OrbitOutput, bool)> = None;
     let mut last_update_ns: Option<i64> = None;
     let mut stale_steps = 0u64;
     tracing::info!("attitude UKF ready");
@@ -123,46 +91,75 @@ fn run() -> Result<(), String> {
                     Ok(()) => m.mag_body_nt = Some(Vector3::from(r.payload.b_body_nT)),
                     Err(e) => reject("magnetometer vector", e),
                 })?;
-                // The filter holds the frame tracker's noise model: the boom tracker is used
-                // when the frame tracker gave nothing (as in the in-process engine).
-                let mut best: Option<StarTrackerQuat> = None;
+                // As in the in-process engine: the frame tracker (index 0) in the filter's
+                // step, the boom tracker (index 1) after it with its own covariance, and
+                // either one to initialise.
+                let mut trackers: [Option<Quaternion<f64>>; 2] = [None, None];
                 star_tracker.drain(|r| match g_st.check(&r.header, &r.payload) {
-                    Ok(()) => {
-                        if best.is_none_or(|b| r.payload.tracker_index <= b.tracker_index) {
-                            best = Some(r.payload);
+                    Ok(()) => match trackers.get_mut(usize::from(r.payload.tracker_index)) {
+                        Some(slot) => {
+                            let [w, x, y, z] = r.payload.q_body_from_eci_wxyz;
+                            *slot = Some(Quaternion::new(w, x, y, z));
                         }
-                    }
+                        None => {
+                            tracing::warn!(index = r.payload.tracker_index, "unknown star tracker")
+                        }
+                    },
                     Err(e) => reject("star-tracker quaternion", e),
                 })?;
-                m.star_tracker = best.map(|q| {
-                    let [w, x, y, z] = q.q_body_from_eci_wxyz;
-                    Quaternion::new(w, x, y, z)
-                });
+                let [frame_tracker, boom_tracker] = trackers;
+                m.star_tracker = frame_tracker;
                 orbit.drain(|r| match g_orbit.check(&r.header, &r.payload) {
-                    Ok(()) => last_orbit = Some((r.header.t_valid_ns, r.payload)),
+                    Ok(()) => {
+                        last_orbit = Some((
+                            orbit_output(r.header.t_valid_ns, &r.payload),
+                            r.payload.stale == 0,
+                        ));
+                    }
                     Err(e) => reject("orbit estimate", e),
                 })?;
 
                 let t = Epoch::from_tai_ns(step.t_ns);
                 let mut used = 0u8;
-                if let Some((t_orbit, o)) = &last_orbit {
-                    let r_est = position_at(step.t_ns, *t_orbit, o);
+                let r_now = last_orbit
+                    .as_ref()
+                    .map(|(o, _)| o.extrapolate(t, &extrapolation_gravity))
+                    .transpose();
+                let r_now = match r_now {
+                    Ok(rv) => rv.map(|(r, _)| r),
+                    Err(e) => {
+                        tracing::warn!(%e, "orbit output not extrapolated");
+                        None
+                    }
+                };
+                if let Some(r_est) = r_now {
                     match references.evaluate(t, &r_est) {
                         Ok(refs) if filter.is_initialised() => {
                             let torque = filter.estimate().map_or_else(Vector3::zeros, |est| {
-                                gravity_gradient_torque_nm(&est.q_body_from_eci, &r_est, &inertia)
+                                mission::known_torque_nm(&est.q_body_from_eci, &r_est, &inertia)
                             });
                             match filter.step(t, &torque, &m, &refs) {
                                 Ok(report) => {
+                                    let boom = boom_tracker.map(|q| {
+                                        filter.update_star_tracker_with_covariance(
+                                            &q,
+                                            &boom_tracker_r_body_rad2,
+                                        )
+                                    });
                                     used = u8::from(accepted(&report.sun))
                                         | u8::from(accepted(&report.magnetometer)) << 1
-                                        | u8::from(accepted(&report.star_tracker)) << 2;
+                                        | u8::from(accepted(&report.star_tracker)) << 2
+                                        | u8::from(accepted(&boom)) << 3;
                                 }
                                 Err(e) => tracing::warn!(%e, "attitude step refused"),
                             }
                         }
                         Ok(refs) => {
-                            if let Ok(source) = filter.initialise(t, &m, &refs) {
+                            let first = Measurements {
+                                star_tracker: frame_tracker.or(boom_tracker),
+                                ..m
+                            };
+                            if let Ok(source) = filter.initialise(t, &first, &refs) {
                                 tracing::info!(?source, t_ns = step.t_ns, "attitude initialised");
                                 used = 0x80;
                             }
@@ -174,7 +171,7 @@ fn run() -> Result<(), String> {
                     last_update_ns = Some(step.t_ns);
                 }
                 let fresh = last_update_ns.is_some_and(|t| step.t_ns - t <= STALE_AFTER_NS)
-                    && last_orbit.is_some_and(|(_, o)| o.stale == 0);
+                    && last_orbit.as_ref().is_some_and(|(_, fresh)| *fresh);
                 if !fresh {
                     stale_steps += 1;
                 }
@@ -186,7 +183,7 @@ fn run() -> Result<(), String> {
                     }
                     let payload = AttitudeEstimate {
                         stale: u8::from(!fresh),
-                        measurements_used: used & 0x7,
+                        measurements_used: used & 0xf,
                         q_body_from_eci_wxyz: [q.w, q.i, q.j, q.k],
                         omega_body_rad_s: est.omega_body_rad_s.into(),
                         mag_bias_body_nT: est.mag_bias_nt.into(),

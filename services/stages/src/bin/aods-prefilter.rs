@@ -1,41 +1,15 @@
 //! `aods-prefilter`: the bus shell of the measurement prefilter. Per lockstep step: drain the
 //! acquisition's sensor frames (input guard: duplicates, time backwards, NaN), run each through
 //! `Prefilter::process` (Max Current sun vector, magnetometer and star-tracker checks), publish
-//! the accepted vectors, report health.
+//! the accepted vectors, report health. The configuration is `mission::prefilter_config`, the
+//! in-process engine's.
 
 use bus::{InputGuard, Publisher, ServiceArgs, StageShell, StepReport, Subscriber};
 use ipc_types::{MagVector, SensorFrame, Stage, StarTrackerQuat, SunVector, TopicPayload};
-use nalgebra::Vector3;
-use prefilter::{AttitudeSamples, Prefilter, PrefilterConfig, SunSensorMount};
+use prefilter::{AttitudeSamples, Prefilter};
 use std::process::ExitCode;
 
 const SENSOR_COUNT: usize = ipc_types::SUN_SENSOR_COUNT;
-
-/// The prefilter's configuration for a scenario: the sun sensors' mounting and full-Sun
-/// current, the instrument ranges, and thresholds derived from the noise figures. The same
-/// formulas as the in-process engine's `engine::prefilter_config` (to be moved into one shared
-/// place): dark = offset + 4 noise sigmas (a dark diode exceeds it with probability 3e-5),
-/// readable from minus that margin to the ADC full scale, a Max Current norm of at least 0.5
-/// (deep penumbra is albedo and noise), conditioning 0.05 (an axis seen at less than ~13 deg),
-/// a field of at least 1000 nT, unit quaternions to 1e-3.
-fn prefilter_config(scenario: &sim::Scenario) -> PrefilterConfig<SENSOR_COUNT> {
-    let sun = &scenario.sensors.sun;
-    let margin_ma = sun.bias_ma.abs() + 4.0 * sun.noise_sigma_ma;
-    PrefilterConfig {
-        sun_sensors: sun.faces.clone().map(|f| SunSensorMount {
-            normal_body: Vector3::from(f.normal),
-            max_current_a: sun.i_max_ma * 1e-3,
-        }),
-        dark_fraction: margin_ma / sun.i_max_ma,
-        min_reading_fraction: -margin_ma / sun.i_max_ma,
-        max_reading_fraction: sun.full_scale_ma / sun.i_max_ma,
-        min_sun_vector_norm: 0.5,
-        min_conditioning: 0.05,
-        mag_range_nt: scenario.sensors.magnetometer.range_nt,
-        min_field_nt: 1_000.0,
-        quaternion_norm_tolerance: 1e-3,
-    }
-}
 
 fn samples_of(frame: &SensorFrame) -> AttitudeSamples<SENSOR_COUNT> {
     AttitudeSamples {
@@ -58,8 +32,9 @@ fn run() -> Result<(), String> {
         .scenario
         .as_ref()
         .map_or_else(|| "seam".to_string(), |p| p.display().to_string());
-    let scenario = sim::Scenario::load(&scenario_name).map_err(|e| e.to_string())?;
-    let mut prefilter = Prefilter::new(prefilter_config(&scenario)).map_err(|e| e.to_string())?;
+    let scenario = mission::Scenario::load(&scenario_name).map_err(|e| e.to_string())?;
+    let mut prefilter =
+        Prefilter::new(mission::prefilter_config(&scenario)).map_err(|e| e.to_string())?;
 
     let shell = StageShell::open(Stage::Prefilter, &args).map_err(|e| e.to_string())?;
     let frames: Subscriber<SensorFrame> = shell.bus().subscriber().map_err(|e| e.to_string())?;
