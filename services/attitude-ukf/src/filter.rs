@@ -130,8 +130,9 @@ pub struct SensorCounters {
     /// Updates rejected by the NIS gate.
     pub gated: u64,
     /// Gate rejections since the last accepted update of this sensor: a long run of them
-    /// (e.g. the star tracker refused for many samples in a row) means the estimate has lost
-    /// the sensor and the service should re-initialise ([`AttitudeUkf::initialise`]).
+    /// means the estimate has lost the sensor. For the star tracker the filter re-acquires by
+    /// itself after `star_tracker_reacquire_after_gated` of them (and resets this count);
+    /// for the vector sensors the service decides ([`AttitudeUkf::initialise`]).
     pub consecutive_gated: u64,
     /// Samples rejected as NaN/Inf/absurd, or refused by the engine; state unchanged.
     pub invalid: u64,
@@ -375,7 +376,8 @@ impl AttitudeUkf {
     }
 
     /// (Re-)initialises from a star-tracker quaternion at time `t`: rate and bias start at
-    /// zero, the covariance from the configured initial sigmas.
+    /// zero, the covariance from the configured initial sigmas. The rate is then acquired
+    /// from the pair this sample makes with the next tracker sample (see [`crate::filter`]).
     pub fn initialise_from_star_tracker(
         &mut self,
         t: Epoch,
