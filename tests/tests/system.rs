@@ -5,7 +5,7 @@
 //! in `/dev/shm` or iceoryx2's directory (checked).
 
 use aods_system_tests::{
-    AodsRun, assert_domain_clean, pid_in, process_exists, processes_mentioning, serial,
+    AodsRun, assert_domain_clean, bin_dir, pid_in, process_exists, processes_mentioning, serial,
     unique_domain,
 };
 use bus::{Bus, Domain, Publisher, Subscriber};
@@ -46,6 +46,113 @@ fn health<'a>(s: &'a Value, service: &str, counter: &str) -> &'a Value {
     &s["health"][service][counter]
 }
 
+/// The text of the number at `key` inside the object `object` of a JSON document (both keys
+/// unique in it): compared as text, the numbers are compared to the last bit (both programs
+/// print f64 with serde_json's shortest round-trip form), with no float parser in between.
+fn number_text<'a>(json: &'a str, object: &str, key: &str) -> &'a str {
+    let start = json
+        .find(&format!("\"{object}\""))
+        .unwrap_or_else(|| panic!("{object:?} missing in {json}"));
+    let rest = &json[start..];
+    let end = rest.find('}').unwrap_or(rest.len());
+    let inner = &rest[..end];
+    let at = inner
+        .find(&format!("\"{key}\":"))
+        .unwrap_or_else(|| panic!("{object}.{key} missing in {json}"));
+    let value = &inner[at + key.len() + 3..];
+    let text = value
+        .split([',', '}', '\n'])
+        .next()
+        .unwrap_or_default()
+        .trim();
+    // A number, so that two empty or null fields cannot compare equal.
+    assert!(
+        text.parse::<f64>().is_ok_and(f64::is_finite),
+        "{object}.{key} is {text:?}"
+    );
+    text
+}
+
+/// Issue 5: with the same seed, scenario and duration, `aods run` in lockstep (five processes)
+/// and `aods sim` (one process) produce the same estimate series. Compared: count, RMS, 95th
+/// percentile and maximum of every per-step error series (attitude, sunlit, eclipse, rate,
+/// magnetometer bias, position, velocity), the mean attitude and orbit NEES with their counts,
+/// the GPS duty and the attitude start time, all as printed text (to the last bit). A single
+/// differing step changes the maximum or the RMS. The stage timeout is raised so that a slow
+/// step on a loaded machine is waited for instead of skipped (a skipped stage changes the
+/// series by design: it is the stale-input path).
+#[test]
+fn lockstep_run_is_bit_identical_to_the_in_process_engine() {
+    let _serial = serial();
+    let domain = unique_domain("identical");
+    let common = ["--duration-orbits", "1", "--seed", "11", "--json"];
+    let mut run_args = common.to_vec();
+    run_args.extend(["--stage-timeout-ms", "60000", "--domain", &domain]);
+    let (status, bus_json, stderr) = AodsRun::start(&run_args).finish(RUN_TIMEOUT);
+    assert!(
+        status.success(),
+        "aods run failed: {status}; stderr: {stderr:?}"
+    );
+    let sim = std::process::Command::new(bin_dir().join("aods"))
+        .arg("sim")
+        .args(common)
+        .output()
+        .expect("aods sim runs");
+    assert!(sim.status.success(), "aods sim failed: {sim:?}");
+    let engine_json = String::from_utf8_lossy(&sim.stdout);
+    let mut compared = 0;
+    for object in [
+        "attitude_error_deg",
+        "attitude_error_sunlit_deg",
+        "attitude_error_eclipse_deg",
+        "rate_error_deg_s",
+        "mag_bias_error_nT",
+        "position_error_m",
+        "velocity_error_m_s",
+    ] {
+        for key in ["count", "rms", "p95", "max"] {
+            let (bus, engine) = (
+                number_text(&bus_json, object, key),
+                number_text(&engine_json, object, key),
+            );
+            assert_eq!(
+                bus, engine,
+                "{object}.{key}: aods run {bus}, aods sim {engine}"
+            );
+            compared += 1;
+        }
+    }
+    for object in ["attitude_nees", "orbit_nees"] {
+        for key in ["count", "mean"] {
+            let (bus, engine) = (
+                number_text(&bus_json, object, key),
+                number_text(&engine_json, object, key),
+            );
+            assert_eq!(
+                bus, engine,
+                "{object}.{key}: aods run {bus}, aods sim {engine}"
+            );
+            compared += 1;
+        }
+    }
+    let (b, e) = (summary(&bus_json), summary(&engine_json));
+    for key in ["gps_duty", "attitude_initialised_s"] {
+        assert_eq!(b[key].to_string(), e[key].to_string(), "{key}");
+    }
+    // Every `aods sim` key is in the `aods run` summary.
+    for key in e.as_object().expect("sim summary object").keys() {
+        assert!(b.get(key).is_some(), "aods run lacks the key {key}");
+    }
+    // The series are not empty: at least the 3 orbit-start values and a converged attitude.
+    assert_eq!(compared, 32);
+    assert!(
+        b["attitude_error_deg"]["count"].as_u64() > Some(3000),
+        "{b}"
+    );
+    assert!(b["orbit_nees"]["count"].as_u64() > Some(300), "{b}");
+    assert_domain_clean(&domain);
+}
+
 #[test]
 fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
     let _serial = serial();
@@ -74,8 +181,13 @@ fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
     assert_attitude_published_every_step(&s);
     assert_eq!(s["restarts"].as_u64(), Some(0));
     // The bounds of `aods sim` (issue 4): attitude RMS < 0.1 deg, position RMS < 1 km, after
-    // the default 1800 s convergence time. The orbit service is still a fix forwarder
-    // (reported under "stubs"), so the position bound is a check of the plumbing only.
+    // the default 1800 s convergence time. No service is a stub any more.
+    assert_eq!(
+        s["stubs"].as_array().map(Vec::len),
+        Some(0),
+        "{}",
+        s["stubs"]
+    );
     let attitude_rms = s["attitude_error_deg"]["rms"]
         .as_f64()
         .expect("attitude rms");

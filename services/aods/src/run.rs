@@ -15,11 +15,13 @@
 //! 5. Prints the summary (the `aods sim` keys) on stdout, as JSON with `--json`; progress on
 //!    stderr.
 
-use crate::engine::stats::{ErrorSeries, ErrorStats};
+use crate::engine::stats::{ErrorSeries, ErrorStats, MeanStat};
+use astro::gravity::Geopotential;
 use bus::process::{node_census, send_terminate, sibling_binary};
 use bus::{Domain, ServiceArgs, StageShell, StepReport, Subscriber, Timing};
 use ipc_types::{AttitudeEstimate, Health, OrbitEstimate, Stage, Truth};
-use nalgebra::{UnitQuaternion, Vector3};
+use mission::orbit::OrbitOutput;
+use nalgebra::{Matrix6, SVector, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
@@ -228,10 +230,16 @@ struct Recorder {
     attitude_publishers: Vec<u64>,
     attitude_first_t_ns: Option<i64>,
     health: BTreeMap<u8, Health>,
+    attitude_nees: MeanStat,
+    orbit_nees: MeanStat,
+    last_orbit: Option<OrbitOutput>,
+    extrapolation_gravity: Geopotential,
 }
 
+/// A unit quaternion as it crossed the bus, taken as it is (not normalised again), so that the
+/// errors are computed from the very numbers `aods sim` uses.
 fn quaternion(wxyz: &[f64; 4]) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
         wxyz[0], wxyz[1], wxyz[2], wxyz[3],
     ))
 }
@@ -260,34 +268,76 @@ impl Recorder {
         if !self.converged(t_ns) {
             return;
         }
-        let error_deg = quaternion(&truth.q_body_from_eci_wxyz)
-            .angle_to(&quaternion(&est.q_body_from_eci_wxyz))
-            .to_degrees();
+        // The engine's evaluation formulas (engine::Engine::step, step 5), term for term.
+        let q_true = quaternion(&truth.q_body_from_eci_wxyz);
+        let q_est = quaternion(&est.q_body_from_eci_wxyz);
+        let error_deg = q_true.angle_to(&q_est).to_degrees();
+        let residual = attitude_ukf::quaternion::attitude_residual(&q_true, &q_est);
+        let p_att = nalgebra::Matrix3::from_fn(|r, c| {
+            est.covariance[r * ipc_types::ATTITUDE_STATE_DIM + c]
+        });
+        self.attitude_nees
+            .push(ukf::nees(&residual, &p_att).unwrap_or(f64::NAN));
         self.attitude.push(error_deg);
         if truth.lit_fraction >= SUNLIT_MIN_LIT_FRACTION {
             self.attitude_sunlit.push(error_deg);
         } else if truth.lit_fraction <= ECLIPSE_MAX_LIT_FRACTION {
             self.attitude_eclipse.push(error_deg);
         }
-        let rate = Vector3::from(est.omega_body_rad_s) - Vector3::from(truth.omega_body_rad_s);
-        self.rate.push(rate.norm().to_degrees());
+        let degrees = |w: [f64; 3]| Vector3::from(w.map(f64::to_degrees));
+        let rate = degrees(est.omega_body_rad_s) - degrees(truth.omega_body_rad_s);
+        self.rate.push(rate.norm());
         let bias = Vector3::from(est.mag_bias_body_nT) - Vector3::from(truth.mag_bias_body_nT);
         self.mag_bias.push(bias.norm());
     }
 
+    /// An orbit output (valid at `t_ns`, the step that made it): its NEES against the truth.
     fn orbit(&mut self, t_ns: i64, est: &OrbitEstimate) {
         self.orbit_estimates += 1;
         self.orbit_stale += u64::from(est.stale != 0);
+        let output = OrbitOutput {
+            t: astro::time::Epoch::from_tai_ns(t_ns),
+            r_eci_m: Vector3::from(est.r_eci_m),
+            v_eci_m_s: Vector3::from(est.v_eci_m_s),
+            covariance: Matrix6::from_row_slice(&est.covariance_rv),
+        };
+        self.last_orbit = Some(output);
         let Some(truth) = self.truth.get(&t_ns).copied() else {
             return;
         };
         if !self.converged(t_ns) {
             return;
         }
-        let dr = Vector3::from(est.r_eci_m) - Vector3::from(truth.r_eci_m);
-        let dv = Vector3::from(est.v_eci_m_s) - Vector3::from(truth.v_eci_m_s);
-        self.position.push(dr.norm());
-        self.velocity.push(dv.norm());
+        let mut error = SVector::<f64, 6>::zeros();
+        error
+            .fixed_rows_mut::<3>(0)
+            .copy_from(&(output.r_eci_m - Vector3::from(truth.r_eci_m)));
+        error
+            .fixed_rows_mut::<3>(3)
+            .copy_from(&(output.v_eci_m_s - Vector3::from(truth.v_eci_m_s)));
+        self.orbit_nees
+            .push(ukf::nees(&error, &output.covariance).unwrap_or(f64::NAN));
+    }
+
+    /// The position and velocity errors at step `t_ns`: the latest orbit output moved to the
+    /// step with `OrbitOutput::extrapolate`, as the attitude service and `aods sim` do.
+    fn orbit_errors_at(&mut self, t_ns: i64) {
+        let (Some(output), Some(truth)) = (self.last_orbit, self.truth.get(&t_ns).copied()) else {
+            return;
+        };
+        if !self.converged(t_ns) {
+            return;
+        }
+        let t = astro::time::Epoch::from_tai_ns(t_ns);
+        match output.extrapolate(t, &self.extrapolation_gravity) {
+            Ok((r, v)) => {
+                self.position
+                    .push((r - Vector3::from(truth.r_eci_m)).norm());
+                self.velocity
+                    .push((v - Vector3::from(truth.v_eci_m_s)).norm());
+            }
+            Err(e) => eprintln!("aods run: orbit output not extrapolated to {t_ns} ns: {e}"),
+        }
     }
 }
 
@@ -435,6 +485,10 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         attitude_publishers: Vec::new(),
         attitude_first_t_ns: None,
         health: BTreeMap::new(),
+        attitude_nees: MeanStat::new(3),
+        orbit_nees: MeanStat::new(6),
+        last_orbit: None,
+        extrapolation_gravity: Geopotential::j2_only(),
     };
     let started = Instant::now();
     let mut last_progress = Instant::now();
@@ -452,6 +506,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
                 );
             })?;
             orbit_in.drain(|r| recorder.orbit(r.header.t_valid_ns, &r.payload))?;
+            recorder.orbit_errors_at(step.t_ns);
             health_in.drain(|r| {
                 recorder.health.insert(r.payload.stage, r.payload);
             })?;
@@ -496,7 +551,9 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         "scenario": scenario.name,
         "seed": seed,
         "duration_s": duration_s,
+        "step_s": 1.0,
         "convergence_s": args.convergence_s,
+        "sensors": "sun,mag,st1,st2",
         "timing": if args.realtime { format!("realtime x{}", args.speed) } else { "lockstep".to_string() },
         "attitude_error_deg": stats_json(recorder.attitude.stats()),
         "attitude_error_sunlit_deg": stats_json(recorder.attitude_sunlit.stats()),
@@ -505,6 +562,16 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         "mag_bias_error_nT": stats_json(recorder.mag_bias.stats()),
         "position_error_m": stats_json(recorder.position.stats()),
         "velocity_error_m_s": stats_json(recorder.velocity.stats()),
+        "attitude_nees": recorder.attitude_nees,
+        "orbit_nees": recorder.orbit_nees,
+        // `aods sim` keys the bus does not carry (the prefilter's sun-vector error against the
+        // truth, the NIS values, the stages' internal counters and the scheduler's own duty
+        // figure): present, and null.
+        "sun_vector_error_deg": null,
+        "gps_scheduler_duty": null,
+        "attitude_nis": null,
+        "orbit_nis": null,
+        "counters": null,
         "gps_duty": if recorder.steps > 0 { recorder.gps_on_steps as f64 / recorder.steps as f64 } else { 0.0 },
         "steps": recorder.steps,
         "wall_s": wall_s,
@@ -522,7 +589,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         "health": recorder.health.iter().filter_map(|(code, h)| {
             Stage::from_code(*code).map(|s| (s.binary_name().to_string(), health_json(h)))
         }).collect::<BTreeMap<_, _>>(),
-        "stubs": ["aods-orbit-ukf (GPS fix forwarder, receiver always on)"],
+        "stubs": [],
     });
     let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     if let Some(dir) = &args.out {
