@@ -28,7 +28,6 @@ pub use mission::orbit::OrbitStage;
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use astro::forces::ForceModel;
     use astro::integrators::propagate_fixed;
     use mission::orbit_config;
