@@ -1,12 +1,16 @@
 //! `aods-attitude-ukf`: the bus shell of the attitude UKF. Per lockstep step (gated on the
 //! prefilter and the orbit service): drain the prefiltered vectors and the orbit estimate (one
 //! input guard each: duplicates, time backwards, NaN), then, once a position is known,
-//! initialise or step `attitude_ukf::AttitudeUkf` with the reference vectors at the estimated
-//! position and the gravity-gradient torque, publish the estimate, report health.
+//! initialise or step `attitude_ukf::AttitudeUkf` exactly as the in-process engine does: the
+//! reference vectors at the latest orbit output moved to the step's time
+//! (`mission::orbit::OrbitOutput::extrapolate`), the frame tracker in the step, the boom
+//! tracker after it with `mission::boom_tracker_covariance` (either tracker to initialise),
+//! the gravity-gradient torque; publish the estimate, report health.
 //!
 //! Missing inputs (a dead prefilter, no new orbit estimate) do not stop the filter: it
 //! propagates without a measurement and flags its estimate stale once no measurement was
-//! accepted for [`STALE_AFTER_NS`].
+//! accepted for [`STALE_AFTER_NS`], or once the latest orbit output is older than
+//! [`ORBIT_STALE_AFTER_NS`] or flagged stale itself.
 //!
 //! The scenario-to-filter mapping (`mission::attitude_config`) and the known torque
 //! (`mission::known_torque_nm`) are the in-process engine's.
@@ -27,6 +31,9 @@ use std::process::ExitCode;
 /// Without an accepted measurement for this long the estimate is flagged stale, ns (10 s: ten
 /// star-tracker periods).
 const STALE_AFTER_NS: i64 = 10_000_000_000;
+/// An orbit output older than this flags the estimate stale, ns (30 s: three of the orbit
+/// service's 10 s output intervals, so a dead or silent orbit service shows within 30 s).
+const ORBIT_STALE_AFTER_NS: i64 = 30_000_000_000;
 
 /// The orbit output an estimate on the bus carries (valid at its header's time).
 fn orbit_output(t_valid_ns: i64, orbit: &OrbitEstimate) -> OrbitOutput {
@@ -171,7 +178,9 @@ fn run() -> Result<(), String> {
                     last_update_ns = Some(step.t_ns);
                 }
                 let fresh = last_update_ns.is_some_and(|t| step.t_ns - t <= STALE_AFTER_NS)
-                    && last_orbit.as_ref().is_some_and(|(_, fresh)| *fresh);
+                    && last_orbit.as_ref().is_some_and(|(o, fresh)| {
+                        *fresh && step.t_ns - o.t.tai_ns() <= ORBIT_STALE_AFTER_NS
+                    });
                 if !fresh {
                     stale_steps += 1;
                 }
