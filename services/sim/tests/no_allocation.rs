@@ -4,15 +4,24 @@
 
 use sim::{Scenario, World};
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Counting is armed on the measuring thread only: the test harness's own threads (output
+    /// capture, the "running for over 60 seconds" notice under load) allocate as they please.
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+}
+
 // SAFETY: forwards every call unchanged to `System`, only counting allocations.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        if ARMED.with(Cell::get) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -32,6 +41,15 @@ fn stepping_the_world_does_not_allocate() {
     let scenario = Scenario::default_seam().expect("valid");
     let mut world = World::new(&scenario).expect("world");
     let t0 = world.epoch();
+    // Control: the armed counter sees an allocation made on this thread.
+    ARMED.with(|armed| armed.set(true));
+    let control = ALLOCATIONS.load(Ordering::Relaxed);
+    drop(std::hint::black_box(Box::new(1_u64)));
+    assert_eq!(
+        ALLOCATIONS.load(Ordering::Relaxed) - control,
+        1,
+        "the counter counts"
+    );
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     let mut samples = 0;
     for k in 0..=600 {
@@ -48,6 +66,7 @@ fn stepping_the_world_does_not_allocate() {
         world.truth_snapshot().expect("snapshot");
     }
     let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    ARMED.with(|armed| armed.set(false));
     assert!(samples > 2000, "the loop did work: {samples} samples");
     assert_eq!(allocations, 0, "allocations while stepping");
 }
