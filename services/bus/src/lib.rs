@@ -48,6 +48,22 @@ pub fn init_tracing(process_name: &str) {
     }
 }
 
+/// The `main` of every service process: tracing set-up, then `run`; an error is logged
+/// with the process name and becomes exit status 1 (systemd's `Restart=on-failure` sees it).
+pub fn service_main<E: std::fmt::Display>(
+    process_name: &str,
+    run: impl FnOnce() -> Result<(), E>,
+) -> std::process::ExitCode {
+    init_tracing(process_name);
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{process_name}: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
 /// TAI-UTC in seconds, valid since 2017-01-01 (IERS Bulletin C; no leap second announced
 /// since). Only used for real-time publication stamps, never for algorithms.
 const TAI_MINUS_UTC_S: i64 = 37;

@@ -98,12 +98,5 @@ fn run() -> Result<(), AcquisitionError> {
 }
 
 fn main() -> ExitCode {
-    bus::init_tracing("aods-sensor-acquisition");
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("aods-sensor-acquisition: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bus::service_main("aods-sensor-acquisition", run)
 }

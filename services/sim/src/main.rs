@@ -196,12 +196,5 @@ fn run() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    bus::init_tracing("aods-sim");
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("aods-sim: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bus::service_main("aods-sim", run)
 }

@@ -216,12 +216,5 @@ fn run() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    bus::init_tracing("aods-attitude-ukf");
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("aods-attitude-ukf: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bus::service_main("aods-attitude-ukf", run)
 }

@@ -113,12 +113,5 @@ fn run() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    bus::init_tracing("aods-orbit-ukf");
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("aods-orbit-ukf: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bus::service_main("aods-orbit-ukf", run)
 }

@@ -118,12 +118,5 @@ fn run() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    bus::init_tracing("aods-prefilter");
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("aods-prefilter: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bus::service_main("aods-prefilter", run)
 }
