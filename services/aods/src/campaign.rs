@@ -4,7 +4,9 @@
 //! and the exact command with its seeds.
 //!
 //! Studies (report order):
-//! - `initial-state` (thesis Fig. 5.1): attitude convergence from initial body-rate errors;
+//! - `initial-state` (thesis Fig. 5.1): attitude convergence from initial attitude errors of 10,
+//!   45, 90 and 180 deg (the filter started from the truth rotated by the offset,
+//!   [`engine::InitialAttitudeOffset`]) and from initial body-rate errors;
 //! - `sensors` (Table 5.1): sun + magnetometer, magnetometer only, frame star tracker only,
 //!   boom star tracker only, both star trackers, all sensors; sunlit and eclipse apart;
 //! - `st-rate`: frame star-tracker sampling at 1, 0.2, 0.1, 0.033 and 0.0167 Hz;
@@ -22,10 +24,9 @@
 //! reproduces every number (only the wall-clock time in `report.md` differs).
 //!
 //! Cost measured on this machine (2 cores shared with other builds, dev profile): `--quick`
-//! 48 runs in 23-37 s; the full campaign 259 runs (about 6.4 million engine steps) in
-//! 14.7 min. The initial-state study covers rate errors only: initial attitude errors of 10,
-//! 45, 90 and 180 deg need the engine to start its attitude filter from a given offset, which
-//! [`engine::RunSpec`] does not offer yet.
+//! 52 runs in 41 s (48 runs in 23-37 s before the four attitude-offset cases of
+//! `initial-state`); the full campaign 259 runs (about 6.4 million engine steps) in 14.7 min,
+//! measured before those cases (they add 40 runs of two orbits).
 
 #[path = "campaign_plots.rs"]
 mod plots;
@@ -89,6 +90,11 @@ const GPS_NOISE_M: [f64; 3] = [2.0, 10.0, 50.0];
 /// rate direction. The filter starts with zero rate, so each is the initial rate error; the
 /// frame star tracker stops above 3 deg/s and the boom tracker above 1 deg/s.
 const INITIAL_RATES_DEG_S: [f64; 4] = [0.1, 0.5, 1.0, 2.0];
+/// Initial attitude errors of the initial-state study (thesis Fig. 5.1), deg.
+const INITIAL_ATTITUDE_ERRORS_DEG: [f64; 4] = [10.0, 45.0, 90.0, 180.0];
+/// Body axis of the initial attitude errors: the diagonal `(1, 1, 1)`, so the error is shared
+/// by all three body axes, and so by each star tracker's boresight (weak, roll) and cross axes.
+const INITIAL_ATTITUDE_ERROR_AXIS: [f64; 3] = [1.0, 1.0, 1.0];
 /// 3D position sigma thresholds of the covariance-driven GPS scheduler, m.
 const SCHEDULER_THRESHOLDS_M: [f64; 6] = [25.0, 50.0, 100.0, 200.0, 400.0, 800.0];
 /// One day, s.
@@ -127,8 +133,8 @@ struct Study {
 const STUDIES: [Study; 7] = [
     Study {
         name: "initial-state",
-        title: "Initial state: convergence from initial body-rate errors, all sensors \
-                (thesis Fig. 5.1)",
+        title: "Initial state: convergence from initial attitude and body-rate errors, all \
+                sensors (thesis Fig. 5.1)",
         kind: Kind::AttitudeTrace,
         runs: [10, 1],
         orbits: [Some(2.0), Some(0.5)],
@@ -212,11 +218,12 @@ enum Outcome {
     Failed(String),
 }
 
-/// One case of a study: its label, scenario and sensors.
+/// One case of a study: its label, scenario, sensors and initial attitude error.
 struct Case {
     label: String,
     scenario: sim::Scenario,
     sensors: SensorSet,
+    attitude_offset: Option<engine::InitialAttitudeOffset>,
 }
 
 /// The attitude sensors do not influence the orbit: orbit studies fly the magnetometer only
@@ -241,11 +248,20 @@ fn study_cases(study: &Study, base: &sim::Scenario) -> Result<Vec<Case>, String>
             label,
             scenario,
             sensors,
+            attitude_offset: None,
         })
     };
     let mut cases = Vec::new();
     match study.name {
         "initial-state" => {
+            for angle_deg in INITIAL_ATTITUDE_ERRORS_DEG {
+                let mut case = with(format!("{angle_deg} deg"), "sun,mag,st1,st2", &|_| {})?;
+                case.attitude_offset = Some(engine::InitialAttitudeOffset {
+                    angle_deg,
+                    axis_body: INITIAL_ATTITUDE_ERROR_AXIS,
+                });
+                cases.push(case);
+            }
             let w0 = nalgebra::Vector3::from(base.initial_attitude.w_body_deg_s);
             let direction = w0.try_normalize(0.0).unwrap_or_else(nalgebra::Vector3::x);
             for rate in INITIAL_RATES_DEG_S {
@@ -356,13 +372,14 @@ fn study_jobs(
     let mut jobs = Vec::new();
     for case in study_cases(study, base)? {
         for run in 0..runs {
-            let spec = RunSpec::new(
+            let mut spec = RunSpec::new(
                 case.scenario.clone(),
                 Some(seed + run as u64),
                 Some(duration_s),
                 case.sensors,
                 study.convergence_s,
             );
+            spec.initial_attitude_offset = case.attitude_offset;
             jobs.push(Job {
                 study,
                 case: case.label.clone(),

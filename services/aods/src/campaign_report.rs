@@ -458,8 +458,12 @@ fn attitude_trace_section(
 ) -> Result<(), String> {
     let _ = writeln!(
         report,
-        "The filter starts with zero body rate, so the initial rate is the initial rate error. \
-         Settled: the latest time, over the runs, from which the attitude error stays below the \
+        "Cases in deg: the filter starts from the true attitude rotated by that angle about \
+         the body axis (1, 1, 1), with zero rate and bias and an attitude sigma equal to the \
+         error; the scenario's own initial rate. Cases in deg/s: the filter starts from its \
+         first measurements with zero body rate, so the initial rate is the initial rate error. \
+         Either way the filter starts at the first orbit output (after the first GPS fix), \
+         and times count from the epoch. Settled: the latest time, over the runs, from which the attitude error stays below the \
          line to the end of the run (runs that settle / runs). Error statistics after the \
          convergence time.\n\n\
          | case | runs | failed | settled < 10 deg | settled < 1 deg | RMS deg | p95 deg | \
@@ -519,7 +523,9 @@ fn attitude_trace_section(
         out,
         &format!("fig_{}", study.replace('-', "_")),
         &Figure {
-            title: "Attitude error from initial rate errors (ensemble RMS over the runs)".into(),
+            title:
+                "Attitude error from initial attitude and rate errors (ensemble RMS over the runs)"
+                    .into(),
             x_label: "time since the epoch, min".into(),
             y_label: "attitude error, deg".into(),
             curves,

@@ -2,8 +2,8 @@
 //! requirement-level bounds of issue 6 (thesis abstract: position under 1 km with a GPS window
 //! every 15 min; attitude under 1 deg with a star tracker), and reproducibility by seed.
 //!
-//! No timing is asserted (CI machines differ); the quick campaign took 23-37 s on this
-//! machine's 2 cores (shared with other builds), both tests together 50 s.
+//! No timing is asserted (CI machines differ); the quick campaign took 41 s on this
+//! machine's 2 cores (shared with other builds), both tests together 51 s.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -76,6 +76,19 @@ fn quick_campaign_meets_the_requirement_lines() {
         attitude_rms_deg < 1.0,
         "attitude RMS {attitude_rms_deg} deg with all sensors"
     );
+    // Thesis Fig. 5.1: from every initial attitude error, up to 180 deg, the filter (all
+    // sensors) gets below the 1 deg stretch line and stays there to the end of the run.
+    let initial_state = out.join("initial_state.csv");
+    for case in ["10 deg", "45 deg", "90 deg", "180 deg"] {
+        let settled_s = csv_value(&initial_state, case, "settled_1deg_worst_s");
+        let settled_runs = csv_value(&initial_state, case, "settled_1deg_runs");
+        let runs = csv_value(&initial_state, case, "runs");
+        println!("initial attitude error {case}: below 1 deg from {settled_s} s");
+        assert!(
+            runs >= 1.0 && settled_runs == runs,
+            "{case}: {settled_runs} of {runs} runs settle below 1 deg"
+        );
+    }
     let report = std::fs::read_to_string(out.join("report.md")).expect("report written");
     for figure in [
         "fig_initial_state",

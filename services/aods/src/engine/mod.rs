@@ -24,6 +24,11 @@
 //!    [`boom_tracker_covariance`];
 //! 5. evaluation: errors against the truth, into the CSV and the statistics.
 //!
+//! With [`RunSpec::initial_attitude_offset`] set (the campaign's initial-state study, thesis
+//! Fig. 5.1), step 4's first call is instead `AttitudeUkf::restore` from the true attitude
+//! rotated by the offset ([`InitialAttitudeOffset::initial_estimate`]); `None` (the default,
+//! `aods sim` and the bus run) leaves the sequence above unchanged.
+//!
 //! Each stage's step depends only on its own state and the inputs of step `k`, and the inputs
 //! are plain numbers that cross the bus unchanged, so a multi-process run that makes the same
 //! calls in the same order with the same configuration functions reproduces this one bit for
@@ -131,6 +136,74 @@ impl SensorSet {
     }
 }
 
+/// A known initial attitude error: the attitude filter starts from the true attitude rotated by
+/// `angle_deg` about `axis_body` (body axes), `q_start = dq(axis, angle) (x) q_true`, instead of
+/// from its first measurements (thesis Fig. 5.1, convergence from 10 to 180 deg).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InitialAttitudeOffset {
+    /// Rotation angle, deg, in `[0, 180]`.
+    pub angle_deg: f64,
+    /// Rotation axis in body axes (any non-zero length; normalised here).
+    pub axis_body: [f64; 3],
+}
+
+impl InitialAttitudeOffset {
+    /// The filter's starting estimate at `t` for the true attitude `q_true` (body from ECI):
+    /// the rotated attitude, zero rate and zero magnetometer bias (the filter knows neither, as
+    /// after a tracker start), and a covariance honest for the offset. The attitude block is
+    /// isotropic (the filter is not told the axis) with per-axis sigma equal to the offset's
+    /// GRP magnitude `4 tan(angle/4)` rad (Crassidis and Markley 2003, the filter's error
+    /// parameters), so the true error is a 1-sigma error along its axis; at least the configured
+    /// `initial_attitude_sigma_rad`. Rate and bias blocks: the configured
+    /// `initial_rate_sigma_rad_s` and `initial_mag_bias_sigma_nt`, uncorrelated.
+    ///
+    /// # Errors
+    /// A message for a non-finite or out-of-range angle or a zero or non-finite axis.
+    pub fn initial_estimate(
+        &self,
+        t: Epoch,
+        q_true: &nalgebra::UnitQuaternion<f64>,
+        config: &attitude_ukf::AttitudeConfig,
+    ) -> Result<attitude_ukf::AttitudeEstimate, String> {
+        if !(0.0..=180.0).contains(&self.angle_deg) {
+            return Err(format!(
+                "initial attitude offset: angle {} deg is not in [0, 180]",
+                self.angle_deg
+            ));
+        }
+        let axis = Vector3::from(self.axis_body)
+            .try_normalize(f64::EPSILON)
+            .filter(|a| a.iter().all(|v| v.is_finite()))
+            .ok_or_else(|| {
+                format!(
+                    "initial attitude offset: axis {:?} is zero or not finite",
+                    self.axis_body
+                )
+            })?;
+        let angle_rad = self.angle_deg.to_radians();
+        let offset = nalgebra::UnitQuaternion::from_axis_angle(
+            &nalgebra::Unit::new_unchecked(axis),
+            angle_rad,
+        );
+        let attitude_sigma_rad = attitude_ukf::quaternion::grp_from_quaternion(&offset)
+            .norm()
+            .max(config.initial_attitude_sigma_rad);
+        let mut covariance = attitude_ukf::filter::StateCovariance::zeros();
+        for i in 0..3 {
+            covariance[(i, i)] = attitude_sigma_rad.powi(2);
+            covariance[(i + 3, i + 3)] = config.initial_rate_sigma_rad_s.powi(2);
+            covariance[(i + 6, i + 6)] = config.initial_mag_bias_sigma_nt.powi(2);
+        }
+        Ok(attitude_ukf::AttitudeEstimate {
+            t,
+            q_body_from_eci: offset * q_true,
+            omega_body_rad_s: Vector3::zeros(),
+            mag_bias_nt: Vector3::zeros(),
+            covariance,
+        })
+    }
+}
+
 /// One run's set-up.
 #[derive(Clone, Debug)]
 pub struct RunSpec {
@@ -146,6 +219,9 @@ pub struct RunSpec {
     pub convergence_s: f64,
     /// Engine step, s.
     pub step_s: f64,
+    /// Start the attitude filter from the truth rotated by this offset (`None`: from the first
+    /// measurements, as the bus services do).
+    pub initial_attitude_offset: Option<InitialAttitudeOffset>,
 }
 
 impl RunSpec {
@@ -167,6 +243,7 @@ impl RunSpec {
             sensors,
             convergence_s,
             step_s: 1.0,
+            initial_attitude_offset: None,
             scenario,
         }
     }
@@ -490,6 +567,16 @@ impl Engine {
                     self.attitude
                         .update_star_tracker_with_covariance(&q, &self.boom_tracker_r_body_rad2)
                 });
+            } else if let Some(offset) = &self.spec.initial_attitude_offset {
+                let start = offset.initial_estimate(
+                    t,
+                    &sample.truth.q_body_from_eci,
+                    self.attitude.config(),
+                )?;
+                self.attitude
+                    .restore(&start)
+                    .map_err(|e| format!("attitude filter start at t = {t_s} s: {e}"))?;
+                self.attitude_initialised_s = Some(t_s);
             } else {
                 // Either tracker's quaternion can start the filter.
                 let first = Measurements {
@@ -691,6 +778,53 @@ mod tests {
         assert!(SensorSet::parse("sun,sun").is_err());
         assert!(SensorSet::parse("gyro").is_err());
         assert!(SensorSet::parse("").is_err());
+    }
+
+    #[test]
+    fn initial_attitude_offset_rotates_the_truth_with_an_honest_covariance() {
+        let scenario = Scenario::default_seam().expect("built-in scenario");
+        let config = attitude_config(&scenario);
+        let t = scenario.epoch().expect("scenario epoch");
+        let q_true = nalgebra::UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0);
+        for angle_deg in [10.0, 45.0, 90.0, 180.0] {
+            let offset = InitialAttitudeOffset {
+                angle_deg,
+                axis_body: [1.0, 1.0, 1.0],
+            };
+            let start = offset
+                .initial_estimate(t, &q_true, &config)
+                .expect("valid offset");
+            // The start is `angle_deg` from the truth (nalgebra's angle, not our residual);
+            // 1e-9 deg is far above the rounding of a few quaternion products.
+            let error_deg = q_true.angle_to(&start.q_body_from_eci).to_degrees();
+            assert!(
+                (error_deg - angle_deg).abs() < 1e-9,
+                "{angle_deg}: {error_deg}"
+            );
+            // The error in the filter's parameters is 4 tan(angle/4) along the axis
+            // (Crassidis and Markley 2003), and the per-axis sigma equals it: NEES 1 (3 dof),
+            // inside the 95 % chi-square bound 7.81, however large the offset.
+            let residual =
+                attitude_ukf::quaternion::attitude_residual(&q_true, &start.q_body_from_eci);
+            let grp = 4.0 * (angle_deg.to_radians() / 4.0).tan();
+            assert!((residual.norm() - grp).abs() < 1e-9 * grp);
+            let p_att = start.covariance.fixed_view::<3, 3>(0, 0).into_owned();
+            let nees = ukf::nees(&residual, &p_att).expect("positive definite");
+            assert!((nees - 1.0).abs() < 1e-9, "{angle_deg}: NEES {nees}");
+        }
+        for (angle_deg, axis_body) in [
+            (f64::NAN, [1.0, 0.0, 0.0]),
+            (-1.0, [1.0, 0.0, 0.0]),
+            (181.0, [1.0, 0.0, 0.0]),
+            (10.0, [0.0, 0.0, 0.0]),
+            (10.0, [f64::INFINITY, 0.0, 0.0]),
+        ] {
+            let offset = InitialAttitudeOffset {
+                angle_deg,
+                axis_body,
+            };
+            assert!(offset.initial_estimate(t, &q_true, &config).is_err());
+        }
     }
 
     #[test]
