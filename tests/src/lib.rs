@@ -28,7 +28,10 @@ pub fn serial() -> MutexGuard<'static, ()> {
 }
 
 /// The directory holding the binaries (`target/<profile>/`, the parent of this test's `deps/`).
-/// Builds them with `cargo build --bins` if one is missing; panics with the reason otherwise.
+/// `cargo test` builds only the binaries of the packages it tests for integration tests, and
+/// these belong to other packages, so the first call runs `cargo build --workspace --bins` for
+/// the same profile (a no-op when they are up to date, and never a stale binary); it panics
+/// with the reason if that fails.
 pub fn bin_dir() -> PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
@@ -38,22 +41,28 @@ pub fn bin_dir() -> PathBuf {
             .and_then(Path::parent)
             .expect("tests run from target/<profile>/deps")
             .to_path_buf();
-        let missing = || BINARIES.iter().any(|b| !dir.join(b).is_file());
-        if missing() {
-            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
-            let mut build = Command::new(cargo);
-            build.args(["build", "--bins"]);
-            if dir.file_name().is_some_and(|n| n == "release") {
-                build.arg("--release");
-            }
-            let status = build.status().expect("cargo can be started");
-            assert!(status.success(), "`cargo build --bins` failed: {status}");
-            assert!(
-                !missing(),
-                "binaries {BINARIES:?} still missing in {} after `cargo build --bins`",
-                dir.display()
-            );
+        let workspace = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .expect("the tests package sits in the workspace root")
+            .join("Cargo.toml");
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
+        let mut build = Command::new(cargo);
+        build.arg("build").arg("--manifest-path").arg(&workspace);
+        build.args(["--workspace", "--bins"]);
+        if dir.file_name().is_some_and(|n| n == "release") {
+            build.arg("--release");
         }
+        let status = build.status().expect("cargo can be started");
+        assert!(
+            status.success(),
+            "`cargo build --workspace --bins` failed: {status}"
+        );
+        let missing: Vec<_> = BINARIES.iter().filter(|b| !dir.join(b).is_file()).collect();
+        assert!(
+            missing.is_empty(),
+            "binaries {missing:?} missing in {} after `cargo build --workspace --bins`",
+            dir.display()
+        );
         dir
     })
     .clone()
