@@ -263,12 +263,14 @@ fn killed_prefilter_is_restarted_and_the_attitude_filter_keeps_going() {
     assert_domain_clean(&domain);
 }
 
-// Quarantined: in about one clean-checkout run in three, `aods run` stalls at start-up while
-// the injector's node joins the domain (no step is ever made; the test's 60 s limit kills
-// it). The rejection logic itself passes when the run starts (run it with `--ignored`); the
-// start-up race is an open defect of the bus, reported on issue 5.
+// Quarantined: in two runs of three here `aods run` does not finish within the test's 60 s
+// after the injector has received its truth samples and sent the three bad samples, so the
+// injected samples (not start-up) trigger a stall of the pipeline; the cause is not found
+// (a suspect: the receiver's guard and lockstep after a sample from an unknown producer). When
+// the run goes through, the three rejections are counted exactly. Run it with `--ignored`.
+// An open defect, reported on issue 5.
 #[test]
-#[ignore = "intermittent start-up stall with the injector node; open defect, see issue 5"]
+#[ignore = "intermittent stall of aods run after the injected samples; open defect, see issue 5"]
 fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
     let _serial = serial();
     let domain_name = unique_domain("bad");
