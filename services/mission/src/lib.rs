@@ -23,3 +23,7 @@ pub use config::{
 };
 pub use error::MissionError;
 pub use scenario::Scenario;
+
+/// The step of both runs, s: step k is at `t_k = epoch + k * STEP_S`, in the in-process engine
+/// and in the bus run's simulator alike (the lockstep contract that makes them bit-identical).
+pub const STEP_S: f64 = 1.0;

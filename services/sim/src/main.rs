@@ -10,6 +10,7 @@ use bus::{InputGuard, Publisher, ServiceArgs, StageShell, Subscriber};
 use ipc_types::{
     GpsPowerRail, RawGpsFix, RawMagnetometer, RawStarTracker, RawSunSensors, Stage, StepDone, Truth,
 };
+use mission::STEP_S;
 use sim::world::{SensorSample, TruthSnapshot, World};
 use std::process::ExitCode;
 use std::time::Duration;
@@ -24,9 +25,6 @@ impl From<bus::BusError> for SimFailure {
     }
 }
 
-/// Simulation base step, s: the in-process engine's step (`aods sim`); every sensor sample
-/// that falls due inside a step is published with its own time.
-const STEP_S: f64 = 1.0;
 /// How long the consumers may take to report ready at start-up (process start and node and
 /// port creation take tens of milliseconds each; a loaded CI machine is far slower).
 const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);

@@ -70,6 +70,14 @@ pub struct SensorSet {
 }
 
 impl SensorSet {
+    /// Every attitude sensor (what the bus run feeds its attitude filter).
+    pub const ALL: SensorSet = SensorSet {
+        sun: true,
+        mag: true,
+        st1: true,
+        st2: true,
+    };
+
     /// Parses a comma-separated list of `sun`, `mag`, `st1`, `st2`.
     ///
     /// # Errors
@@ -242,7 +250,7 @@ impl RunSpec {
             duration_s: duration_s.unwrap_or(scenario.duration_s),
             sensors,
             convergence_s,
-            step_s: 1.0,
+            step_s: mission::STEP_S,
             initial_attitude_offset: None,
             scenario,
         }
