@@ -378,7 +378,7 @@ pub struct StepDone {
 
 /// Periodic health counters of one service (for the orchestrator and the tests).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("aods::HealthV1")]
+#[type_name("aods::HealthV2")]
 #[repr(C)]
 pub struct Health {
     /// [`Stage::code`] of the sender.
@@ -395,6 +395,9 @@ pub struct Health {
     pub upstream_restarts: u64,
     /// Steps processed with a needed input missing or stale.
     pub stale_steps: u64,
+    /// Notifications the service's run loop found by its sweep rather than by the WaitSet
+    /// (lost wake-ups; see `bus::runloop::run`).
+    pub swept_notifications: u64,
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -353,6 +353,7 @@ fn health_json(h: &Health) -> serde_json::Value {
         "rejected_time_backwards": h.rejected_time_backwards,
         "upstream_restarts": h.upstream_restarts,
         "stale_steps": h.stale_steps,
+        "swept_notifications": h.swept_notifications,
     })
 }
 

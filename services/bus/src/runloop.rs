@@ -5,6 +5,7 @@ use crate::BusError;
 use crate::node::{WakeSource, is_notifier_dead};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
+use std::cell::Cell;
 use std::time::{Duration, Instant};
 
 /// Why the handler is called.
@@ -83,15 +84,43 @@ impl TickGrid {
     }
 }
 
+/// Longest the loop sleeps without sweeping its listeners (see [`run`]). A lost wake-up costs
+/// at most this much; the sweep is one atomic exchange and one non-blocking `recv` per input.
+pub const SWEEP_PERIOD: Duration = Duration::from_millis(20);
+
+/// Counters of one run loop, readable while it runs (the health report carries them).
+#[derive(Debug, Default)]
+pub struct LoopStats {
+    swept: Cell<u64>,
+}
+
+impl LoopStats {
+    /// Notifications the WaitSet did not report and the loop's sweep found (lost wake-ups,
+    /// and notifications that arrived between the WaitSet's return and the sweep).
+    pub fn swept_notifications(&self) -> u64 {
+        self.swept.get()
+    }
+}
+
 /// Runs the loop until a signal or [`Flow::Stop`]. `handler` is called with
 /// [`Wake::Inputs`] once at start (to drain samples queued before the loop began) and after
 /// every notification; with [`Wake::Tick`] on `tick_period`'s absolute grid; with
 /// [`Wake::MissedDeadline`] when an input with a deadline (real-time mode) falls silent.
 /// Errors from the handler end the loop and are returned.
+///
+/// Every wake-up, and at least every [`SWEEP_PERIOD`], the loop also empties the listener of
+/// every input, not only of those the WaitSet reported. iceoryx2 0.10 coalesces notifications
+/// (`iceoryx2-cal` `event/common.rs`): a notifier that finds the listener `NOTIFIED` sends no
+/// datagram, and a listener that drains while a notifier moves it from `PENDING` to `NOTIFIED`
+/// is left `NOTIFIED` with an empty socket, so the WaitSet never reports it again. Emptying the
+/// listener resets that state; without the sweep a consumer went deaf to the lockstep markers
+/// and `aods run` stalled (measured: a 3-orbit run stuck after 13 875 steps). Found
+/// notifications are counted in `stats`.
 pub fn run<E: From<BusError>>(
     inputs: &[&dyn WakeSource],
     tick_period: Option<Duration>,
     use_deadlines: bool,
+    stats: &LoopStats,
     mut handler: impl FnMut(Wake) -> Result<Flow, E>,
 ) -> Result<LoopExit, E> {
     let waitset = WaitSetBuilder::new()
@@ -126,32 +155,20 @@ pub fn run<E: From<BusError>>(
     if handler(Wake::Inputs)? == Flow::Stop {
         return Ok(LoopExit::Stopped);
     }
-    let mut notified = vec![false; inputs.len()];
+    let mut reported = vec![false; inputs.len()];
     let mut missed = vec![false; inputs.len()];
-    let mut died = vec![false; inputs.len()];
     loop {
-        let timeout = grid
-            .as_ref()
-            .map_or(Duration::MAX, |g| g.until_next(Instant::now()));
-        notified.fill(false);
+        let timeout = grid.as_ref().map_or(SWEEP_PERIOD, |g| {
+            g.until_next(Instant::now()).min(SWEEP_PERIOD)
+        });
+        reported.fill(false);
         missed.fill(false);
-        died.fill(false);
         let result = waitset
             .wait_and_process_once_with_timeout(
                 |id| {
                     for (i, guard) in guards.iter().enumerate() {
                         if id.has_event_from(guard) {
-                            notified[i] = true;
-                            // Consume the notifications, or the WaitSet wakes again at once.
-                            let consumed = inputs[i].listener().try_wait(|event| {
-                                if is_notifier_dead(event.id) {
-                                    died[i] = true;
-                                }
-                            });
-                            if let Err(e) = consumed {
-                                tracing::warn!(service = inputs[i].topic().name, error = ?e,
-                                    "listener try_wait failed");
-                            }
+                            reported[i] = true;
                         } else if id.has_missed_deadline(guard) {
                             missed[i] = true;
                         }
@@ -167,16 +184,32 @@ pub fn run<E: From<BusError>>(
         ) {
             return Ok(LoopExit::Signal);
         }
+        let mut any_notified = false;
         for (i, input) in inputs.iter().enumerate() {
             let service = input.topic().name;
-            if died[i] && handler(Wake::ProducerDied { service })? == Flow::Stop {
+            let mut found = false;
+            let mut died = false;
+            // Consume every pending notification (or the WaitSet wakes again at once).
+            let consumed = input.listener().try_wait(|event| {
+                found = true;
+                died |= is_notifier_dead(event.id);
+            });
+            if let Err(e) = consumed {
+                tracing::warn!(service, error = ?e, "listener try_wait failed");
+            }
+            if found && !reported[i] {
+                stats.swept.set(stats.swept.get() + 1);
+                tracing::debug!(service, "notification found by the sweep");
+            }
+            any_notified |= found || reported[i];
+            if died && handler(Wake::ProducerDied { service })? == Flow::Stop {
                 return Ok(LoopExit::Stopped);
             }
             if missed[i] && handler(Wake::MissedDeadline { service })? == Flow::Stop {
                 return Ok(LoopExit::Stopped);
             }
         }
-        if notified.iter().any(|&n| n) && handler(Wake::Inputs)? == Flow::Stop {
+        if any_notified && handler(Wake::Inputs)? == Flow::Stop {
             return Ok(LoopExit::Stopped);
         }
         if let Some(skipped) = grid.as_mut().and_then(|g| g.poll(Instant::now()))

@@ -2,7 +2,7 @@
 //! reports and the run loop, so a service's `main.rs` is only "open ports, then per step:
 //! drain inputs -> step -> publish".
 
-use crate::runloop::{self, Flow, LoopExit, Wake};
+use crate::runloop::{self, Flow, LoopExit, LoopStats, Wake};
 use crate::{
     Bus, BusError, DeclaredAbsent, Domain, GuardCounts, LockstepGate, Publisher, ServiceArgs,
     Subscriber, Timing, WakeSource,
@@ -103,13 +103,18 @@ impl StageShell {
         self.publication_time(step_t_ns)
     }
 
-    fn publish_health(&mut self, report: StepReport) -> Result<(), BusError> {
+    fn publish_health(
+        &mut self,
+        report: StepReport,
+        loop_stats: &LoopStats,
+    ) -> Result<(), BusError> {
         self.health.accepted = report.inputs.accepted;
         self.health.rejected_non_finite = report.inputs.non_finite;
         self.health.rejected_duplicate = report.inputs.duplicate;
         self.health.rejected_time_backwards = report.inputs.time_backwards;
         self.health.upstream_restarts = report.inputs.restarts;
         self.health.stale_steps = report.stale_steps;
+        self.health.swept_notifications = loop_stats.swept_notifications();
         let t = self.last_step.map_or(0, |m| m.t_ns);
         let published = self.publication_time(t);
         let health = self.health;
@@ -174,47 +179,54 @@ impl StageShell {
             .map(|p| LockstepGate::new(p.upstream, timeout))
             .collect();
         let mut report = StepReport::default();
-        self.publish_health(report)?;
+        let loop_stats = LoopStats::default();
+        self.publish_health(report, &loop_stats)?;
         let mut absent = Vec::new();
         let mut wake_sources: Vec<&dyn WakeSource> = vec![&markers];
         wake_sources.extend_from_slice(inputs);
         let deadlines = matches!(self.timing, Timing::Realtime { .. });
-        let exit = runloop::run::<E>(&wake_sources, Some(HEALTH_PERIOD), deadlines, |wake| {
-            match wake {
-                Wake::Inputs => {
-                    markers.drain(|m| gates.iter_mut().for_each(|g| g.observe(m.payload)))?;
+        let exit = runloop::run::<E>(
+            &wake_sources,
+            Some(HEALTH_PERIOD),
+            deadlines,
+            &loop_stats,
+            |wake| {
+                markers.drain(|m| gates.iter_mut().for_each(|g| g.observe(m.payload)))?;
+                match wake {
+                    Wake::Inputs => {}
+                    Wake::Tick { .. } => self.publish_health(report, &loop_stats)?,
+                    Wake::MissedDeadline { service } => {
+                        tracing::warn!(service, "input silent past its deadline");
+                    }
+                    Wake::ProducerDied { service } => {
+                        tracing::warn!(service, "an input's producer died");
+                    }
                 }
-                Wake::Tick { .. } => self.publish_health(report)?,
-                Wake::MissedDeadline { service } => {
-                    tracing::warn!(service, "input silent past its deadline");
-                }
-                Wake::ProducerDied { service } => {
-                    tracing::warn!(service, "an input's producer died");
-                }
-            }
-            for (index, (phase, gate)) in phases.iter().zip(gates.iter_mut()).enumerate() {
-                loop {
-                    let ready = {
-                        let alive = |stage: Stage| self.bus.node_alive(stage.host().binary_name());
-                        gate.next_ready(Instant::now(), &alive, &mut absent)
-                    };
-                    let Some(step) = ready else { break };
+                for (index, (phase, gate)) in phases.iter().zip(gates.iter_mut()).enumerate() {
+                    loop {
+                        let ready = {
+                            let alive =
+                                |stage: Stage| self.bus.node_alive(stage.host().binary_name());
+                            gate.next_ready(Instant::now(), &alive, &mut absent)
+                        };
+                        let Some(step) = ready else { break };
+                        self.log_absent(&mut absent);
+                        report = on_step(&self, index, &step)?;
+                        if step.final_step != 0 {
+                            // Final counters reach the recorder before the final marker does.
+                            self.publish_health(report, &loop_stats)?;
+                        }
+                        self.publish_marker(phase.marks_as, step)?;
+                        if report.finished {
+                            return Ok(Flow::Stop);
+                        }
+                    }
                     self.log_absent(&mut absent);
-                    report = on_step(&self, index, &step)?;
-                    if step.final_step != 0 {
-                        // Final counters reach the recorder before the final marker does.
-                        self.publish_health(report)?;
-                    }
-                    self.publish_marker(phase.marks_as, step)?;
-                    if report.finished {
-                        return Ok(Flow::Stop);
-                    }
                 }
-                self.log_absent(&mut absent);
-            }
-            Ok(Flow::Continue)
-        })?;
-        self.publish_health(report)?;
+                Ok(Flow::Continue)
+            },
+        )?;
+        self.publish_health(report, &loop_stats)?;
         Ok(exit)
     }
 
@@ -237,32 +249,39 @@ impl StageShell {
         let health_in: Subscriber<Health> = self.bus.subscriber()?;
         let mut ready = vec![false; consumers.len()];
         let started = Instant::now();
-        let exit = runloop::run::<E>(&[&health_in], Some(HEALTH_PERIOD), false, |_| {
-            health_in.drain(|h| {
-                for (i, c) in consumers.iter().enumerate() {
-                    if c.host().code() == h.payload.stage {
-                        ready[i] = true;
+        let loop_stats = LoopStats::default();
+        let exit = runloop::run::<E>(
+            &[&health_in],
+            Some(HEALTH_PERIOD),
+            false,
+            &loop_stats,
+            |_| {
+                health_in.drain(|h| {
+                    for (i, c) in consumers.iter().enumerate() {
+                        if c.host().code() == h.payload.stage {
+                            ready[i] = true;
+                        }
                     }
+                })?;
+                if ready.iter().all(|&r| r) {
+                    return Ok(Flow::Stop);
                 }
-            })?;
-            if ready.iter().all(|&r| r) {
-                return Ok(Flow::Stop);
-            }
-            if started.elapsed() > startup_timeout {
-                let missing: Vec<Stage> = consumers
-                    .iter()
-                    .zip(&ready)
-                    .filter(|(_, r)| !**r)
-                    .map(|(c, _)| *c)
-                    .collect();
-                return Err(BusError::InvalidArgument {
-                    argument: "startup".to_string(),
-                    reason: format!("stages not ready after {startup_timeout:?}: {missing:?}"),
+                if started.elapsed() > startup_timeout {
+                    let missing: Vec<Stage> = consumers
+                        .iter()
+                        .zip(&ready)
+                        .filter(|(_, r)| !**r)
+                        .map(|(c, _)| *c)
+                        .collect();
+                    return Err(BusError::InvalidArgument {
+                        argument: "startup".to_string(),
+                        reason: format!("stages not ready after {startup_timeout:?}: {missing:?}"),
+                    }
+                    .into());
                 }
-                .into());
-            }
-            Ok(Flow::Continue)
-        })?;
+                Ok(Flow::Continue)
+            },
+        )?;
         if exit == LoopExit::Signal {
             return Ok(exit);
         }
@@ -290,7 +309,7 @@ impl StageShell {
         let mut ticks = 0u64;
         let mut wake_sources: Vec<&dyn WakeSource> = vec![&markers];
         wake_sources.extend_from_slice(inputs);
-        let exit = runloop::run::<E>(&wake_sources, Some(tick), false, |wake| {
+        let exit = runloop::run::<E>(&wake_sources, Some(tick), false, &loop_stats, |wake| {
             markers.drain(|m| gate.observe(m.payload))?;
             if let Wake::Tick { missed } = wake {
                 ticks += 1;
@@ -303,7 +322,7 @@ impl StageShell {
                         (HEALTH_PERIOD.as_nanos() / tick.as_nanos().max(1)).max(1) as u64,
                     )
                 {
-                    self.publish_health(StepReport::default())?;
+                    self.publish_health(StepReport::default(), &loop_stats)?;
                 }
             }
             if lockstep {

@@ -1,6 +1,6 @@
 //! Bus round trip through real iceoryx2 shared memory, in a domain of its own.
 
-use bus::runloop::{self, Flow, LoopExit, Wake};
+use bus::runloop::{self, Flow, LoopExit, LoopStats, Wake};
 use bus::{Bus, Domain, InputGuard, Rejection};
 use ipc_types::MagVector;
 
@@ -33,7 +33,9 @@ fn samples_carry_the_header_wake_the_loop_and_leave_no_files() {
         let mut guard = InputGuard::new();
         let mut received = Vec::new();
         let mut rejected = Vec::new();
-        let exit = runloop::run::<bus::BusError>(&[&subscriber], None, false, |wake| {
+        let stats = LoopStats::default();
+        let stats = LoopStats::default();
+        let exit = runloop::run::<bus::BusError>(&[&subscriber], None, false, &stats, |wake| {
             assert_eq!(wake, Wake::Inputs);
             subscriber.drain(|r| match guard.check(&r.header, &r.payload) {
                 Ok(()) => received.push(r),
