@@ -7,7 +7,7 @@
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::mpsc::{Receiver, channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::sync::{Mutex, MutexGuard, OnceLock};
 use std::time::{Duration, Instant};
 
@@ -20,6 +20,11 @@ pub const BINARIES: [&str; 6] = [
     "aods-attitude-ukf",
     "aods-orbit-ukf",
 ];
+
+/// How long stderr may stay open after `aods run` exited. `aods run` reaps every service
+/// before it exits (SIGKILL after its 5 s `SHUTDOWN_GRACE`), so the pipe normally closes at
+/// once; a service it did not reap would hold it open, and 5 s bounds the wait for that.
+const STDERR_DRAIN_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// Serialises the system tests (they share two CPU cores and measure process counts).
 pub fn serial() -> MutexGuard<'static, ()> {
@@ -150,7 +155,32 @@ impl AodsRun {
         None
     }
 
-    /// Waits for the exit (killing it after `timeout`), returns status, stdout and all stderr.
+    /// Moves the stderr lines that have arrived so far into `seen`, without waiting.
+    fn take_arrived(&mut self) {
+        while let Ok(line) = self.lines.try_recv() {
+            self.seen.push(line);
+        }
+    }
+
+    /// Moves every remaining stderr line into `seen`: until the pipe is closed (every writer,
+    /// `aods run` and each service it started, has exited) or `STDERR_DRAIN_TIMEOUT` passed.
+    fn drain_to_end(&mut self) {
+        let deadline = Instant::now() + STDERR_DRAIN_TIMEOUT;
+        while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+            match self.lines.recv_timeout(left) {
+                Ok(line) => self.seen.push(line),
+                Err(RecvTimeoutError::Disconnected) => return,
+                Err(RecvTimeoutError::Timeout) => break,
+            }
+        }
+        self.seen.push(format!(
+            "(system test: stderr still open {STDERR_DRAIN_TIMEOUT:?} after aods run exited)"
+        ));
+    }
+
+    /// Waits for the exit (killing it after `timeout`); returns the status, stdout and every
+    /// stderr line of the run, read to the end of the pipe. On timeout it stops the run and
+    /// panics with every stderr line.
     pub fn finish(mut self, timeout: Duration) -> (ExitStatus, String, Vec<String>) {
         let deadline = Instant::now() + timeout;
         let status = loop {
@@ -158,14 +188,16 @@ impl AodsRun {
                 break status;
             }
             if Instant::now() > deadline {
+                self.take_arrived();
                 // Stop the services too: they are in their own process groups.
                 for pid in self.seen.iter().filter_map(|l| pid_in(l)) {
                     let _ = bus::process::send_terminate(pid);
                 }
                 let _ = self.child.kill();
                 let status = self.child.wait().expect("aods can be reaped");
+                self.drain_to_end();
                 panic!(
-                    "aods run did not finish within {timeout:?} ({status}); stderr: {:?}",
+                    "aods run did not finish within {timeout:?} ({status}); stderr: {:#?}",
                     self.seen
                 );
             }
@@ -175,9 +207,7 @@ impl AodsRun {
         if let Some(mut out) = self.child.stdout.take() {
             let _ = std::io::Read::read_to_string(&mut out, &mut stdout);
         }
-        while let Ok(line) = self.lines.recv_timeout(Duration::from_millis(200)) {
-            self.seen.push(line);
-        }
+        self.drain_to_end();
         (status, stdout, self.seen)
     }
 }
