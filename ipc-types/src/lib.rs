@@ -191,7 +191,7 @@ pub const ATTITUDE_STATE_DIM: usize = 9;
 
 /// The orbit UKF's estimate (GCRF).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("aods::OrbitEstimateV1")]
+#[type_name("aods::OrbitEstimateV2")]
 #[repr(C)]
 pub struct OrbitEstimate {
     /// 1 when no GPS fix was used for longer than the configured staleness limit (the estimate
@@ -199,6 +199,10 @@ pub struct OrbitEstimate {
     pub stale: u8,
     /// 1 when the scheduler currently keeps the receiver powered.
     pub gps_power_on: u8,
+    /// 1 when a GPS fix was used in the step that made this estimate.
+    pub fix_used: u8,
+    /// Normalised innovation squared of that fix (6 dof); 0 when `fix_used` is 0.
+    pub fix_nis: f64,
     /// Position, GCRF, m.
     pub r_eci_m: [f64; 3],
     /// Velocity, GCRF, m/s.
@@ -212,6 +216,8 @@ impl Default for OrbitEstimate {
         Self {
             stale: 1,
             gps_power_on: 0,
+            fix_used: 0,
+            fix_nis: 0.0,
             r_eci_m: [0.0; 3],
             v_eci_m_s: [0.0; 3],
             covariance_rv: [0.0; ORBIT_STATE_DIM * ORBIT_STATE_DIM],
@@ -221,7 +227,7 @@ impl Default for OrbitEstimate {
 
 /// The attitude UKF's estimate.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("aods::AttitudeEstimateV1")]
+#[type_name("aods::AttitudeEstimateV2")]
 #[repr(C)]
 pub struct AttitudeEstimate {
     /// 1 when no measurement update happened for longer than the staleness limit (pure
@@ -230,6 +236,9 @@ pub struct AttitudeEstimate {
     /// Bit set of the measurements used in this step: 1 = sun, 2 = magnetometer,
     /// 4 = star tracker 0, 8 = star tracker 1.
     pub measurements_used: u8,
+    /// Normalised innovation squared of each accepted update (3 dof), in the bit order of
+    /// `measurements_used`; 0 where the bit is clear.
+    pub nis: [f64; 4],
     /// Estimated `q_body_from_eci`, scalar first `[w, x, y, z]`.
     pub q_body_from_eci_wxyz: [f64; 4],
     /// Body rate w.r.t. ECI in body axes, rad/s.
@@ -245,6 +254,7 @@ impl Default for AttitudeEstimate {
         Self {
             stale: 1,
             measurements_used: 0,
+            nis: [0.0; 4],
             q_body_from_eci_wxyz: [1.0, 0.0, 0.0, 0.0],
             omega_body_rad_s: [0.0; 3],
             mag_bias_body_nT: [0.0; 3],
@@ -433,9 +443,17 @@ all_finite!(GpsPowerCommand);
 all_finite!(SunVector, s_body_unit);
 all_finite!(MagVector, b_body_nT);
 all_finite!(StarTrackerQuat, q_body_from_eci_wxyz);
-all_finite!(OrbitEstimate, r_eci_m, v_eci_m_s, covariance_rv);
+impl AllFinite for OrbitEstimate {
+    fn all_finite(&self) -> bool {
+        self.fix_nis.is_finite()
+            && finite(&self.r_eci_m)
+            && finite(&self.v_eci_m_s)
+            && finite(&self.covariance_rv)
+    }
+}
 all_finite!(
     AttitudeEstimate,
+    nis,
     q_body_from_eci_wxyz,
     omega_body_rad_s,
     mag_bias_body_nT,

@@ -76,7 +76,7 @@ pub fn run(spec: RunSpec, interval_s: f64) -> Result<Trace, String> {
     let mut last_above_s = [None::<f64>; 2];
     let mut last_t_s = 0.0;
     for k in 0..steps {
-        let (record, extras) = engine.step(k)?;
+        let record = engine.step(k)?;
         last_t_s = record.t_s;
         gps_on_steps += u64::from(record.gps_power_on);
         for (line, last) in SETTLING_LINES_DEG.iter().zip(&mut last_above_s) {
@@ -103,7 +103,7 @@ pub fn run(spec: RunSpec, interval_s: f64) -> Result<Trace, String> {
             velocity.push(record.velocity_error_m_s);
             attitude_nees.push(record.attitude_nees);
             orbit_nees.push(record.orbit_nees);
-            orbit_nis.push(extras.orbit_nis.unwrap_or(f64::NAN));
+            orbit_nis.push(record.orbit_nis);
         }
     }
     let attitude_settled_s = last_above_s.map(|last| match last {

@@ -15,13 +15,17 @@
 //! 5. Prints the summary (the `aods sim` keys) on stdout, as JSON with `--json`; progress on
 //!    stderr.
 
-use crate::engine::stats::{ErrorSeries, ErrorStats, MeanStat};
+use crate::engine::Collector;
+use crate::engine::record::{CsvWriter, StepRecord, TruthAt};
+use crate::engine::stats::ErrorStats;
 use astro::gravity::Geopotential;
+use astro::time::Epoch;
 use bus::process::{node_census, send_terminate, sibling_binary};
 use bus::{Domain, ServiceArgs, StageShell, StepReport, Subscriber, Timing};
 use ipc_types::{AttitudeEstimate, Health, OrbitEstimate, Stage, Truth};
 use mission::orbit::OrbitOutput;
-use nalgebra::{Matrix6, SVector, UnitQuaternion, Vector3};
+use mission::telemetry::AcceptedUpdates;
+use nalgebra::{Matrix6, SMatrix, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
@@ -36,10 +40,6 @@ pub const MAX_RESTARTS: u64 = 5;
 pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
 /// Interval at which the supervisor checks its children.
 const SUPERVISION_PERIOD: Duration = Duration::from_millis(20);
-/// Lit fraction at or above which a step counts as sunlit (as `aods sim`).
-const SUNLIT_MIN_LIT_FRACTION: f64 = 0.99;
-/// Lit fraction at or below which a step counts as eclipse (as `aods sim`).
-const ECLIPSE_MAX_LIT_FRACTION: f64 = 0.01;
 /// The child processes, in start order (producers after consumers, so nobody misses step 0;
 /// the simulator also waits for every consumer's ready report).
 const SERVICES: [Stage; 5] = [
@@ -208,21 +208,22 @@ impl Supervisor {
     }
 }
 
-/// Evaluation of the estimates against the truth, step by step.
+/// Evaluation of the estimates against the truth, step by step, with the engine's own
+/// evaluation ([`StepRecord::evaluate`]) and statistics ([`Collector`]).
 #[derive(Debug)]
 struct Recorder {
     epoch_ns: i64,
     convergence_s: f64,
+    /// Samples of the steps not yet evaluated, by valid time (TAI ns).
     truth: BTreeMap<i64, Truth>,
-    attitude: ErrorSeries,
-    attitude_sunlit: ErrorSeries,
-    attitude_eclipse: ErrorSeries,
-    rate: ErrorSeries,
-    mag_bias: ErrorSeries,
-    position: ErrorSeries,
-    velocity: ErrorSeries,
+    attitude: BTreeMap<i64, (attitude_ukf::AttitudeEstimate, AcceptedUpdates)>,
+    /// Orbit outputs with the NIS of the fix used in the step that made them.
+    orbit_outputs: BTreeMap<i64, (OrbitOutput, Option<f64>)>,
+    last_orbit: Option<OrbitOutput>,
+    extrapolation_gravity: Geopotential,
+    collector: Collector,
+    csv: Option<CsvWriter>,
     steps: u64,
-    gps_on_steps: u64,
     attitude_estimates: u64,
     attitude_stale: u64,
     orbit_estimates: u64,
@@ -230,10 +231,16 @@ struct Recorder {
     attitude_publishers: Vec<u64>,
     attitude_first_t_ns: Option<i64>,
     health: BTreeMap<u8, Health>,
-    attitude_nees: MeanStat,
-    orbit_nees: MeanStat,
-    last_orbit: Option<OrbitOutput>,
-    extrapolation_gravity: Geopotential,
+}
+
+/// A failure of the recorder: of the bus, or of the evaluation or its CSV file.
+#[derive(Debug)]
+struct RecordFailure(String);
+
+impl From<bus::BusError> for RecordFailure {
+    fn from(e: bus::BusError) -> Self {
+        RecordFailure(e.to_string())
+    }
 }
 
 /// A unit quaternion as it crossed the bus, taken as it is (not normalised again), so that the
@@ -245,16 +252,6 @@ fn quaternion(wxyz: &[f64; 4]) -> UnitQuaternion<f64> {
 }
 
 impl Recorder {
-    fn converged(&self, t_ns: i64) -> bool {
-        (t_ns - self.epoch_ns) as f64 * 1e-9 >= self.convergence_s
-    }
-
-    fn truth(&mut self, t_ns: i64, truth: Truth) {
-        self.steps += 1;
-        self.gps_on_steps += u64::from(truth.gps_power_on != 0);
-        self.truth.insert(t_ns, truth);
-    }
-
     fn attitude(&mut self, t_ns: i64, producer: u64, est: &AttitudeEstimate) {
         self.attitude_estimates += 1;
         self.attitude_first_t_ns.get_or_insert(t_ns);
@@ -262,82 +259,92 @@ impl Recorder {
         if !self.attitude_publishers.contains(&producer) {
             self.attitude_publishers.push(producer);
         }
-        let Some(truth) = self.truth.get(&t_ns).copied() else {
-            return;
+        let estimate = attitude_ukf::AttitudeEstimate {
+            t: Epoch::from_tai_ns(t_ns),
+            q_body_from_eci: quaternion(&est.q_body_from_eci_wxyz),
+            omega_body_rad_s: Vector3::from(est.omega_body_rad_s),
+            mag_bias_nt: Vector3::from(est.mag_bias_body_nT),
+            covariance: SMatrix::from_row_slice(&est.covariance),
         };
-        if !self.converged(t_ns) {
-            return;
-        }
-        // The engine's evaluation formulas (engine::Engine::step, step 5), term for term.
-        let q_true = quaternion(&truth.q_body_from_eci_wxyz);
-        let q_est = quaternion(&est.q_body_from_eci_wxyz);
-        let error_deg = q_true.angle_to(&q_est).to_degrees();
-        let residual = attitude_ukf::quaternion::attitude_residual(&q_true, &q_est);
-        let p_att = nalgebra::Matrix3::from_fn(|r, c| {
-            est.covariance[r * ipc_types::ATTITUDE_STATE_DIM + c]
-        });
-        self.attitude_nees
-            .push(ukf::nees(&residual, &p_att).unwrap_or(f64::NAN));
-        self.attitude.push(error_deg);
-        if truth.lit_fraction >= SUNLIT_MIN_LIT_FRACTION {
-            self.attitude_sunlit.push(error_deg);
-        } else if truth.lit_fraction <= ECLIPSE_MAX_LIT_FRACTION {
-            self.attitude_eclipse.push(error_deg);
-        }
-        let degrees = |w: [f64; 3]| Vector3::from(w.map(f64::to_degrees));
-        let rate = degrees(est.omega_body_rad_s) - degrees(truth.omega_body_rad_s);
-        self.rate.push(rate.norm());
-        let bias = Vector3::from(est.mag_bias_body_nT) - Vector3::from(truth.mag_bias_body_nT);
-        self.mag_bias.push(bias.norm());
+        let updates = AcceptedUpdates {
+            measurements_used: est.measurements_used,
+            nis: est.nis,
+        };
+        self.attitude.insert(t_ns, (estimate, updates));
     }
 
-    /// An orbit output (valid at `t_ns`, the step that made it): its NEES against the truth.
     fn orbit(&mut self, t_ns: i64, est: &OrbitEstimate) {
         self.orbit_estimates += 1;
         self.orbit_stale += u64::from(est.stale != 0);
         let output = OrbitOutput {
-            t: astro::time::Epoch::from_tai_ns(t_ns),
+            t: Epoch::from_tai_ns(t_ns),
             r_eci_m: Vector3::from(est.r_eci_m),
             v_eci_m_s: Vector3::from(est.v_eci_m_s),
             covariance: Matrix6::from_row_slice(&est.covariance_rv),
         };
-        self.last_orbit = Some(output);
-        let Some(truth) = self.truth.get(&t_ns).copied() else {
-            return;
-        };
-        if !self.converged(t_ns) {
-            return;
-        }
-        let mut error = SVector::<f64, 6>::zeros();
-        error
-            .fixed_rows_mut::<3>(0)
-            .copy_from(&(output.r_eci_m - Vector3::from(truth.r_eci_m)));
-        error
-            .fixed_rows_mut::<3>(3)
-            .copy_from(&(output.v_eci_m_s - Vector3::from(truth.v_eci_m_s)));
-        self.orbit_nees
-            .push(ukf::nees(&error, &output.covariance).unwrap_or(f64::NAN));
+        let fix_nis = (est.fix_used != 0).then_some(est.fix_nis);
+        self.orbit_outputs.insert(t_ns, (output, fix_nis));
     }
 
-    /// The position and velocity errors at step `t_ns`: the latest orbit output moved to the
-    /// step with `OrbitOutput::extrapolate`, as the attitude service and `aods sim` do.
-    fn orbit_errors_at(&mut self, t_ns: i64) {
-        let (Some(output), Some(truth)) = (self.last_orbit, self.truth.get(&t_ns).copied()) else {
-            return;
+    /// Evaluates step `step` (valid at `t_ns`) once every sample of it arrived: the truth,
+    /// the attitude estimate and the orbit output valid then (if any), and the latest orbit
+    /// output moved to the step, as the attitude service and `aods sim` do. Samples of earlier
+    /// steps still queued (steps skipped while a stage was absent) are dropped, their orbit
+    /// outputs still count as the latest.
+    fn step(&mut self, step: u64, t_ns: i64) -> Result<(), String> {
+        let later = self.orbit_outputs.split_off(&(t_ns + 1));
+        let due = std::mem::replace(&mut self.orbit_outputs, later);
+        let orbit_output = due.get(&t_ns).copied();
+        if let Some((latest, _)) = due.values().next_back() {
+            self.last_orbit = Some(*latest);
+        }
+        let truth = self.truth.remove(&t_ns);
+        let attitude = self.attitude.remove(&t_ns);
+        self.truth = self.truth.split_off(&t_ns);
+        self.attitude = self.attitude.split_off(&t_ns);
+        let Some(truth) = truth else {
+            return Ok(());
         };
-        if !self.converged(t_ns) {
-            return;
+        self.steps += 1;
+        let t = Epoch::from_tai_ns(t_ns);
+        let orbit_now = self
+            .last_orbit
+            .map(|o| {
+                o.extrapolate(t, &self.extrapolation_gravity)
+                    .map(|(r_eci_m, v_eci_m_s)| OrbitOutput {
+                        t,
+                        r_eci_m,
+                        v_eci_m_s,
+                        covariance: o.covariance,
+                    })
+            })
+            .transpose()
+            .map_err(|e| format!("orbit output not extrapolated to {t_ns} ns: {e}"))?;
+        let truth_at = TruthAt {
+            lit_fraction: truth.lit_fraction,
+            gps_power_on: truth.gps_power_on != 0,
+            q_body_from_eci: quaternion(&truth.q_body_from_eci_wxyz),
+            omega_body_rad_s: Vector3::from(truth.omega_body_rad_s),
+            mag_bias_nt: Vector3::from(truth.mag_bias_body_nT),
+            r_eci_m: Vector3::from(truth.r_eci_m),
+            v_eci_m_s: Vector3::from(truth.v_eci_m_s),
+        };
+        // As the engine: the step's time from its index, not from the nanoseconds.
+        let t_s = step as f64 * mission::STEP_S;
+        let record = StepRecord::evaluate(
+            t_s,
+            &truth_at,
+            attitude.as_ref().map(|(estimate, _)| estimate),
+            &attitude.map_or_else(AcceptedUpdates::default, |(_, updates)| updates),
+            orbit_now.as_ref(),
+            orbit_output.as_ref().map(|(output, _)| output),
+            orbit_output.and_then(|(_, nis)| nis),
+        );
+        self.collector.add(&record, t_s >= self.convergence_s);
+        if let Some(csv) = self.csv.as_mut() {
+            csv.write(&record)?;
         }
-        let t = astro::time::Epoch::from_tai_ns(t_ns);
-        match output.extrapolate(t, &self.extrapolation_gravity) {
-            Ok((r, v)) => {
-                self.position
-                    .push((r - Vector3::from(truth.r_eci_m)).norm());
-                self.velocity
-                    .push((v - Vector3::from(truth.v_eci_m_s)).norm());
-            }
-            Err(e) => eprintln!("aods run: orbit output not extrapolated to {t_ns} ns: {e}"),
-        }
+        Ok(())
     }
 }
 
@@ -466,19 +473,22 @@ pub fn main(args: RunArgs) -> Result<(), String> {
     );
 
     // 3. Record until the final step.
+    let steps = (duration_s / mission::STEP_S).floor() as usize + 1;
+    let csv = match &args.out {
+        Some(dir) => Some(CsvWriter::create(&dir.join("timeseries.csv"))?),
+        None => None,
+    };
     let mut recorder = Recorder {
         epoch_ns: epoch.tai_ns(),
         convergence_s: args.convergence_s,
         truth: BTreeMap::new(),
-        attitude: ErrorSeries::default(),
-        attitude_sunlit: ErrorSeries::default(),
-        attitude_eclipse: ErrorSeries::default(),
-        rate: ErrorSeries::default(),
-        mag_bias: ErrorSeries::default(),
-        position: ErrorSeries::default(),
-        velocity: ErrorSeries::default(),
+        attitude: BTreeMap::new(),
+        orbit_outputs: BTreeMap::new(),
+        last_orbit: None,
+        extrapolation_gravity: Geopotential::j2_only(),
+        collector: Collector::new(steps),
+        csv,
         steps: 0,
-        gps_on_steps: 0,
         attitude_estimates: 0,
         attitude_stale: 0,
         orbit_estimates: 0,
@@ -486,19 +496,17 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         attitude_publishers: Vec::new(),
         attitude_first_t_ns: None,
         health: BTreeMap::new(),
-        attitude_nees: MeanStat::new(3),
-        orbit_nees: MeanStat::new(6),
-        last_orbit: None,
-        extrapolation_gravity: Geopotential::j2_only(),
     };
     let started = Instant::now();
     let mut last_progress = Instant::now();
     let mut completed = false;
-    let result = shell.run_consumer::<bus::BusError>(
+    let result = shell.run_consumer::<RecordFailure>(
         &[Stage::Sim, Stage::AttitudeUkf, Stage::OrbitUkf],
         &[&truth_in, &attitude_in, &orbit_in, &health_in],
         |_, step| {
-            truth_in.drain(|r| recorder.truth(r.header.t_valid_ns, r.payload))?;
+            truth_in.drain(|r| {
+                recorder.truth.insert(r.header.t_valid_ns, r.payload);
+            })?;
             attitude_in.drain(|r| {
                 recorder.attitude(
                     r.header.t_valid_ns,
@@ -507,12 +515,10 @@ pub fn main(args: RunArgs) -> Result<(), String> {
                 );
             })?;
             orbit_in.drain(|r| recorder.orbit(r.header.t_valid_ns, &r.payload))?;
-            recorder.orbit_errors_at(step.t_ns);
             health_in.drain(|r| {
                 recorder.health.insert(r.payload.stage, r.payload);
             })?;
-            // Truth older than the step is no longer needed (estimates arrive in step order).
-            recorder.truth = recorder.truth.split_off(&step.t_ns);
+            recorder.step(step.step, step.t_ns).map_err(RecordFailure)?;
             if last_progress.elapsed() > Duration::from_secs(1) || step.final_step != 0 {
                 last_progress = Instant::now();
                 let done_s = (step.t_ns - recorder.epoch_ns) as f64 * 1e-9;
@@ -538,7 +544,10 @@ pub fn main(args: RunArgs) -> Result<(), String> {
     let failure = supervisor.failed.lock().ok().and_then(|f| f.clone());
     drop((truth_in, attitude_in, orbit_in, health_in));
     let leftovers = clean_domain(&domain);
-    result.map_err(|e| e.to_string())?;
+    result.map_err(|e| e.0)?;
+    if let Some(csv) = recorder.csv.take() {
+        csv.finish()?;
+    }
     if let Some(f) = failure {
         return Err(format!("a service could not be kept running: {f}"));
     }
@@ -548,6 +557,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
     let leaks = leftovers?;
 
     // 5. Summary.
+    let collected = &recorder.collector;
     let summary = serde_json::json!({
         "scenario": scenario.name,
         "seed": seed,
@@ -556,24 +566,24 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         "convergence_s": args.convergence_s,
         "sensors": crate::engine::SensorSet::ALL.label(),
         "timing": if args.realtime { format!("realtime x{}", args.speed) } else { "lockstep".to_string() },
-        "attitude_error_deg": stats_json(recorder.attitude.stats()),
-        "attitude_error_sunlit_deg": stats_json(recorder.attitude_sunlit.stats()),
-        "attitude_error_eclipse_deg": stats_json(recorder.attitude_eclipse.stats()),
-        "rate_error_deg_s": stats_json(recorder.rate.stats()),
-        "mag_bias_error_nT": stats_json(recorder.mag_bias.stats()),
-        "position_error_m": stats_json(recorder.position.stats()),
-        "velocity_error_m_s": stats_json(recorder.velocity.stats()),
-        "attitude_nees": recorder.attitude_nees,
-        "orbit_nees": recorder.orbit_nees,
+        "attitude_error_deg": stats_json(collected.attitude.stats()),
+        "attitude_error_sunlit_deg": stats_json(collected.attitude_sunlit.stats()),
+        "attitude_error_eclipse_deg": stats_json(collected.attitude_eclipse.stats()),
+        "rate_error_deg_s": stats_json(collected.rate.stats()),
+        "mag_bias_error_nT": stats_json(collected.mag_bias.stats()),
+        "position_error_m": stats_json(collected.position.stats()),
+        "velocity_error_m_s": stats_json(collected.velocity.stats()),
+        "attitude_nees": collected.attitude_nees,
+        "orbit_nees": collected.orbit_nees,
+        "attitude_nis": collected.nis,
+        "orbit_nis": collected.orbit_nis,
         // `aods sim` keys the bus does not carry (the prefilter's sun-vector error against the
-        // truth, the NIS values, the stages' internal counters and the scheduler's own duty
-        // figure): present, and null.
+        // true Sun, the stages' internal counters and the scheduler's own duty figure):
+        // present, and null.
         "sun_vector_error_deg": null,
         "gps_scheduler_duty": null,
-        "attitude_nis": null,
-        "orbit_nis": null,
         "counters": null,
-        "gps_duty": if recorder.steps > 0 { recorder.gps_on_steps as f64 / recorder.steps as f64 } else { 0.0 },
+        "gps_duty": if recorder.steps > 0 { collected.gps_on_steps as f64 / recorder.steps as f64 } else { 0.0 },
         "steps": recorder.steps,
         "wall_s": wall_s,
         "domain": domain_name,

@@ -7,7 +7,8 @@
 //! - [`scenario`]: the scenario types (`deploy/scenarios/seam.toml` compiled in);
 //! - [`config`]: scenario to [`prefilter::PrefilterConfig`], [`attitude_ukf::AttitudeConfig`]
 //!   (and the boom tracker's covariance), [`orbit_ukf::OrbitUkfConfig`],
-//!   [`orbit_ukf::SchedulerConfig`]; the gravity-gradient torque (truth and filter);
+//!   [`orbit_ukf::SchedulerConfig`]; the gravity-gradient and residual-dipole torques (truth
+//!   and filter) and the attitude filter's [`config::KnownTorqueModel`];
 //! - [`orbit`]: the orbit stage, `OrbitUkf` on the GPS fixes with its GPS power scheduler and
 //!   the output cadence and extrapolation its consumers use.
 
@@ -15,11 +16,12 @@ pub mod config;
 pub mod error;
 pub mod orbit;
 pub mod scenario;
+pub mod telemetry;
 
 pub use config::{
-    REFERENCE_IGRF_DEGREE, attitude_config, boom_tracker_covariance, gravity_gradient_torque,
-    inertia_matrix, known_torque_nm, orbit_config, orbital_period_s, prefilter_config,
-    scheduler_config,
+    KnownTorqueModel, REFERENCE_IGRF_DEGREE, attitude_config, boom_tracker_covariance,
+    gravity_gradient_torque, inertia_matrix, known_torque_nm, magnetic_torque, orbit_config,
+    orbital_period_s, prefilter_config, scheduler_config,
 };
 pub use error::MissionError;
 pub use scenario::Scenario;

@@ -42,13 +42,15 @@ pub mod world;
 use astro::time::Epoch;
 use attitude_ukf::reference::ReferenceModel;
 use attitude_ukf::{AttitudeUkf, Measurements, StepReport, UpdateOutcome};
-use nalgebra::{Matrix3, Quaternion, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use prefilter::{Prefilter, PrefilterCounters};
 use serde::Serialize;
 use sim::Scenario;
 use sim::scenario::SUN_SENSOR_COUNT;
 
-use record::{CsvWriter, StepRecord};
+use mission::orbit::OrbitOutput;
+use mission::telemetry::AcceptedUpdates;
+use record::{CsvWriter, StepRecord, TruthAt};
 use stats::{ErrorSeries, ErrorStats, MeanStat};
 
 /// Lit fraction at or above which a step counts as sunlit in the statistics.
@@ -353,26 +355,28 @@ pub struct Summary {
     pub orbit_nis: MeanStat,
 }
 
-/// Statistics collected over a run.
+/// Statistics collected over a run, from its step records: by the engine, and by the
+/// recorder of `aods run` from what crossed the bus.
 #[derive(Clone, Debug)]
-struct Collector {
-    attitude: ErrorSeries,
-    attitude_sunlit: ErrorSeries,
-    attitude_eclipse: ErrorSeries,
-    rate: ErrorSeries,
-    sun_vector: ErrorSeries,
-    mag_bias: ErrorSeries,
-    position: ErrorSeries,
-    velocity: ErrorSeries,
-    attitude_nees: MeanStat,
-    orbit_nees: MeanStat,
-    nis: AttitudeNis,
-    orbit_nis: MeanStat,
-    gps_on_steps: u64,
+pub(crate) struct Collector {
+    pub(crate) attitude: ErrorSeries,
+    pub(crate) attitude_sunlit: ErrorSeries,
+    pub(crate) attitude_eclipse: ErrorSeries,
+    pub(crate) rate: ErrorSeries,
+    pub(crate) sun_vector: ErrorSeries,
+    pub(crate) mag_bias: ErrorSeries,
+    pub(crate) position: ErrorSeries,
+    pub(crate) velocity: ErrorSeries,
+    pub(crate) attitude_nees: MeanStat,
+    pub(crate) orbit_nees: MeanStat,
+    pub(crate) nis: AttitudeNis,
+    pub(crate) orbit_nis: MeanStat,
+    pub(crate) gps_on_steps: u64,
 }
 
 impl Collector {
-    fn new(steps: usize) -> Self {
+    /// An empty collector with room for `steps` samples per series.
+    pub(crate) fn new(steps: usize) -> Self {
         Self {
             attitude: ErrorSeries::with_capacity(steps),
             attitude_sunlit: ErrorSeries::with_capacity(steps),
@@ -395,12 +399,8 @@ impl Collector {
         }
     }
 
-    fn add(&mut self, record: &StepRecord, extras: &StepExtras, converged: bool) {
-        let (report, boom, orbit_nis) = (
-            &extras.attitude,
-            extras.boom_tracker.as_ref(),
-            extras.orbit_nis,
-        );
+    /// Adds step `record`; its errors count only once `converged`.
+    pub(crate) fn add(&mut self, record: &StepRecord, converged: bool) {
         self.gps_on_steps += u64::from(record.gps_power_on);
         if !converged {
             return;
@@ -422,19 +422,12 @@ impl Collector {
         self.velocity.push(record.velocity_error_m_s);
         self.attitude_nees.push(record.attitude_nees);
         self.orbit_nees.push(record.orbit_nees);
-        let accepted_nis = |outcome: Option<&AttitudeOutcome>| match outcome {
-            Some(Ok(UpdateOutcome::Accepted { nis })) => *nis,
-            _ => f64::NAN,
-        };
-        self.nis.sun.push(accepted_nis(report.sun.as_ref()));
-        self.nis
-            .mag
-            .push(accepted_nis(report.magnetometer.as_ref()));
-        self.nis
-            .star_tracker_frame
-            .push(accepted_nis(report.star_tracker.as_ref()));
-        self.nis.star_tracker_boom.push(accepted_nis(boom));
-        self.orbit_nis.push(orbit_nis.unwrap_or(f64::NAN));
+        let [sun, mag, frame, boom] = record.attitude_nis;
+        self.nis.sun.push(sun);
+        self.nis.mag.push(mag);
+        self.nis.star_tracker_frame.push(frame);
+        self.nis.star_tracker_boom.push(boom);
+        self.orbit_nis.push(record.orbit_nis);
     }
 }
 
@@ -452,21 +445,6 @@ pub struct Engine {
     inertia: Matrix3<f64>,
     attitude_initialised_s: Option<f64>,
     counters: RunCounters,
-}
-
-/// What one step produced besides its record.
-#[derive(Clone, Debug, Default)]
-pub struct StepExtras {
-    /// The attitude filter's report (its star tracker is the frame tracker).
-    pub attitude: StepReport,
-    /// The boom tracker's update, if it gave a sample.
-    pub boom_tracker: Option<AttitudeOutcome>,
-    /// NIS of the GPS fix used in this step.
-    pub orbit_nis: Option<f64>,
-}
-
-fn sigmas(cov: &Matrix3<f64>) -> [f64; 3] {
-    [cov[(0, 0)].sqrt(), cov[(1, 1)].sqrt(), cov[(2, 2)].sqrt()]
 }
 
 impl Engine {
@@ -509,7 +487,7 @@ impl Engine {
     ///
     /// # Errors
     /// A message if a stage fails in a way the run cannot continue from.
-    pub fn step(&mut self, k: u64) -> Result<(StepRecord, StepExtras), String> {
+    pub fn step(&mut self, k: u64) -> Result<StepRecord, String> {
         let t_s = k as f64 * self.spec.step_s;
         let t = self.epoch.plus_seconds(t_s);
         self.counters.steps += 1;
@@ -599,70 +577,35 @@ impl Engine {
         self.count_attitude(&report, boom_report.as_ref());
         // 5. Evaluation.
         let truth = &sample.truth;
-        let sun_true_body = truth.q_body_from_eci * (truth.r_sun_eci_m - truth.r_eci_m);
-        let mut record = StepRecord {
-            t_s,
-            sun_vector_error_deg: pre.sun.and_then(Result::ok).map_or(f64::NAN, |s| {
-                s.direction_body.angle(&sun_true_body).to_degrees()
-            }),
+        let orbit_now = orbit_now.map(|((r_eci_m, v_eci_m_s), covariance)| OrbitOutput {
+            t,
+            r_eci_m,
+            v_eci_m_s,
+            covariance,
+        });
+        let truth_at = TruthAt {
             lit_fraction: truth.lit_fraction,
             gps_power_on: truth.gps_powered,
-            measurements_used: measurements_used(&report, boom_report.as_ref()),
-            q_true_wxyz: quaternion_wxyz(truth.q_body_from_eci.quaternion()),
-            omega_true_deg_s: truth.w_body_rad_s.map(f64::to_degrees).into(),
-            mag_bias_true_nt: truth.mag_bias_nt.into(),
-            r_true_m: truth.r_eci_m.into(),
-            v_true_m_s: truth.v_eci_m_s.into(),
-            ..StepRecord::default()
+            q_body_from_eci: truth.q_body_from_eci,
+            omega_body_rad_s: truth.w_body_rad_s,
+            mag_bias_nt: truth.mag_bias_nt,
+            r_eci_m: truth.r_eci_m,
+            v_eci_m_s: truth.v_eci_m_s,
         };
-        if let Some(est) = self.attitude.estimate() {
-            let error = attitude_ukf::quaternion::attitude_residual(
-                &truth.q_body_from_eci,
-                &est.q_body_from_eci,
-            );
-            let p_att = est.covariance.fixed_view::<3, 3>(0, 0).into_owned();
-            record.q_est_wxyz = quaternion_wxyz(est.q_body_from_eci.quaternion());
-            record.attitude_error_deg = truth
-                .q_body_from_eci
-                .angle_to(&est.q_body_from_eci)
-                .to_degrees();
-            record.attitude_error_body_deg = error.map(f64::to_degrees).into();
-            record.attitude_sigma_deg = sigmas(&p_att).map(f64::to_degrees);
-            record.omega_est_deg_s = est.omega_body_rad_s.map(f64::to_degrees).into();
-            record.omega_sigma_deg_s =
-                sigmas(&est.covariance.fixed_view::<3, 3>(3, 3).into_owned()).map(f64::to_degrees);
-            record.mag_bias_est_nt = est.mag_bias_nt.into();
-            record.mag_bias_sigma_nt =
-                sigmas(&est.covariance.fixed_view::<3, 3>(6, 6).into_owned());
-            record.attitude_nees = ukf::nees(&error, &p_att).unwrap_or(f64::NAN);
-        }
-        if let Some(((r_est, v_est), covariance)) = orbit_now {
-            record.r_est_m = r_est.into();
-            record.v_est_m_s = v_est.into();
-            record.r_sigma_m = sigmas(&covariance.fixed_view::<3, 3>(0, 0).into_owned());
-            record.v_sigma_m_s = sigmas(&covariance.fixed_view::<3, 3>(3, 3).into_owned());
-            record.position_error_m = (r_est - truth.r_eci_m).norm();
-            record.velocity_error_m_s = (v_est - truth.v_eci_m_s).norm();
-        }
-        // Orbit NEES only where the covariance belongs to the estimate (an output this step).
-        if let Some(output) = orbit_step.output {
-            let mut error = nalgebra::SVector::<f64, 6>::zeros();
-            error
-                .fixed_rows_mut::<3>(0)
-                .copy_from(&(output.r_eci_m - truth.r_eci_m));
-            error
-                .fixed_rows_mut::<3>(3)
-                .copy_from(&(output.v_eci_m_s - truth.v_eci_m_s));
-            record.orbit_nees = ukf::nees(&error, &output.covariance).unwrap_or(f64::NAN);
-        }
-        Ok((
-            record,
-            StepExtras {
-                attitude: report,
-                boom_tracker: boom_report,
-                orbit_nis: orbit_step.nis,
-            },
-        ))
+        let mut record = StepRecord::evaluate(
+            t_s,
+            &truth_at,
+            self.attitude.estimate().as_ref(),
+            &AcceptedUpdates::of(&report, boom_report.as_ref()),
+            orbit_now.as_ref(),
+            orbit_step.output.as_ref(),
+            orbit_step.nis,
+        );
+        let sun_true_body = truth.q_body_from_eci * (truth.r_sun_eci_m - truth.r_eci_m);
+        record.sun_vector_error_deg = pre.sun.and_then(Result::ok).map_or(f64::NAN, |s| {
+            s.direction_body.angle(&sun_true_body).to_degrees()
+        });
+        Ok(record)
     }
 
     fn count_prefilter(&mut self, before: &PrefilterCounters) {
@@ -700,21 +643,7 @@ impl Engine {
     }
 }
 
-fn quaternion_wxyz(q: &Quaternion<f64>) -> [f64; 4] {
-    [q.w, q.i, q.j, q.k]
-}
-
-fn measurements_used(report: &StepReport, boom: Option<&AttitudeOutcome>) -> u8 {
-    let accepted =
-        |o: Option<&AttitudeOutcome>| matches!(o, Some(Ok(UpdateOutcome::Accepted { .. })));
-    u8::from(accepted(report.sun.as_ref()))
-        | u8::from(accepted(report.magnetometer.as_ref())) << 1
-        | u8::from(accepted(report.star_tracker.as_ref())) << 2
-        | u8::from(accepted(boom)) << 3
-}
-
-/// What the attitude filter did with one measurement.
-pub type AttitudeOutcome = Result<UpdateOutcome, attitude_ukf::AttitudeError>;
+pub use mission::telemetry::AttitudeOutcome;
 
 /// Runs `spec` to the end, writing every step to `csv` if given and calling `progress` with
 /// the fraction done (0..=1) after each step.
@@ -731,9 +660,9 @@ pub fn run(
     let steps = engine.step_count();
     let mut collector = Collector::new(usize::try_from(steps).unwrap_or(0));
     for k in 0..steps {
-        let (record, extras) = engine.step(k)?;
+        let record = engine.step(k)?;
         let converged = record.t_s >= convergence_s;
-        collector.add(&record, &extras, converged);
+        collector.add(&record, converged);
         if let Some(writer) = csv.as_deref_mut() {
             writer.write(&record)?;
         }

@@ -4,6 +4,10 @@
 //! written with Rust's shortest round-trip formatting, so the file is a bit-exact image of the
 //! run and two runs with the same seed give byte-identical files.
 
+use attitude_ukf::AttitudeEstimate;
+use mission::orbit::OrbitOutput;
+use mission::telemetry::AcceptedUpdates;
+use nalgebra::{Matrix3, Quaternion, SVector, UnitQuaternion, Vector3};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -63,6 +67,11 @@ pub struct StepRecord {
     pub attitude_nees: f64,
     /// Orbit NEES (6 dof).
     pub orbit_nees: f64,
+    /// NIS of the accepted attitude updates (3 dof each): sun, magnetometer, frame and boom
+    /// star tracker (the bit order of `measurements_used`); NaN where not accepted.
+    pub attitude_nis: [f64; 4],
+    /// NIS of the GPS fix used in this step (6 dof), NaN without one.
+    pub orbit_nis: f64,
 }
 
 impl Default for StepRecord {
@@ -95,12 +104,117 @@ impl Default for StepRecord {
             velocity_error_m_s: f64::NAN,
             attitude_nees: f64::NAN,
             orbit_nees: f64::NAN,
+            attitude_nis: [f64::NAN; 4],
+            orbit_nis: f64::NAN,
         }
     }
 }
 
+/// The true state at one step, as [`StepRecord::evaluate`] needs it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TruthAt {
+    /// Fraction of the solar disc visible (1 sunlit, 0 umbra).
+    pub lit_fraction: f64,
+    /// GPS receiver powered.
+    pub gps_power_on: bool,
+    /// `q_body_from_eci`.
+    pub q_body_from_eci: UnitQuaternion<f64>,
+    /// Body rate w.r.t. GCRF, body axes, rad/s.
+    pub omega_body_rad_s: Vector3<f64>,
+    /// Magnetometer bias, body axes, nT.
+    pub mag_bias_nt: Vector3<f64>,
+    /// Position, GCRF, m.
+    pub r_eci_m: Vector3<f64>,
+    /// Velocity, GCRF, m/s.
+    pub v_eci_m_s: Vector3<f64>,
+}
+
+fn sigmas(cov: &Matrix3<f64>) -> [f64; 3] {
+    [cov[(0, 0)].sqrt(), cov[(1, 1)].sqrt(), cov[(2, 2)].sqrt()]
+}
+
+fn quaternion_wxyz(q: &Quaternion<f64>) -> [f64; 4] {
+    [q.w, q.i, q.j, q.k]
+}
+
+impl StepRecord {
+    /// The record of the step at `t_s` (s since the epoch): the errors of the attitude
+    /// estimate valid at the step, of the orbit estimate moved to the step (`orbit_now`, with
+    /// the covariance of the output it was moved from) and, where the orbit filter made an
+    /// output at this very step (`orbit_output`), the orbit NEES (only there does the
+    /// covariance belong to the estimate). The one evaluation of both `aods sim` (the
+    /// engine) and `aods run` (the bus recorder), so the two agree by construction; the
+    /// prefilter's sun-vector error is the engine's to add (the bus does not carry the true
+    /// Sun). `updates` are the attitude filter's accepted updates of the step, `orbit_nis` the
+    /// NIS of the GPS fix used in it.
+    pub fn evaluate(
+        t_s: f64,
+        truth: &TruthAt,
+        attitude: Option<&AttitudeEstimate>,
+        updates: &AcceptedUpdates,
+        orbit_now: Option<&OrbitOutput>,
+        orbit_output: Option<&OrbitOutput>,
+        orbit_nis: Option<f64>,
+    ) -> StepRecord {
+        let mut record = StepRecord {
+            t_s,
+            measurements_used: updates.measurements_used,
+            attitude_nis: [0, 1, 2, 3].map(|i| updates.nis_or_nan(i)),
+            orbit_nis: orbit_nis.unwrap_or(f64::NAN),
+            lit_fraction: truth.lit_fraction,
+            gps_power_on: truth.gps_power_on,
+            q_true_wxyz: quaternion_wxyz(truth.q_body_from_eci.quaternion()),
+            omega_true_deg_s: truth.omega_body_rad_s.map(f64::to_degrees).into(),
+            mag_bias_true_nt: truth.mag_bias_nt.into(),
+            r_true_m: truth.r_eci_m.into(),
+            v_true_m_s: truth.v_eci_m_s.into(),
+            ..StepRecord::default()
+        };
+        if let Some(est) = attitude {
+            let error = attitude_ukf::quaternion::attitude_residual(
+                &truth.q_body_from_eci,
+                &est.q_body_from_eci,
+            );
+            let p_att = est.covariance.fixed_view::<3, 3>(0, 0).into_owned();
+            record.q_est_wxyz = quaternion_wxyz(est.q_body_from_eci.quaternion());
+            record.attitude_error_deg = truth
+                .q_body_from_eci
+                .angle_to(&est.q_body_from_eci)
+                .to_degrees();
+            record.attitude_error_body_deg = error.map(f64::to_degrees).into();
+            record.attitude_sigma_deg = sigmas(&p_att).map(f64::to_degrees);
+            record.omega_est_deg_s = est.omega_body_rad_s.map(f64::to_degrees).into();
+            record.omega_sigma_deg_s =
+                sigmas(&est.covariance.fixed_view::<3, 3>(3, 3).into_owned()).map(f64::to_degrees);
+            record.mag_bias_est_nt = est.mag_bias_nt.into();
+            record.mag_bias_sigma_nt =
+                sigmas(&est.covariance.fixed_view::<3, 3>(6, 6).into_owned());
+            record.attitude_nees = ukf::nees(&error, &p_att).unwrap_or(f64::NAN);
+        }
+        if let Some(now) = orbit_now {
+            record.r_est_m = now.r_eci_m.into();
+            record.v_est_m_s = now.v_eci_m_s.into();
+            record.r_sigma_m = sigmas(&now.covariance.fixed_view::<3, 3>(0, 0).into_owned());
+            record.v_sigma_m_s = sigmas(&now.covariance.fixed_view::<3, 3>(3, 3).into_owned());
+            record.position_error_m = (now.r_eci_m - truth.r_eci_m).norm();
+            record.velocity_error_m_s = (now.v_eci_m_s - truth.v_eci_m_s).norm();
+        }
+        if let Some(output) = orbit_output {
+            let mut error = SVector::<f64, 6>::zeros();
+            error
+                .fixed_rows_mut::<3>(0)
+                .copy_from(&(output.r_eci_m - truth.r_eci_m));
+            error
+                .fixed_rows_mut::<3>(3)
+                .copy_from(&(output.v_eci_m_s - truth.v_eci_m_s));
+            record.orbit_nees = ukf::nees(&error, &output.covariance).unwrap_or(f64::NAN);
+        }
+        record
+    }
+}
+
 /// Number of CSV columns.
-pub const COLUMN_COUNT: usize = 60;
+pub const COLUMN_COUNT: usize = 65;
 
 impl StepRecord {
     /// The record as (column name, value) pairs: the one place names and values are paired.
@@ -121,6 +235,7 @@ impl StepRecord {
         let [vtx, vty, vtz] = self.v_true_m_s;
         let [vex, vey, vez] = self.v_est_m_s;
         let [vsx, vsy, vsz] = self.v_sigma_m_s;
+        let [nis_sun, nis_mag, nis_st1, nis_st2] = self.attitude_nis;
         [
             ("t_s", self.t_s),
             ("lit_fraction", self.lit_fraction),
@@ -182,6 +297,11 @@ impl StepRecord {
             ("velocity_error_m_s", self.velocity_error_m_s),
             ("attitude_nees", self.attitude_nees),
             ("orbit_nees", self.orbit_nees),
+            ("nis_sun", nis_sun),
+            ("nis_mag", nis_mag),
+            ("nis_star_tracker_frame", nis_st1),
+            ("nis_star_tracker_boom", nis_st2),
+            ("orbit_nis", self.orbit_nis),
         ]
     }
 }

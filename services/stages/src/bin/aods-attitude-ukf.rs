@@ -18,13 +18,14 @@
 use astro::gravity::Geopotential;
 use astro::time::Epoch;
 use attitude_ukf::reference::ReferenceModel;
-use attitude_ukf::{AttitudeUkf, Measurements, UpdateOutcome};
+use attitude_ukf::{AttitudeUkf, Measurements};
 use bus::{InputGuard, Publisher, ServiceArgs, StageShell, StepReport, Subscriber};
 use ipc_types::{
     ATTITUDE_STATE_DIM, AttitudeEstimate, MagVector, OrbitEstimate, Stage, StarTrackerQuat,
     SunVector,
 };
 use mission::orbit::OrbitOutput;
+use mission::telemetry::AcceptedUpdates;
 use nalgebra::{Matrix6, Quaternion, Vector3};
 use std::process::ExitCode;
 
@@ -43,10 +44,6 @@ fn orbit_output(t_valid_ns: i64, orbit: &OrbitEstimate) -> OrbitOutput {
         v_eci_m_s: Vector3::from(orbit.v_eci_m_s),
         covariance: Matrix6::from_row_slice(&orbit.covariance_rv),
     }
-}
-
-fn accepted(outcome: &Option<Result<UpdateOutcome, attitude_ukf::AttitudeError>>) -> bool {
-    matches!(outcome, Some(Ok(UpdateOutcome::Accepted { .. })))
 }
 
 fn run() -> Result<(), String> {
@@ -127,7 +124,8 @@ fn run() -> Result<(), String> {
                 })?;
 
                 let t = Epoch::from_tai_ns(step.t_ns);
-                let mut used = 0u8;
+                let mut updates = AcceptedUpdates::default();
+                let mut initialised = false;
                 let r_now = last_orbit
                     .as_ref()
                     .map(|(o, _)| o.extrapolate(t, &extrapolation_gravity))
@@ -153,10 +151,7 @@ fn run() -> Result<(), String> {
                                             &boom_tracker_r_body_rad2,
                                         )
                                     });
-                                    used = u8::from(accepted(&report.sun))
-                                        | u8::from(accepted(&report.magnetometer)) << 1
-                                        | u8::from(accepted(&report.star_tracker)) << 2
-                                        | u8::from(accepted(&boom)) << 3;
+                                    updates = AcceptedUpdates::of(&report, boom.as_ref());
                                 }
                                 Err(e) => tracing::warn!(%e, "attitude step refused"),
                             }
@@ -168,13 +163,13 @@ fn run() -> Result<(), String> {
                             };
                             if let Ok(source) = filter.initialise(t, &first, &refs) {
                                 tracing::info!(?source, t_ns = step.t_ns, "attitude initialised");
-                                used = 0x80;
+                                initialised = true;
                             }
                         }
                         Err(e) => tracing::warn!(%e, "no reference vectors"),
                     }
                 }
-                if used != 0 {
+                if initialised || updates.measurements_used != 0 {
                     last_update_ns = Some(step.t_ns);
                 }
                 let fresh = last_update_ns.is_some_and(|t| step.t_ns - t <= STALE_AFTER_NS)
@@ -192,7 +187,8 @@ fn run() -> Result<(), String> {
                     }
                     let payload = AttitudeEstimate {
                         stale: u8::from(!fresh),
-                        measurements_used: used & 0xf,
+                        measurements_used: updates.measurements_used,
+                        nis: updates.nis,
                         q_body_from_eci_wxyz: [q.w, q.i, q.j, q.k],
                         omega_body_rad_s: est.omega_body_rad_s.into(),
                         mag_bias_body_nT: est.mag_bias_nt.into(),

@@ -65,13 +65,13 @@ fn run() -> Result<(), String> {
             })?;
             let t = Epoch::from_tai_ns(step.t_ns);
             let published = shell.published_ns(step.t_ns);
-            let (output, power_on) = match stage.step(t, fix.as_ref()) {
-                Ok(s) => (s.output, s.power_on),
+            let (output, power_on, fix_nis) = match stage.step(t, fix.as_ref()) {
+                Ok(s) => (s.output, s.power_on, s.nis),
                 Err(e) => {
                     // A refused step leaves the filter as it was; the receiver is powered so
                     // that fixes can bring the estimate back.
                     tracing::warn!(%e, t_ns = step.t_ns, "orbit step refused");
-                    (None, true)
+                    (None, true, None)
                 }
             };
             let fresh = stage
@@ -88,6 +88,8 @@ fn run() -> Result<(), String> {
                 let estimate = OrbitEstimate {
                     stale: u8::from(!fresh),
                     gps_power_on: u8::from(power_on),
+                    fix_used: u8::from(fix_nis.is_some()),
+                    fix_nis: fix_nis.unwrap_or(0.0),
                     r_eci_m: o.r_eci_m.into(),
                     v_eci_m_s: o.v_eci_m_s.into(),
                     covariance_rv,
