@@ -45,6 +45,8 @@ const GPS_EPOCH_TAI_NS: i64 =
     -7_300 * NS_PER_DAY + TAI_MINUS_GPS_S * NS_PER_S - TAI_MIDNIGHT_2000_TO_J2000_NS;
 /// TAI-UTC assumed before 1972-01-01 (documented approximation, see the module doc).
 const TAI_MINUS_UTC_BEFORE_1972_S: i64 = 10;
+/// Days from 1970-01-01 (the POSIX epoch) to 2000-01-01.
+const UNIX_DAYS_AT_2000: i64 = 10_957;
 /// Earliest and latest UTC year accepted by the calendar constructors (inside the i64 range).
 const MIN_YEAR: i32 = 1800;
 const MAX_YEAR: i32 = 2200;
@@ -463,6 +465,24 @@ impl Epoch {
         }
     }
 
+    /// From a POSIX time stamp: ns since 1970-01-01T00:00:00 UTC without leap seconds, as
+    /// `SystemTime` and `CLOCK_REALTIME` count (POSIX time repeats a leap second; a stamp in
+    /// it maps to the second after it). UTC to TAI by the leap-second table.
+    pub fn from_unix_ns(unix_ns: i64) -> Epoch {
+        let utc_since_midnight_2000 = unix_ns - UNIX_DAYS_AT_2000 * NS_PER_DAY;
+        let mut offset = TAI_MINUS_UTC_BEFORE_1972_S;
+        for &(y, m, off) in LEAP_SECONDS.iter() {
+            if days_from_civil(y, m, 1) * NS_PER_DAY <= utc_since_midnight_2000 {
+                offset = off;
+            } else {
+                break;
+            }
+        }
+        Epoch {
+            tai_ns: utc_since_midnight_2000 + offset * NS_PER_S - TAI_MIDNIGHT_2000_TO_J2000_NS,
+        }
+    }
+
     /// From GPS seconds since 1980-01-06T00:00:00 GPS (GPS = TAI - 19 s), rounded to the ns;
     /// non-finite input is treated like [`Epoch::plus_seconds`] treats it.
     pub fn from_gps_seconds(gps_s: f64) -> Epoch {
@@ -547,6 +567,27 @@ impl Epoch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn posix_time_stamps_convert_with_the_leap_seconds_in_force() {
+        // J2000.0 = 2000-01-01T11:58:55.816 UTC (TAI-UTC = 32 s; IERS Conventions 2010,
+        // section 1.2), 946 727 935.816 s of POSIX time.
+        assert_eq!(Epoch::from_unix_ns(946_727_935_816_000_000).tai_ns(), 0);
+        // After the leap second at the end of 2016 (TAI-UTC = 37 s), against the calendar
+        // conversion; 1 483 228 800 s = 2017-01-01T00:00:00 UTC (17 167 days after 1970).
+        let new_year_2017 = Epoch::from_utc_iso("2017-01-01T00:00:00Z").expect("valid");
+        assert_eq!(
+            Epoch::from_unix_ns(1_483_228_800 * 1_000_000_000),
+            new_year_2017
+        );
+        let before = Epoch::from_utc_iso("2016-12-31T23:59:59Z").expect("valid");
+        assert_eq!(
+            Epoch::from_unix_ns(1_483_228_799 * 1_000_000_000),
+            before,
+            "one POSIX second before is two TAI seconds before (the leap second between)"
+        );
+        assert_eq!(new_year_2017.seconds_since(before), 2.0);
+    }
 
     fn utc(s: &str) -> Epoch {
         match Epoch::from_utc_iso(s) {

@@ -64,22 +64,14 @@ pub fn service_main<E: std::fmt::Display>(
     }
 }
 
-/// TAI-UTC in seconds, valid since 2017-01-01 (IERS Bulletin C; no leap second announced
-/// since). Only used for real-time publication stamps, never for algorithms.
-const TAI_MINUS_UTC_S: i64 = 37;
-/// TAI-UTC at J2000.0 (2000-01-01), s.
-const TAI_MINUS_UTC_AT_J2000_S: i64 = 32;
-/// Unix time of J2000.0 = 2000-01-01T11:58:55.816 UTC, ns.
-const UNIX_NS_AT_J2000: i64 = 946_727_935_816_000_000;
-
 /// The wall clock as TAI ns since J2000.0, for `t_published_ns` in real-time mode (latency is
-/// the difference of two such stamps on one machine).
+/// the difference of two such stamps on one machine); UTC to TAI by astro's leap-second table.
 pub fn wall_clock_tai_ns() -> i64 {
     let unix_ns = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
         .unwrap_or_default();
-    unix_ns - UNIX_NS_AT_J2000 + (TAI_MINUS_UTC_S - TAI_MINUS_UTC_AT_J2000_S) * 1_000_000_000
+    astro::time::Epoch::from_unix_ns(unix_ns).tai_ns()
 }
 
 #[cfg(test)]
