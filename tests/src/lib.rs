@@ -178,9 +178,26 @@ impl AodsRun {
         ));
     }
 
-    /// Waits for the exit (killing it after `timeout`); returns the status, stdout and every
-    /// stderr line of the run, read to the end of the pipe. On timeout it stops the run and
-    /// panics with every stderr line.
+    /// Stops a run that is still going: SIGTERM to every service it reported started (they
+    /// are in their own process groups, so killing `aods` alone would leave them), SIGKILL to
+    /// `aods`, reap it, then read stderr to the end.
+    fn stop(&mut self) -> Option<ExitStatus> {
+        if !matches!(self.child.try_wait(), Ok(None)) {
+            return None;
+        }
+        self.take_arrived();
+        for pid in self.seen.iter().filter_map(|l| pid_in(l)) {
+            let _ = bus::process::send_terminate(pid);
+        }
+        let _ = self.child.kill();
+        let status = self.child.wait().ok();
+        self.drain_to_end();
+        status
+    }
+
+    /// Waits for the exit (stopping the run after `timeout`); returns the status, stdout and
+    /// every stderr line of the run, read to the end of the pipe. On timeout it panics with
+    /// every stderr line.
     pub fn finish(mut self, timeout: Duration) -> (ExitStatus, String, Vec<String>) {
         let deadline = Instant::now() + timeout;
         let status = loop {
@@ -188,16 +205,9 @@ impl AodsRun {
                 break status;
             }
             if Instant::now() > deadline {
-                self.take_arrived();
-                // Stop the services too: they are in their own process groups.
-                for pid in self.seen.iter().filter_map(|l| pid_in(l)) {
-                    let _ = bus::process::send_terminate(pid);
-                }
-                let _ = self.child.kill();
-                let status = self.child.wait().expect("aods can be reaped");
-                self.drain_to_end();
+                let status = self.stop();
                 panic!(
-                    "aods run did not finish within {timeout:?} ({status}); stderr: {:#?}",
+                    "aods run did not finish within {timeout:?} ({status:?}); stderr: {:#?}",
                     self.seen
                 );
             }
@@ -208,7 +218,15 @@ impl AodsRun {
             let _ = std::io::Read::read_to_string(&mut out, &mut stdout);
         }
         self.drain_to_end();
-        (status, stdout, self.seen)
+        (status, stdout, std::mem::take(&mut self.seen))
+    }
+}
+
+impl Drop for AodsRun {
+    /// A test that panics before [`AodsRun::finish`] (or a run that timed out) leaves no
+    /// process behind for the next test.
+    fn drop(&mut self) {
+        self.stop();
     }
 }
 

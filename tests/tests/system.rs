@@ -9,13 +9,20 @@ use aods_system_tests::{
     unique_domain,
 };
 use bus::{Bus, Domain, Publisher, Subscriber};
-use ipc_types::{RawMagnetometer, SampleHeader, Truth};
+use ipc_types::{RawMagnetometer, SampleHeader, Stage, Truth};
 use serde_json::Value;
 use std::collections::BTreeSet;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-/// A 1-orbit lockstep run takes about 2 s here; generous for a loaded 2-core machine.
+/// Bound on a whole 1-orbit lockstep run: it takes 3.4 to 5.5 s here (measured, kill runs
+/// included); 60 s leaves room for a 2-core machine busy with other builds, and a run that
+/// stalls fails the test instead of hanging it.
 const RUN_TIMEOUT: Duration = Duration::from_secs(60);
+/// Bound on each event a test waits for within a run (a service started or restarted, the
+/// first progress line, the simulator's first steps): each comes within about a second of the
+/// previous one here (a service is ready some 100 ms after its start); 20 s covers a loaded
+/// machine.
+const EVENT_TIMEOUT: Duration = Duration::from_secs(20);
 
 fn summary(stdout: &str) -> Value {
     serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("summary JSON ({e}): {stdout}"))
@@ -219,10 +226,20 @@ fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
     assert_domain_clean(&domain);
 }
 
-#[test]
-fn killed_prefilter_is_restarted_and_the_attitude_filter_keeps_going() {
-    let _serial = serial();
-    let domain = unique_domain("kill");
+/// Lockstep stage timeout of the kill tests, ms. A consumer stops waiting for a dead upstream
+/// (its process gone from iceoryx2's node list) after one timeout, so the outage costs one
+/// timeout per wait instead of the default 2 s; a living upstream is waited for ten timeouts
+/// (3 s), far above the few milliseconds a step takes even on a loaded machine.
+const KILL_STAGE_TIMEOUT_MS: &str = "300";
+
+/// SIGKILLs `victim` mid-run in a 1-orbit lockstep run and checks what every restart must
+/// give: `aods run` restarts it exactly once (a new pid), the run completes with exit 0, no
+/// process of the run survives and nothing of the domain is left. Then every stage in
+/// `consumers` must have seen a new producer instance on its inputs (`upstream_restarts`).
+/// Returns the summary.
+fn run_killing(victim: Stage, consumers: &[Stage]) -> Value {
+    let domain = unique_domain(&format!("kill{}", victim.code()));
+    let name = victim.binary_name();
     let mut run = AodsRun::start(&[
         "--duration-orbits",
         "1",
@@ -230,52 +247,96 @@ fn killed_prefilter_is_restarted_and_the_attitude_filter_keeps_going() {
         "--domain",
         &domain,
         "--stage-timeout-ms",
-        "300",
+        KILL_STAGE_TIMEOUT_MS,
     ]);
     let line = run
-        .wait_for_line("started aods-prefilter", Duration::from_secs(20))
-        .expect("the prefilter starts");
-    let prefilter = pid_in(&line).expect("a pid in the start line");
-    // Mid-run: well after the first steps (progress is reported at least once a second).
-    run.wait_for_line("%", Duration::from_secs(20))
+        .wait_for_line(&format!("started {name}"), EVENT_TIMEOUT)
+        .unwrap_or_else(|| panic!("{name} starts"));
+    let first = pid_in(&line).expect("a pid in the start line");
+    // Mid-run: after the first progress line (printed at least once a second while it runs).
+    run.wait_for_line("%", EVENT_TIMEOUT)
         .expect("the run progresses");
-    bus::process::send_kill(prefilter).expect("SIGKILL the prefilter");
+    bus::process::send_kill(first).unwrap_or_else(|e| panic!("SIGKILL {name}: {e}"));
     let restarted = run
-        .wait_for_line("restarted aods-prefilter", Duration::from_secs(20))
-        .expect("aods run restarts the prefilter");
-    assert_ne!(pid_in(&restarted), Some(prefilter));
+        .wait_for_line(&format!("restarted {name}"), EVENT_TIMEOUT)
+        .unwrap_or_else(|| panic!("aods run restarts {name}"));
+    assert_ne!(pid_in(&restarted), Some(first), "{restarted}");
     let (status, stdout, stderr) = run.finish(RUN_TIMEOUT);
     assert!(
         status.success(),
-        "aods run failed: {status}; stderr: {stderr:?}"
+        "aods run failed: {status}; stderr: {stderr:#?}"
+    );
+    // The one restart is of the process killed here, for that kill.
+    let death = format!("{name} (pid {first}) exited (signal: 9");
+    assert!(
+        stderr.iter().any(|l| l.contains(&death)),
+        "no {death:?} in {stderr:#?}"
     );
     let s = summary(&stdout);
-    assert_eq!(s["restarts"].as_u64(), Some(1));
-    // The attitude filter published at every step, through the outage, as one instance...
-    assert_attitude_published_every_step(&s);
-    assert_eq!(s["attitude_producer_instances"].as_u64(), Some(1));
-    // ... and picked up the prefilter's new instance on its inputs.
-    let restarts_seen = health(&s, "aods-attitude-ukf", "upstream_restarts").as_u64();
-    assert!(restarts_seen.is_some_and(|n| n >= 1), "{}", s["health"]);
+    assert_eq!(s["restarts"].as_u64(), Some(1), "{stderr:#?}");
     for pid in started_pids(&stderr) {
         assert!(!process_exists(pid), "pid {pid} survived the run");
     }
     assert_domain_clean(&domain);
+    for consumer in consumers {
+        let seen = health(&s, consumer.binary_name(), "upstream_restarts").as_u64();
+        assert!(
+            seen.is_some_and(|n| n >= 1),
+            "{consumer:?} did not see the new {name}: {}",
+            s["health"]
+        );
+    }
+    s
 }
 
-// Quarantined: in two runs of three here `aods run` does not finish within the test's 60 s
-// after the injector has received its truth samples and sent the three bad samples, so the
-// injected samples (not start-up) trigger a stall of the pipeline; the cause is not found
-// (a suspect: the receiver's guard and lockstep after a sample from an unknown producer). When
-// the run goes through, the three rejections are counted exactly. Run it with `--ignored`.
-// An open defect, reported on issue 5.
+/// The attitude filter published at every step through the outage, as one instance (it was
+/// not the one killed, and kept propagating without the missing input).
+fn assert_attitude_published_every_step_as_one_instance(s: &Value) {
+    assert_attitude_published_every_step(s);
+    assert_eq!(s["attitude_producer_instances"].as_u64(), Some(1), "{s}");
+}
+
+/// Issue 5, restart tolerance: acquisition's consumers are the prefilter (a sensor frame every
+/// step) and the orbit UKF (GPS fixes, only while the receiver is powered, so not asserted).
 #[test]
-#[ignore = "intermittent stall of aods run after the injected samples; open defect, see issue 5"]
+fn killed_acquisition_is_restarted_and_the_prefilter_picks_up_the_new_instance() {
+    let _serial = serial();
+    let s = run_killing(Stage::Acquisition, &[Stage::Prefilter]);
+    assert_attitude_published_every_step_as_one_instance(&s);
+}
+
+/// Issue 5: the prefilter's consumer is the attitude UKF (sun, magnetometer, star tracker).
+#[test]
+fn killed_prefilter_is_restarted_and_the_attitude_filter_keeps_going() {
+    let _serial = serial();
+    let s = run_killing(Stage::Prefilter, &[Stage::AttitudeUkf]);
+    assert_attitude_published_every_step_as_one_instance(&s);
+}
+
+/// Issue 5: the orbit UKF's consumers are the attitude UKF (orbit estimate) and acquisition
+/// (GPS power command, every step); the new filter starts from its first fix again.
+#[test]
+fn killed_orbit_filter_is_restarted_and_both_consumers_pick_up_the_new_instance() {
+    let _serial = serial();
+    let s = run_killing(Stage::OrbitUkf, &[Stage::AttitudeUkf, Stage::Acquisition]);
+    assert_attitude_published_every_step_as_one_instance(&s);
+}
+
+/// Issue 5: the attitude UKF's consumer is the recorder in `aods run`, which counts the
+/// producer instances of the attitude estimates it received: the first and the restarted one.
+#[test]
+fn killed_attitude_filter_is_restarted_and_the_recorder_receives_the_new_instance() {
+    let _serial = serial();
+    let s = run_killing(Stage::AttitudeUkf, &[]);
+    assert_eq!(s["attitude_producer_instances"].as_u64(), Some(2), "{s}");
+}
+
+#[test]
 fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
     let _serial = serial();
     let domain_name = unique_domain("bad");
     let mut run = AodsRun::start(&["--duration-orbits", "1", "--json", "--domain", &domain_name]);
-    run.wait_for_line("started aods-sim", Duration::from_secs(20))
+    run.wait_for_line("started aods-sim", EVENT_TIMEOUT)
         .expect("the simulator starts");
     {
         // A fault injector on the raw magnetometer topic, next to the simulator.
@@ -286,7 +347,12 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
         // The third truth sample: the simulator published step 2, so acquisition has
         // accepted magnetometer samples (steps 0 and 1) and a time-0 sample goes backwards.
         let mut truths = 0;
+        let deadline = Instant::now() + EVENT_TIMEOUT;
         let now_ns = loop {
+            assert!(
+                Instant::now() < deadline,
+                "the injector received {truths} truth samples in {EVENT_TIMEOUT:?}"
+            );
             if let Some(t) = truth.try_receive().expect("receive truth") {
                 truths += 1;
                 if truths == 3 {
