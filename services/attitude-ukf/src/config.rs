@@ -36,9 +36,10 @@ pub struct AttitudeConfig {
     /// Largest integrator step, s (the last step of an interval is shortened to land exactly),
     /// within [`crate::dynamics::MIN_INTEGRATOR_STEP_S`, `MAX_INTEGRATOR_STEP_S`].
     pub integrator_max_step_s: f64,
-    /// White torque noise density per body axis, N m / sqrt(Hz): unmodelled disturbance
-    /// torques (gravity gradient, drag, residual dipole). Sets the process noise; see
-    /// [`crate::filter`] for the discrete model.
+    /// White torque noise density per body axis, N m / sqrt(Hz): the disturbance torques the
+    /// caller's known torque leaves out (for SEAM: drag and solar radiation pressure, and the
+    /// error of the modelled gravity gradient and residual dipole). Sets the process noise;
+    /// see [`crate::filter`] for the discrete model.
     pub torque_noise_nm_per_sqrt_hz: f64,
     /// Magnetometer bias random walk, nT / sqrt(s) (0 for a constant bias).
     pub mag_bias_random_walk_nt_per_sqrt_s: f64,

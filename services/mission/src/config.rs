@@ -99,15 +99,75 @@ pub fn gravity_gradient_torque(
     r_hat.cross(&(inertia * r_hat)) * (3.0 * gm / (r * r * r))
 }
 
-/// The attitude filter's known torque, body axes, N m: [`gravity_gradient_torque`] with EGM96's
-/// `mu` at the filter's own attitude estimate and the estimated position (GCRF, m). At 600 km it
-/// is about 5e-7 N m for SEAM's booms, ten times the scenario's torque noise.
+/// Residual-dipole torque, N m: `m x B` with `m` the spacecraft's residual magnetic dipole
+/// (A m^2) and `B` the geomagnetic field (T), both in body axes (Wertz 1978, sec. 17.2,
+/// "magnetic disturbance torque"). The truth simulator's and the attitude filter's one formula.
+pub fn magnetic_torque(dipole_a_m2: &Vector3<f64>, b_body_t: &Vector3<f64>) -> Vector3<f64> {
+    dipole_a_m2.cross(b_body_t)
+}
+
+/// Tesla per nanotesla.
+const TESLA_PER_NT: f64 = 1e-9;
+
+/// The gravity-gradient part of the attitude filter's known torque, body axes, N m:
+/// [`gravity_gradient_torque`] with EGM96's `mu` at the attitude `q_body_from_eci` and the
+/// position `r_eci_m` (GCRF, m). Along the SEAM truth it is 3.6e-8, 1.0e-7 and 1.3e-7 N m RMS
+/// about body x, y and z (the booms).
+/// [`KnownTorqueModel::torque_nm`] adds the residual dipole.
 pub fn known_torque_nm(
     q_body_from_eci: &UnitQuaternion<f64>,
     r_eci_m: &Vector3<f64>,
     inertia_kg_m2: &Matrix3<f64>,
 ) -> Vector3<f64> {
     gravity_gradient_torque(EGM96_GM, &(q_body_from_eci * r_eci_m), inertia_kg_m2)
+}
+
+/// What the attitude filter knows of the torques on the spacecraft: the gravity gradient of
+/// its inertia and the torque of its residual magnetic dipole in the reference field, both
+/// spacecraft properties measured on the ground and taken from the scenario's `[spacecraft]`
+/// (as the orbit filter takes the mass, areas, Cd and Cr). Not modelled: aerodynamic and SRP
+/// torques (their centre of pressure is not known well enough in flight), which the process
+/// noise `filter.attitude.q_rate_rad2_s3` stands for.
+///
+/// Why the dipole must be modelled: in SEAM's 600 km field (18 to 46 uT) the residual dipole
+/// of 1.16e-3 A m^2 gives 2.7e-8 N m RMS about body x along the truth, correlated over minutes
+/// (autocorrelation 0.65 at 250 s), i.e. 6.7e-7 rad/s^2 on the 0.040 kg m^2 axis. Propagated
+/// from true states with the gravity gradient alone, the filter's dynamics miss the truth's
+/// attitude about x by 1.3 deg RMS after 300 s and 6.0 deg after 1900 s (the boom tracker's
+/// Earth-blocked gaps, once per orbit); with the dipole, by 0.29 and 1.3 deg (sim test
+/// `attitude_process_noise`). No white torque noise covers the first and keeps the filter
+/// consistent with samples every second.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KnownTorqueModel {
+    /// Inertia tensor, body axes, kg m^2.
+    pub inertia_kg_m2: Matrix3<f64>,
+    /// Residual magnetic dipole, body axes, A m^2.
+    pub residual_dipole_a_m2: Vector3<f64>,
+}
+
+impl KnownTorqueModel {
+    /// The scenario's inertia ([`inertia_matrix`]) and `spacecraft.residual_dipole_a_m2`.
+    pub fn from_scenario(scenario: &Scenario) -> Self {
+        Self {
+            inertia_kg_m2: inertia_matrix(scenario),
+            residual_dipole_a_m2: Vector3::from(scenario.spacecraft.residual_dipole_a_m2),
+        }
+    }
+
+    /// The known torque, body axes, N m, at the attitude `q_body_from_eci`, the position
+    /// `r_eci_m` (GCRF, m) and the reference field `field_eci_nt` (GCRF, nT; the attitude
+    /// filter's `ReferenceVectors::field_eci_nt` at that position): [`known_torque_nm`] plus
+    /// [`magnetic_torque`] of the residual dipole in the field rotated into body axes.
+    pub fn torque_nm(
+        &self,
+        q_body_from_eci: &UnitQuaternion<f64>,
+        r_eci_m: &Vector3<f64>,
+        field_eci_nt: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let b_body_t = q_body_from_eci * field_eci_nt * TESLA_PER_NT;
+        known_torque_nm(q_body_from_eci, r_eci_m, &self.inertia_kg_m2)
+            + magnetic_torque(&self.residual_dipole_a_m2, &b_body_t)
+    }
 }
 
 /// The orbit filter configuration of a scenario: its `[filter.orbit]` tuning, the force list

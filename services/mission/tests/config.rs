@@ -3,8 +3,8 @@
 
 use astro::gravity::EGM96_GM;
 use mission::{
-    Scenario, attitude_config, boom_tracker_covariance, gravity_gradient_torque, known_torque_nm,
-    orbital_period_s, scheduler_config,
+    KnownTorqueModel, Scenario, attitude_config, boom_tracker_covariance, gravity_gradient_torque,
+    known_torque_nm, magnetic_torque, orbital_period_s, scheduler_config,
 };
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use orbit_ukf::PowerPolicy;
@@ -83,4 +83,46 @@ fn gravity_gradient_torque_matches_the_closed_form() {
         known_torque_nm(&q, &r_eci, &inertia),
         gravity_gradient_torque(EGM96_GM, &(q * r_eci), &inertia)
     );
+}
+
+/// The residual-dipole torque `m x B` (Wertz 1978, sec. 17.2): a dipole along body z in a field
+/// along body x gives `|m| |B|` about +y; parallel vectors give none. The known torque model of
+/// SEAM is the gravity gradient plus that torque of `spacecraft.residual_dipole_a_m2` in the
+/// reference field (nT) rotated into body axes: with the position along a principal axis (no
+/// gravity gradient) and a 30 000 nT field along ECI x, `m x (A B) * 1e-9`. Tolerance 1e-12
+/// relative: a rotation and a cross product of rounded numbers.
+#[test]
+fn known_torque_model_adds_the_residual_dipole_in_the_reference_field() {
+    let m = Vector3::new(0.0, 0.0, 2e-3);
+    let b = Vector3::new(3e-5, 0.0, 0.0);
+    let torque = magnetic_torque(&m, &b);
+    assert!(
+        (torque - Vector3::new(0.0, 6e-8, 0.0)).norm() <= 1e-12 * 6e-8,
+        "{torque}"
+    );
+    assert_eq!(magnetic_torque(&m, &(m * 1e-2)), Vector3::zeros());
+
+    let scenario = seam();
+    let model = KnownTorqueModel::from_scenario(&scenario);
+    let dipole = Vector3::new(0.5e-3, -0.3e-3, 1.0e-3);
+    assert_eq!(model.residual_dipole_a_m2, dipole);
+    assert_eq!(
+        model.inertia_kg_m2,
+        Matrix3::from_diagonal(&Vector3::new(0.040, 0.189, 0.155))
+    );
+    let q = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1);
+    let r_eci = q.inverse() * (Vector3::z() * 6_978_137.0);
+    let field_eci_nt = Vector3::new(30_000.0, 0.0, 0.0);
+    let torque = model.torque_nm(&q, &r_eci, &field_eci_nt);
+    let expected = dipole.cross(&(q * field_eci_nt * 1e-9));
+    assert!(
+        (torque - expected).norm() <= 1e-12 * expected.norm(),
+        "{torque} vs {expected}"
+    );
+    // Away from a principal axis the gravity gradient is added unchanged.
+    let r_eci = q.inverse() * (Vector3::new(1.0, 1.0, 0.0).normalize() * 6_978_137.0);
+    let torque = model.torque_nm(&q, &r_eci, &field_eci_nt);
+    let expected = known_torque_nm(&q, &r_eci, &model.inertia_kg_m2)
+        + magnetic_torque(&dipole, &(q * field_eci_nt * 1e-9));
+    assert!((torque - expected).norm() <= 1e-12 * expected.norm());
 }

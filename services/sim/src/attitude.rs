@@ -83,10 +83,9 @@ pub fn quaternion_rate(q: &Quaternion<f64>, w_body: &Vector3<f64>) -> Quaternion
 /// (`mission::gravity_gradient_torque`, Wertz 1978, eq. 17-32).
 pub use mission::gravity_gradient_torque;
 
-/// Residual-dipole torque (N m): m x B, dipole in A m^2 and field in tesla, body axes.
-pub fn magnetic_torque(dipole_a_m2: &Vector3<f64>, b_body_t: &Vector3<f64>) -> Vector3<f64> {
-    dipole_a_m2.cross(b_body_t)
-}
+/// Residual-dipole torque (N m): m x B, dipole in A m^2 and field in tesla, body axes; the one
+/// formula the attitude filter's known torque uses too (`mission::magnetic_torque`).
+pub use mission::magnetic_torque;
 
 /// Aerodynamic torque (N m): c x F with F = -1/2 rho Cd A |v_rel| v_rel, body axes; `density`
 /// in kg/m^3, `v_rel_body` the velocity relative to the co-rotating atmosphere (m/s).
