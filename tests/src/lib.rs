@@ -26,6 +26,11 @@ pub const BINARIES: [&str; 6] = [
 /// once; a service it did not reap would hold it open, and 5 s bounds the wait for that.
 const STDERR_DRAIN_TIMEOUT: Duration = Duration::from_secs(5);
 
+/// How long a run that is stopped by the harness gets to shut down after SIGTERM before it and
+/// its services are killed: `aods run` gives its services 5 s (`SHUTDOWN_GRACE`) and then
+/// cleans the domain, which takes milliseconds; 10 s is twice that.
+const STOP_GRACE: Duration = Duration::from_secs(10);
+
 /// Serialises the system tests (they share two CPU cores and measure process counts).
 pub fn serial() -> MutexGuard<'static, ()> {
     static LOCK: Mutex<()> = Mutex::new(());
@@ -178,12 +183,22 @@ impl AodsRun {
         ));
     }
 
-    /// Stops a run that is still going: SIGTERM to every service it reported started (they
-    /// are in their own process groups, so killing `aods` alone would leave them), SIGKILL to
-    /// `aods`, reap it, then read stderr to the end.
+    /// Stops a run that is still going: SIGTERM to `aods` (it stops its services, cleans the
+    /// domain and exits); if it has not exited after `STOP_GRACE`, SIGTERM to every service it
+    /// reported started (they are in their own process groups, so killing `aods` alone would
+    /// leave them) and SIGKILL to `aods`. Reaps it and reads stderr to the end.
     fn stop(&mut self) -> Option<ExitStatus> {
         if !matches!(self.child.try_wait(), Ok(None)) {
             return None;
+        }
+        let _ = bus::process::send_terminate(self.pid());
+        let deadline = Instant::now() + STOP_GRACE;
+        while Instant::now() < deadline {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                self.drain_to_end();
+                return Some(status);
+            }
+            std::thread::sleep(Duration::from_millis(20));
         }
         self.take_arrived();
         for pid in self.seen.iter().filter_map(|l| pid_in(l)) {
@@ -193,6 +208,12 @@ impl AodsRun {
         let status = self.child.wait().ok();
         self.drain_to_end();
         status
+    }
+
+    /// Sends SIGTERM to `aods run` and waits for its exit as [`AodsRun::finish`] does.
+    pub fn terminate(self, timeout: Duration) -> (ExitStatus, String, Vec<String>) {
+        let _ = bus::process::send_terminate(self.pid());
+        self.finish(timeout)
     }
 
     /// Waits for the exit (stopping the run after `timeout`); returns the status, stdout and

@@ -406,6 +406,41 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
     assert_domain_clean(&domain_name);
 }
 
+/// Issue 5, clean shutdown: SIGTERM to `aods run` mid-run stops every service, and nothing of
+/// the run is left (no process, no node, no file). An interrupted run is a failure (exit
+/// non-zero, no summary), not a short run.
+#[test]
+fn sigterm_mid_run_stops_every_service_and_leaves_nothing_behind() {
+    let _serial = serial();
+    let domain = unique_domain("term");
+    // Two orbits (about 7 s) so that the run is still going when the first progress line
+    // (delivered about 2 s in, when the second one starts) is seen.
+    let mut run = AodsRun::start(&["--duration-orbits", "2", "--json", "--domain", &domain]);
+    let progress = run
+        .wait_for_line("%", EVENT_TIMEOUT)
+        .expect("the run progresses");
+    assert!(!progress.contains("100.0 %"), "already done: {progress}");
+    let (status, stdout, stderr) = run.terminate(RUN_TIMEOUT);
+    assert!(
+        !status.success(),
+        "an interrupted run must fail: {stderr:#?}"
+    );
+    assert!(
+        stderr
+            .iter()
+            .any(|l| l.contains("interrupted before the final step")),
+        "{stderr:#?}"
+    );
+    assert!(stdout.trim().is_empty(), "no summary: {stdout}");
+    let pids = started_pids(&stderr);
+    assert_eq!(pids.len(), 5, "{stderr:#?}");
+    for pid in pids {
+        assert!(!process_exists(pid), "service pid {pid} survived the run");
+    }
+    assert!(processes_mentioning(&domain).is_empty());
+    assert_domain_clean(&domain);
+}
+
 #[test]
 fn invalid_scenario_file_is_refused_before_anything_starts() {
     let _serial = serial();
