@@ -226,29 +226,22 @@ fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
     assert_domain_clean(&domain);
 }
 
-/// Lockstep stage timeout of the kill tests, ms. A consumer stops waiting for a dead upstream
-/// (its process gone from iceoryx2's node list) after one timeout, so the outage costs one
-/// timeout per wait instead of the default 2 s; a living upstream is waited for ten timeouts
-/// (3 s), far above the few milliseconds a step takes even on a loaded machine.
-const KILL_STAGE_TIMEOUT_MS: &str = "300";
-
 /// SIGKILLs `victim` mid-run in a 1-orbit lockstep run and checks what every restart must
 /// give: `aods run` restarts it exactly once (a new pid), the run completes with exit 0, no
 /// process of the run survives and nothing of the domain is left. Then every stage in
 /// `consumers` must have seen a new producer instance on its inputs (`upstream_restarts`).
 /// Returns the summary.
+///
+/// The run keeps the default 2 s lockstep stage timeout: a consumer declares a dead upstream
+/// absent only once it has waited that long *and* no live node of that name exists, and the
+/// restarted process's node was open 83 to 177 ms after the SIGKILL (measured for the four
+/// services), so no stage is declared absent (none logged "upstream silent past the lockstep
+/// timeout" in 24 kill runs read). A 300 ms timeout (tried) made no run faster and would leave
+/// a loaded machine only some 120 ms of margin.
 fn run_killing(victim: Stage, consumers: &[Stage]) -> Value {
     let domain = unique_domain(&format!("kill{}", victim.code()));
     let name = victim.binary_name();
-    let mut run = AodsRun::start(&[
-        "--duration-orbits",
-        "1",
-        "--json",
-        "--domain",
-        &domain,
-        "--stage-timeout-ms",
-        KILL_STAGE_TIMEOUT_MS,
-    ]);
+    let mut run = AodsRun::start(&["--duration-orbits", "1", "--json", "--domain", &domain]);
     let line = run
         .wait_for_line(&format!("started {name}"), EVENT_TIMEOUT)
         .unwrap_or_else(|| panic!("{name} starts"));
