@@ -246,7 +246,8 @@ fn run_killing(victim: Stage, consumers: &[Stage]) -> Value {
         .wait_for_line(&format!("started {name}"), EVENT_TIMEOUT)
         .unwrap_or_else(|| panic!("{name} starts"));
     let first = pid_in(&line).expect("a pid in the start line");
-    // Mid-run: after the first progress line (printed at least once a second while it runs).
+    // Mid-run: progress is printed once a wall-clock second and a line is delivered when the
+    // next one starts, so the kill lands at about half the run (measured: 48 to 55 %).
     run.wait_for_line("%", EVENT_TIMEOUT)
         .expect("the run progresses");
     bus::process::send_kill(first).unwrap_or_else(|e| panic!("SIGKILL {name}: {e}"));
@@ -283,7 +284,9 @@ fn run_killing(victim: Stage, consumers: &[Stage]) -> Value {
 }
 
 /// The attitude filter published at every step through the outage, as one instance (it was
-/// not the one killed, and kept propagating without the missing input).
+/// not the one killed). Its upstream restarts within the stage timeout, so it waits for the
+/// new instance instead of propagating without it (its `stale_steps` stayed at the 39 of a
+/// run without a kill, read in the prefilter and acquisition kill runs).
 fn assert_attitude_published_every_step_as_one_instance(s: &Value) {
     assert_attitude_published_every_step(s);
     assert_eq!(s["attitude_producer_instances"].as_u64(), Some(1), "{s}");
