@@ -11,9 +11,11 @@
 //!   boom star tracker only, both star trackers, all sensors; sunlit and eclipse apart;
 //! - `st-rate`: frame star-tracker sampling at 1, 0.2, 0.1, 0.033 and 0.0167 Hz;
 //! - `orbit-day` (Figs. 5.4-5.5): position and velocity error over a day;
-//! - `gps-noise` (Fig. 5.6): GPS position noise 2, 10 and 50 m;
-//! - `gps-duty` (Table 5.2): filter geopotential J2-only and EGM96 18x18 (with Sun, Moon,
-//!   drag, SRP) crossed with a GPS window every 1, 5, 15, 30, 60 and 90 min;
+//! - `gps-noise` (Fig. 5.6): GPS position noise 2, 10 and 50 m, with the pre-fit residuals
+//!   (fix minus predicted position) and post-fit errors of the fixes the filter used;
+//! - `gps-duty` (Table 5.2): filter geopotential J2-only (with its own process noise,
+//!   [`J2_Q_ACCEL_M2_S3`]) and EGM96 18x18 (with Sun, Moon, drag, SRP) crossed with a GPS
+//!   window every 1, 5, 15, 30, 60 and 90 min;
 //! - `gps-scheduler`: the covariance-driven GPS scheduler over a sweep of sigma thresholds,
 //!   and the least duty cycle keeping the error under 1 km and under 100 m;
 //! - consistency: mean NEES and NIS of every case against the 95 % chi-square band.
@@ -75,9 +77,57 @@ pub struct CampaignArgs {
 
 /// The sensor combinations of Table 5.1.
 const SENSOR_CASES: [&str; 6] = ["sun,mag", "mag", "st1", "st2", "st1,st2", "sun,mag,st1,st2"];
-/// Filter force models of Table 5.2: label and force list.
-const GRAVITY_CASES: [(&str, &str); 2] =
-    [("J2", "j2"), ("EGM96 18x18", "egm96:18,sun,moon,drag,srp")];
+/// A filter force model of Table 5.2 with the process noise that goes with it.
+#[derive(Clone, Copy, Debug)]
+struct FilterModel {
+    /// Label in the tables.
+    label: &'static str,
+    /// `filter.orbit.force_model`.
+    forces: &'static str,
+    /// `filter.orbit.q_accel_m2_s3` for this model, m^2/s^3 (`None`: the scenario's own,
+    /// calibrated for the scenario's force model).
+    q_accel_m2_s3: Option<f64>,
+}
+
+/// White-acceleration PSD of the J2-only filter, m^2/s^3: what it does not model is the
+/// geopotential beyond J2. Evaluated with astro's models (test
+/// `j2_process_noise_is_the_unmodelled_geopotential`): EGM96 70x70 minus J2 along the SEAM
+/// truth orbit (600 km, 97.8 deg; three orbits sampled every 10 s, GCRF axes) has RMS
+/// `sigma_a` = 1.05e-4, 0.99e-4, 0.96e-4 m/s^2 per axis, with correlation times (integral of
+/// the normalised autocorrelation up to its first zero) `tau` = 353, 315, 234 s. A first-order
+/// Gauss-Markov acceleration of variance `sigma_a^2` and correlation time `tau` has the
+/// low-frequency PSD `q = 2 sigma_a^2 tau` (the form of the SEAM value,
+/// `orbit_ukf::OrbitUkfConfig::seam`): 7.8e-6, 6.2e-6, 4.3e-6, mean 6.1e-6, rounded to
+/// 6e-6 (the filter's noise is isotropic). The other forces the J2 filter leaves out (Sun and
+/// Moon about 1e-6 m/s^2, drag 1e-7, SRP 6e-8 at 600 km) add below 0.1 % to `sigma_a^2`. For
+/// comparison the 18x18 filter's scenario value is 3.5e-9: with it the J2 filter's position
+/// sigma grows by `sqrt(q T^3 / 3)` = 1 m over a 15-min gap while its error grows by tens of
+/// metres, so the NIS gate refused most fixes; with 6e-6 the sigma grows by 38 m.
+const J2_Q_ACCEL_M2_S3: f64 = 6e-6;
+
+/// Filter force models of Table 5.2.
+const GRAVITY_CASES: [FilterModel; 2] = [
+    FilterModel {
+        label: "J2",
+        forces: "j2",
+        q_accel_m2_s3: Some(J2_Q_ACCEL_M2_S3),
+    },
+    FilterModel {
+        label: "EGM96 18x18",
+        forces: "egm96:18,sun,moon,drag,srp",
+        q_accel_m2_s3: None,
+    },
+];
+
+impl FilterModel {
+    /// Sets the scenario's orbit filter to this model.
+    fn apply(&self, scenario: &mut sim::Scenario) {
+        scenario.filter.orbit.force_model = self.forces.to_owned();
+        if let Some(q) = self.q_accel_m2_s3 {
+            scenario.filter.orbit.q_accel_m2_s3 = q;
+        }
+    }
+}
 /// GPS window intervals of Table 5.2, minutes.
 const GPS_INTERVALS_MIN: [f64; 6] = [1.0, 5.0, 15.0, 30.0, 60.0, 90.0];
 /// Longest receiver window (time to first fix plus fixes), s: the scenario's 90 s.
@@ -293,7 +343,7 @@ fn study_cases(study: &Study, base: &sim::Scenario) -> Result<Vec<Case>, String>
                 "EGM96 18x18 @ 15 min".to_owned(),
                 ORBIT_SENSORS,
                 &|sc| {
-                    sc.filter.orbit.force_model = GRAVITY_CASES[1].1.to_owned();
+                    GRAVITY_CASES[1].apply(sc);
                     fixed_gps_interval(sc, 900.0);
                 },
             )?);
@@ -308,17 +358,17 @@ fn study_cases(study: &Study, base: &sim::Scenario) -> Result<Vec<Case>, String>
                     sc.sensors.gps.position_white_sigma_m = part;
                     sc.sensors.gps.position_gm_sigma_m = part;
                     sc.filter.orbit.r_position_m = sigma_m;
-                    sc.filter.orbit.force_model = GRAVITY_CASES[1].1.to_owned();
+                    GRAVITY_CASES[1].apply(sc);
                     fixed_gps_interval(sc, 900.0);
                 })?);
             }
         }
         "gps-duty" => {
-            for (gravity, forces) in GRAVITY_CASES {
+            for model in GRAVITY_CASES {
                 for interval_min in GPS_INTERVALS_MIN {
-                    let label = format!("{gravity} @ {interval_min} min");
+                    let label = format!("{} @ {interval_min} min", model.label);
                     cases.push(with(label, ORBIT_SENSORS, &|sc: &mut sim::Scenario| {
-                        sc.filter.orbit.force_model = forces.to_owned();
+                        model.apply(sc);
                         fixed_gps_interval(sc, interval_min * 60.0);
                     })?);
                 }
@@ -328,7 +378,7 @@ fn study_cases(study: &Study, base: &sim::Scenario) -> Result<Vec<Case>, String>
             for threshold_m in SCHEDULER_THRESHOLDS_M {
                 let label = format!("sigma > {threshold_m} m");
                 cases.push(with(label, ORBIT_SENSORS, &|sc: &mut sim::Scenario| {
-                    sc.filter.orbit.force_model = GRAVITY_CASES[1].1.to_owned();
+                    GRAVITY_CASES[1].apply(sc);
                     sc.gps_policy.mode = GpsPolicyMode::Covariance;
                     sc.gps_policy.sigma_threshold_m = threshold_m;
                     // The threshold, not the budget, decides the duty cycle here.
@@ -518,4 +568,90 @@ pub fn main(args: CampaignArgs) -> Result<(), String> {
         args.out.join("report.md").display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use astro::frames::{gcrf_to_itrf, itrf_to_gcrf};
+    use astro::gravity::{Geopotential, MAX_DEGREE};
+    use sim::truth::Truth;
+
+    /// Recomputes [`J2_Q_ACCEL_M2_S3`] from astro's models as its documentation states: the
+    /// acceleration EGM96 (full degree and order) adds to J2 along the SEAM truth orbit, its
+    /// RMS `sigma_i` and correlation time `tau_i` per GCRF axis, and `q = mean 2 sigma_i^2
+    /// tau_i`. The constant is that value rounded to one significant figure, at most 0.5/6 =
+    /// 8.3 % off for a value of 6.x, so it must be within 10 % of the recomputed one. Also
+    /// checks the magnitude the campaign's remark rests on: the unmodelled acceleration is
+    /// between 1e-5 and 1e-3 m/s^2 per axis, and orders above the 18x18 filter's q.
+    #[test]
+    fn j2_process_noise_is_the_unmodelled_geopotential() {
+        let scenario = sim::Scenario::default_seam().expect("built-in scenario");
+        let epoch = scenario.epoch().expect("epoch");
+        let eop = scenario.earth_orientation();
+        let mut truth = Truth::new(&scenario).expect("truth");
+        let full = Geopotential::egm96(MAX_DEGREE, MAX_DEGREE).expect("EGM96");
+        let j2 = Geopotential::j2_only();
+        const STEP_S: f64 = 10.0;
+        let samples = (3.0 * engine::orbital_period_s(&scenario) / STEP_S) as usize;
+        let mut residual = Vec::with_capacity(samples);
+        for k in 0..samples {
+            let t = epoch.plus_seconds(k as f64 * STEP_S);
+            truth.advance_to(t).expect("truth propagation");
+            let r_ecef = gcrf_to_itrf(t, &eop) * truth.state().r_eci_m;
+            residual
+                .push(itrf_to_gcrf(t, &eop) * (full.accel_ecef(&r_ecef) - j2.accel_ecef(&r_ecef)));
+        }
+        let mut q_sum = 0.0;
+        for axis in 0..3 {
+            let mean_product = |lag: usize| {
+                let pairs = samples - lag;
+                (0..pairs)
+                    .map(|k| residual[k][axis] * residual[k + lag][axis])
+                    .sum::<f64>()
+                    / pairs as f64
+            };
+            let variance = mean_product(0);
+            let sigma = variance.sqrt();
+            assert!(
+                (1e-5..1e-3).contains(&sigma),
+                "axis {axis}: sigma {sigma:e}"
+            );
+            let tau_s: f64 = (0..samples / 2)
+                .map(|lag| mean_product(lag) / variance)
+                .take_while(|c| *c > 0.0)
+                .sum::<f64>()
+                * STEP_S;
+            println!("axis {axis}: sigma_a {sigma:.3e} m/s^2, tau {tau_s:.0} s");
+            q_sum += 2.0 * variance * tau_s;
+        }
+        let q = q_sum / 3.0;
+        println!("q = {q:.3e} m^2/s^3, constant {J2_Q_ACCEL_M2_S3:e}");
+        assert!((J2_Q_ACCEL_M2_S3 - q).abs() < 0.1 * q, "derived q {q:e}");
+        let scenario_q = scenario.filter.orbit.q_accel_m2_s3;
+        assert!(J2_Q_ACCEL_M2_S3 > 100.0 * scenario_q);
+    }
+
+    /// The J2 cases of the duty study fly the J2 force list with the J2 process noise, the
+    /// 18x18 cases the scenario's own force list and process noise.
+    #[test]
+    fn gps_duty_cases_pair_each_force_model_with_its_process_noise() {
+        let base = sim::Scenario::default_seam().expect("built-in scenario");
+        let study = STUDIES
+            .iter()
+            .find(|s| s.name == "gps-duty")
+            .expect("study");
+        let cases = study_cases(study, &base).expect("cases");
+        assert_eq!(cases.len(), GRAVITY_CASES.len() * GPS_INTERVALS_MIN.len());
+        for case in &cases {
+            let orbit = &case.scenario.filter.orbit;
+            if case.label.starts_with("J2 @") {
+                assert_eq!(orbit.force_model, "j2");
+                assert_eq!(orbit.q_accel_m2_s3, J2_Q_ACCEL_M2_S3);
+            } else {
+                assert_eq!(orbit.force_model, base.filter.orbit.force_model);
+                assert_eq!(orbit.q_accel_m2_s3, base.filter.orbit.q_accel_m2_s3);
+            }
+        }
+    }
 }

@@ -10,7 +10,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::plots::{Curve, Figure, Line};
-use super::trace::{SETTLING_LINES_DEG, Trace, TracePoint};
+use super::trace::{FixResidual, SETTLING_LINES_DEG, Trace, TracePoint};
 use super::{Kind, Outcome};
 use crate::engine::stats::ErrorStats;
 
@@ -535,6 +535,43 @@ fn attitude_trace_section(
     )
 }
 
+/// GPS residuals of a case, pooled over the used fixes of all its runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Residuals {
+    /// Fixes pooled.
+    fixes: usize,
+    /// RMS of the pre-fit residual's GCRF components, m: `sqrt(sum |nu|^2 / (3 N))`.
+    pre_fit_rms_per_axis_m: f64,
+    /// Largest pre-fit residual magnitude, m.
+    pre_fit_max_m: f64,
+    /// RMS of the post-fit error magnitude, m.
+    post_fit_rms_m: f64,
+}
+
+fn residuals(traces: &[&Trace]) -> Residuals {
+    let fixes: Vec<&FixResidual> = traces.iter().flat_map(|t| &t.fixes).collect();
+    let n = fixes.len();
+    let magnitude = |f: &FixResidual| f.innovation_m.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let mean_square = |sum: f64, count: usize| {
+        if count == 0 {
+            f64::NAN
+        } else {
+            sum / count as f64
+        }
+    };
+    Residuals {
+        fixes: n,
+        pre_fit_rms_per_axis_m: mean_square(
+            fixes.iter().map(|f| magnitude(f).powi(2)).sum(),
+            3 * n,
+        )
+        .sqrt(),
+        pre_fit_max_m: fixes.iter().map(|f| magnitude(f)).fold(f64::NAN, f64::max),
+        post_fit_rms_m: mean_square(fixes.iter().map(|f| f.post_fit_error_m.powi(2)).sum(), n)
+            .sqrt(),
+    }
+}
+
 fn orbit_trace_section(
     study: &str,
     runs: &[Run<'_>],
@@ -546,24 +583,30 @@ fn orbit_trace_section(
         report,
         "Errors including convergence (from the first fix), pooled over the runs; the figures \
          show the ensemble RMS over the runs at each minute with the filter's 3D 1-sigma (root \
-         of the covariance trace) of run 0. GPS residuals are not exposed by the engine: the \
-         fix NIS in the consistency table stands for them.\n\n\
+         of the covariance trace) of run 0. GPS residuals, over the fixes the filter used \
+         (one per window, the first fix only initialises it): pre-fit, the fix position minus \
+         the filter's position predicted to the fix time (GCRF; its RMS per axis is about \
+         the root of the GPS noise variance plus the predicted position variance per axis), \
+         and post-fit, the error of the updated estimate against the truth (3D).\n\n\
          | case | runs | failed | duty | position RMS m | p95 m | max m | velocity RMS m/s | \
-         p95 m/s | \
-         max m/s | max < 1 km |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|"
+         p95 m/s | max m/s | max < 1 km | fixes | pre-fit RMS per axis m | pre-fit max m | \
+         post-fit RMS m |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let _ = writeln!(
         csv,
         "case,runs,runs_failed,duty,position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,\
-         velocity_p95_m_s,velocity_max_m_s,max_below_1km"
+         velocity_p95_m_s,velocity_max_m_s,max_below_1km,fixes,pre_fit_rms_per_axis_m,\
+         pre_fit_max_m,post_fit_rms_m"
     );
     let hours = |points: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
         points.into_iter().map(|(t, v)| (t / 3600.0, v)).collect()
     };
     let (mut position_curves, mut velocity_curves) = (Vec::new(), Vec::new());
+    let mut residual_curves = Vec::new();
     for (case, members) in cases(runs, study) {
         let t = traces(&members);
+        let r = residuals(&t);
         let failed = members.len() - t.len();
         let position = pool(t.iter().map(|t| &t.position_error_m));
         let velocity = pool(t.iter().map(|t| &t.velocity_error_m_s));
@@ -572,7 +615,7 @@ fn orbit_trace_section(
         let _ = writeln!(
             report,
             "| {case} | {} | {failed} | {duty:.3} | {:.1} | {:.1} | {:.1} | {:.4} | {:.4} | \
-             {:.4} | {} |",
+             {:.4} | {} | {} | {:.1} | {:.1} | {:.1} |",
             t.len(),
             position.rms,
             position.p95,
@@ -580,11 +623,15 @@ fn orbit_trace_section(
             velocity.rms,
             velocity.p95,
             velocity.max,
-            yes_no(ok)
+            yes_no(ok),
+            r.fixes,
+            r.pre_fit_rms_per_axis_m,
+            r.pre_fit_max_m,
+            r.post_fit_rms_m,
         );
         let _ = writeln!(
             csv,
-            "{},{},{failed},{duty},{},{},{},{},{},{},{ok}",
+            "{},{},{failed},{duty},{},{},{},{},{},{},{ok},{},{},{},{}",
             quoted(case),
             t.len(),
             position.rms,
@@ -593,6 +640,10 @@ fn orbit_trace_section(
             velocity.rms,
             velocity.p95,
             velocity.max,
+            r.fixes,
+            r.pre_fit_rms_per_axis_m,
+            r.pre_fit_max_m,
+            r.post_fit_rms_m,
         );
         position_curves.push(Curve {
             label: format!("{case}: error"),
@@ -603,6 +654,17 @@ fn orbit_trace_section(
             points: hours(ensemble_rms(&t, |p| p.velocity_error_m_s)),
         });
         if let Some(first) = t.first() {
+            let fix_curve = |f: fn(&FixResidual) -> f64| {
+                first.fixes.iter().map(|x| (x.t_s / 3600.0, f(x))).collect()
+            };
+            residual_curves.push(Curve {
+                label: format!("{case}: pre-fit |residual|"),
+                points: fix_curve(|x| x.innovation_m.iter().map(|v| v * v).sum::<f64>().sqrt()),
+            });
+            residual_curves.push(Curve {
+                label: format!("{case}: post-fit error"),
+                points: fix_curve(|x| x.post_fit_error_m),
+            });
             let sigma = |f: fn(&TracePoint) -> f64| {
                 hours(first.points.iter().map(|p| (p.t_s, f(p))).collect())
             };
@@ -644,6 +706,20 @@ fn orbit_trace_section(
             lines: Vec::new(),
         },
         report,
+    )?;
+    figure(
+        out,
+        &format!("fig_{name}_residuals"),
+        &Figure {
+            title: "GPS residuals at the used fixes, run 0: pre-fit |fix - predicted| and \
+                    post-fit error"
+                .into(),
+            x_label: "time since the epoch, h".into(),
+            y_label: "position residual / error, m".into(),
+            curves: residual_curves,
+            lines: Vec::new(),
+        },
+        report,
     )
 }
 
@@ -653,8 +729,15 @@ fn gps_duty_figure(
     out: &Path,
     report: &mut String,
 ) -> Result<(), String> {
+    let _ = writeln!(
+        report,
+        "The J2-only filter runs with its own process noise, q = {:e} m^2/s^3 (white \
+         acceleration PSD from the geopotential beyond J2 it does not model, \
+         `campaign.rs` `J2_Q_ACCEL_M2_S3`); the EGM96 18x18 filter with the scenario's.\n",
+        super::J2_Q_ACCEL_M2_S3
+    );
     let mut curves = Vec::new();
-    for (model, _) in super::GRAVITY_CASES {
+    for model in super::GRAVITY_CASES.map(|m| m.label) {
         let of_model: Vec<(f64, Pooled)> = rows
             .iter()
             .filter_map(|(case, _, p)| {
@@ -1044,6 +1127,38 @@ mod tests {
     }
 
     #[test]
+    fn residuals_pool_the_fixes_of_every_run() {
+        let fix = |innovation_m: [f64; 3], post_fit_error_m: f64| FixResidual {
+            t_s: 0.0,
+            innovation_m,
+            post_fit_error_m,
+        };
+        let trace = |fixes: Vec<FixResidual>| Trace {
+            points: Vec::new(),
+            attitude_error_deg: ErrorStats::default(),
+            position_error_m: ErrorStats::default(),
+            velocity_error_m_s: ErrorStats::default(),
+            attitude_nees: Default::default(),
+            orbit_nees: Default::default(),
+            orbit_nis: Default::default(),
+            fixes,
+            gps_duty: 0.0,
+            attitude_settled_s: [None; 2],
+        };
+        // |(3, 4, 12)| = 13 and |(0, 0, 5)| = 5: per-axis RMS sqrt((169 + 25) / 6); post-fit
+        // errors 1 and 7: RMS 5.
+        let a = trace(vec![fix([3.0, 4.0, 12.0], 1.0)]);
+        let b = trace(vec![fix([0.0, 0.0, -5.0], 7.0)]);
+        let r = residuals(&[&a, &b]);
+        assert_eq!(r.fixes, 2);
+        assert_eq!(r.pre_fit_rms_per_axis_m, (194.0f64 / 6.0).sqrt());
+        assert_eq!((r.pre_fit_max_m, r.post_fit_rms_m), (13.0, 5.0));
+        let none = residuals(&[&trace(Vec::new())]);
+        assert_eq!(none.fixes, 0);
+        assert!(none.pre_fit_rms_per_axis_m.is_nan() && none.post_fit_rms_m.is_nan());
+    }
+
+    #[test]
     fn ensemble_rms_skips_missing_values() {
         let point = |t_s: f64, e: f64| TracePoint {
             t_s,
@@ -1061,6 +1176,7 @@ mod tests {
             attitude_nees: Default::default(),
             orbit_nees: Default::default(),
             orbit_nis: Default::default(),
+            fixes: Vec::new(),
             gps_duty: 0.0,
             attitude_settled_s: [None; 2],
         };

@@ -22,6 +22,19 @@ pub struct TracePoint {
     pub velocity_sigma_m_s: f64,
 }
 
+/// A GPS fix the orbit filter used (updated with) after the convergence time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FixResidual {
+    /// Seconds since the scenario epoch of the step that used the fix.
+    pub t_s: f64,
+    /// Pre-fit residual: fix position minus the filter's position predicted to the fix time,
+    /// GCRF, m.
+    pub innovation_m: [f64; 3],
+    /// Post-fit error: magnitude of the error of the orbit output made at the fix (the updated
+    /// estimate, moved from the fix's time tag to the step), against the truth, m.
+    pub post_fit_error_m: f64,
+}
+
 /// What a traced run gives: the decimated history and full-rate statistics.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trace {
@@ -39,6 +52,8 @@ pub struct Trace {
     pub orbit_nees: MeanStat,
     /// Mean NIS of the used GPS fixes after the convergence time (6 dof).
     pub orbit_nis: MeanStat,
+    /// Every GPS fix used after the convergence time, in time order.
+    pub fixes: Vec<FixResidual>,
     /// Fraction of the steps with the GPS receiver powered.
     pub gps_duty: f64,
     /// For each line of [`SETTLING_LINES_DEG`]: the first time (s since the epoch) from which
@@ -70,6 +85,7 @@ pub fn run(spec: RunSpec, interval_s: f64) -> Result<Trace, String> {
     let mut orbit_nees = MeanStat::new(6);
     let mut orbit_nis = MeanStat::new(6);
     let mut points = Vec::new();
+    let mut fixes = Vec::new();
     let mut next_point_s = 0.0;
     let mut gps_on_steps = 0u64;
     // Last time the attitude error was at or above each line (or missing).
@@ -104,6 +120,13 @@ pub fn run(spec: RunSpec, interval_s: f64) -> Result<Trace, String> {
             attitude_nees.push(record.attitude_nees);
             orbit_nees.push(record.orbit_nees);
             orbit_nis.push(record.orbit_nis);
+            if record.orbit_innovation_m.iter().all(|v| v.is_finite()) {
+                fixes.push(FixResidual {
+                    t_s: record.t_s,
+                    innovation_m: record.orbit_innovation_m,
+                    post_fit_error_m: record.position_error_m,
+                });
+            }
         }
     }
     let attitude_settled_s = last_above_s.map(|last| match last {
@@ -119,6 +142,7 @@ pub fn run(spec: RunSpec, interval_s: f64) -> Result<Trace, String> {
         attitude_nees,
         orbit_nees,
         orbit_nis,
+        fixes,
         gps_duty: gps_on_steps as f64 / steps.max(1) as f64,
         attitude_settled_s,
     })

@@ -339,6 +339,8 @@ impl Recorder {
             orbit_now.as_ref(),
             orbit_output.as_ref().map(|(output, _)| output),
             orbit_output.and_then(|(_, nis)| nis),
+            // The bus's orbit estimate does not carry the fix's pre-fit residual.
+            None,
         );
         self.collector.add(&record, t_s >= self.convergence_s);
         if let Some(csv) = self.csv.as_mut() {

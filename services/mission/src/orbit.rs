@@ -133,6 +133,10 @@ pub struct OrbitStep {
     pub output: Option<OrbitOutput>,
     /// NIS of the fix used in this step (6 dof).
     pub nis: Option<f64>,
+    /// Pre-fit position residual of the fix used in this step: the fix position minus the
+    /// filter's position predicted to the fix time, GCRF, m (the position rows of the
+    /// innovation `z - h(x_pred)` of the update, `ukf::UpdateReport::innovation`).
+    pub innovation_position_m: Option<Vector3<f64>>,
     /// Receiver power from now to the next step.
     pub power_on: bool,
 }
@@ -230,6 +234,7 @@ impl OrbitStage {
         fix: Option<&GpsMeasurement>,
     ) -> Result<OrbitStep, MissionError> {
         let mut nis = None;
+        let mut innovation_position_m = None;
         let fix = self.spaced(fix);
         if let Some(fix) = fix {
             match self.filter.as_mut() {
@@ -243,6 +248,8 @@ impl OrbitStage {
                 Some(filter) => match filter.update_gps(fix) {
                     Ok(report) => {
                         nis = Some(report.nis);
+                        innovation_position_m =
+                            Some(report.innovation.fixed_rows::<3>(0).into_owned());
                         self.fixes.used += 1;
                     }
                     Err(OrbitError::Gated { .. }) => self.fixes.gated += 1,
@@ -300,7 +307,68 @@ impl OrbitStage {
         Ok(OrbitStep {
             output,
             nis,
+            innovation_position_m,
             power_on: command == PowerCommand::On,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use astro::frames::state_gcrf_to_itrf;
+
+    /// The step reports the used fix's pre-fit residual as the fix position minus the
+    /// filter's own prediction to the fix time, in GCRF: a second fix placed at the predicted
+    /// state plus a known GCRF offset gives that offset back. The 1e-6 m tolerance covers the
+    /// GCRF -> ITRF -> GCRF round trip of a 7000 km vector (1e-15 relative rounding per
+    /// rotation, 7e-9 m) with a wide margin; a sign error or a residual left in ITRF (axes
+    /// rotated by the Earth angle) would be metres off.
+    #[test]
+    fn step_reports_the_pre_fit_position_residual_in_gcrf() {
+        let scenario = Scenario::default_seam().expect("built-in scenario");
+        let epoch = scenario.epoch().expect("epoch");
+        let eop = scenario.earth_orientation();
+        let mut stage = OrbitStage::new(&scenario, epoch).expect("stage");
+        let fix_at = |t: Epoch, r_gcrf: &Vector3<f64>, v_gcrf: &Vector3<f64>| {
+            let (r_ecef_m, v_ecef_m_s) = state_gcrf_to_itrf(t, &eop, r_gcrf, v_gcrf);
+            GpsMeasurement {
+                gps_time_s: t.gps_seconds(),
+                r_ecef_m,
+                v_ecef_m_s,
+            }
+        };
+        let t0 = epoch.plus_seconds(100.0);
+        let first = fix_at(
+            t0,
+            &Vector3::new(6_978_137.0, 0.0, 0.0),
+            &Vector3::new(0.0, -1_000.0, 7_490.0),
+        );
+        let step = stage.step(t0, Some(&first)).expect("first step");
+        // The first fix initialises the filter: no update, so no residual.
+        assert_eq!((step.nis, step.innovation_position_m), (None, None));
+        // Beyond the scenario's fix spacing, so the stage takes the second fix.
+        let t1 = t0.plus_seconds(scenario.filter.orbit.min_fix_spacing_s + 1.0);
+        let (predicted, _) = stage
+            .filter
+            .as_ref()
+            .expect("initialised")
+            .estimate_at(t1)
+            .expect("prediction");
+        let offset = Vector3::new(3.0, -4.0, 12.0);
+        let second = fix_at(
+            t1,
+            &(predicted.fixed_rows::<3>(0) + offset),
+            &predicted.fixed_rows::<3>(3).into_owned(),
+        );
+        let step = stage.step(t1, Some(&second)).expect("second step");
+        assert!(step.nis.is_some(), "the second fix is used");
+        let residual = step
+            .innovation_position_m
+            .expect("residual of the used fix");
+        assert!((residual - offset).norm() < 1e-6, "residual {residual:?}");
+        // A step without a fix has no residual.
+        let step = stage.step(t1.plus_seconds(1.0), None).expect("third step");
+        assert_eq!(step.innovation_position_m, None);
     }
 }

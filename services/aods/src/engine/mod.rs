@@ -600,6 +600,7 @@ impl Engine {
             orbit_now.as_ref(),
             orbit_step.output.as_ref(),
             orbit_step.nis,
+            orbit_step.innovation_position_m.as_ref(),
         );
         let sun_true_body = truth.q_body_from_eci * (truth.r_sun_eci_m - truth.r_eci_m);
         record.sun_vector_error_deg = pre.sun.and_then(Result::ok).map_or(f64::NAN, |s| {

@@ -72,6 +72,9 @@ pub struct StepRecord {
     pub attitude_nis: [f64; 4],
     /// NIS of the GPS fix used in this step (6 dof), NaN without one.
     pub orbit_nis: f64,
+    /// Pre-fit position residual of the GPS fix used in this step: fix position minus the
+    /// orbit filter's position predicted to the fix time, GCRF, m; NaN without one.
+    pub orbit_innovation_m: [f64; 3],
 }
 
 impl Default for StepRecord {
@@ -106,6 +109,7 @@ impl Default for StepRecord {
             orbit_nees: f64::NAN,
             attitude_nis: [f64::NAN; 4],
             orbit_nis: f64::NAN,
+            orbit_innovation_m: nan3,
         }
     }
 }
@@ -146,7 +150,8 @@ impl StepRecord {
     /// engine) and `aods run` (the bus recorder), so the two agree by construction; the
     /// prefilter's sun-vector error is the engine's to add (the bus does not carry the true
     /// Sun). `updates` are the attitude filter's accepted updates of the step, `orbit_nis` the
-    /// NIS of the GPS fix used in it.
+    /// NIS of the GPS fix used in it and `orbit_innovation_m` that fix's pre-fit position
+    /// residual (GCRF, m; `None` where it is not known, as on the bus, which does not carry it).
     pub fn evaluate(
         t_s: f64,
         truth: &TruthAt,
@@ -155,12 +160,14 @@ impl StepRecord {
         orbit_now: Option<&OrbitOutput>,
         orbit_output: Option<&OrbitOutput>,
         orbit_nis: Option<f64>,
+        orbit_innovation_m: Option<&Vector3<f64>>,
     ) -> StepRecord {
         let mut record = StepRecord {
             t_s,
             measurements_used: updates.measurements_used,
             attitude_nis: [0, 1, 2, 3].map(|i| updates.nis_or_nan(i)),
             orbit_nis: orbit_nis.unwrap_or(f64::NAN),
+            orbit_innovation_m: orbit_innovation_m.map_or([f64::NAN; 3], |nu| (*nu).into()),
             lit_fraction: truth.lit_fraction,
             gps_power_on: truth.gps_power_on,
             q_true_wxyz: quaternion_wxyz(truth.q_body_from_eci.quaternion()),
@@ -214,7 +221,7 @@ impl StepRecord {
 }
 
 /// Number of CSV columns.
-pub const COLUMN_COUNT: usize = 65;
+pub const COLUMN_COUNT: usize = 68;
 
 impl StepRecord {
     /// The record as (column name, value) pairs: the one place names and values are paired.
@@ -236,6 +243,7 @@ impl StepRecord {
         let [vex, vey, vez] = self.v_est_m_s;
         let [vsx, vsy, vsz] = self.v_sigma_m_s;
         let [nis_sun, nis_mag, nis_st1, nis_st2] = self.attitude_nis;
+        let [nux, nuy, nuz] = self.orbit_innovation_m;
         [
             ("t_s", self.t_s),
             ("lit_fraction", self.lit_fraction),
@@ -302,6 +310,9 @@ impl StepRecord {
             ("nis_star_tracker_frame", nis_st1),
             ("nis_star_tracker_boom", nis_st2),
             ("orbit_nis", self.orbit_nis),
+            ("orbit_innovation_x_m", nux),
+            ("orbit_innovation_y_m", nuy),
+            ("orbit_innovation_z_m", nuz),
         ]
     }
 }
@@ -379,5 +390,6 @@ mod tests {
         assert_eq!(value("t_s"), Some(12.5));
         assert_eq!(value("position_error_m"), Some(3.25));
         assert!(value("orbit_nees").is_some_and(f64::is_nan));
+        assert!(value("orbit_innovation_z_m").is_some_and(f64::is_nan));
     }
 }
