@@ -594,22 +594,22 @@ mod tests {
         let j2 = Geopotential::j2_only();
         const STEP_S: f64 = 10.0;
         let samples = (3.0 * engine::orbital_period_s(&scenario) / STEP_S) as usize;
-        let mut residual = Vec::with_capacity(samples);
+        // The unmodelled acceleration per GCRF axis, m/s^2.
+        let mut residual: [Vec<f64>; 3] = Default::default();
         for k in 0..samples {
             let t = epoch.plus_seconds(k as f64 * STEP_S);
             truth.advance_to(t).expect("truth propagation");
             let r_ecef = gcrf_to_itrf(t, &eop) * truth.state().r_eci_m;
-            residual
-                .push(itrf_to_gcrf(t, &eop) * (full.accel_ecef(&r_ecef) - j2.accel_ecef(&r_ecef)));
+            let a = itrf_to_gcrf(t, &eop) * (full.accel_ecef(&r_ecef) - j2.accel_ecef(&r_ecef));
+            for (series, value) in residual.iter_mut().zip(a.iter()) {
+                series.push(*value);
+            }
         }
         let mut q_sum = 0.0;
-        for axis in 0..3 {
+        for (axis, series) in residual.iter().enumerate() {
             let mean_product = |lag: usize| {
-                let pairs = samples - lag;
-                (0..pairs)
-                    .map(|k| residual[k][axis] * residual[k + lag][axis])
-                    .sum::<f64>()
-                    / pairs as f64
+                let products = series.iter().zip(&series[lag..]).map(|(a, b)| a * b);
+                products.sum::<f64>() / (samples - lag) as f64
             };
             let variance = mean_product(0);
             let sigma = variance.sqrt();

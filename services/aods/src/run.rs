@@ -338,9 +338,11 @@ impl Recorder {
             &attitude.map_or_else(AcceptedUpdates::default, |(_, updates)| updates),
             orbit_now.as_ref(),
             orbit_output.as_ref().map(|(output, _)| output),
-            orbit_output.and_then(|(_, nis)| nis),
-            // The bus's orbit estimate does not carry the fix's pre-fit residual.
-            None,
+            &crate::engine::record::FixUpdate {
+                nis: orbit_output.and_then(|(_, nis)| nis),
+                // The bus's orbit estimate does not carry the fix's pre-fit residual.
+                innovation_position_m: None,
+            },
         );
         self.collector.add(&record, t_s >= self.convergence_s);
         if let Some(csv) = self.csv.as_mut() {

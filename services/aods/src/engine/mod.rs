@@ -50,7 +50,7 @@ use sim::scenario::SUN_SENSOR_COUNT;
 
 use mission::orbit::OrbitOutput;
 use mission::telemetry::AcceptedUpdates;
-use record::{CsvWriter, StepRecord, TruthAt};
+use record::{CsvWriter, FixUpdate, StepRecord, TruthAt};
 use stats::{ErrorSeries, ErrorStats, MeanStat};
 
 /// Lit fraction at or above which a step counts as sunlit in the statistics.
@@ -599,8 +599,10 @@ impl Engine {
             &AcceptedUpdates::of(&report, boom_report.as_ref()),
             orbit_now.as_ref(),
             orbit_step.output.as_ref(),
-            orbit_step.nis,
-            orbit_step.innovation_position_m.as_ref(),
+            &FixUpdate {
+                nis: orbit_step.nis,
+                innovation_position_m: orbit_step.innovation_position_m,
+            },
         );
         let sun_true_body = truth.q_body_from_eci * (truth.r_sun_eci_m - truth.r_eci_m);
         record.sun_vector_error_deg = pre.sun.and_then(Result::ok).map_or(f64::NAN, |s| {

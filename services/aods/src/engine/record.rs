@@ -133,6 +133,18 @@ pub struct TruthAt {
     pub v_eci_m_s: Vector3<f64>,
 }
 
+/// What the orbit filter reports of the GPS fix it used in a step, as
+/// [`StepRecord::evaluate`] needs it; `None` fields (all of them in a step without a used fix)
+/// are recorded as NaN.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FixUpdate {
+    /// NIS of the fix (6 dof).
+    pub nis: Option<f64>,
+    /// Pre-fit position residual: fix position minus the filter's position predicted to the
+    /// fix time, GCRF, m (`None` where not known: the bus does not carry it).
+    pub innovation_position_m: Option<Vector3<f64>>,
+}
+
 fn sigmas(cov: &Matrix3<f64>) -> [f64; 3] {
     [cov[(0, 0)].sqrt(), cov[(1, 1)].sqrt(), cov[(2, 2)].sqrt()]
 }
@@ -149,9 +161,8 @@ impl StepRecord {
     /// covariance belong to the estimate). The one evaluation of both `aods sim` (the
     /// engine) and `aods run` (the bus recorder), so the two agree by construction; the
     /// prefilter's sun-vector error is the engine's to add (the bus does not carry the true
-    /// Sun). `updates` are the attitude filter's accepted updates of the step, `orbit_nis` the
-    /// NIS of the GPS fix used in it and `orbit_innovation_m` that fix's pre-fit position
-    /// residual (GCRF, m; `None` where it is not known, as on the bus, which does not carry it).
+    /// Sun). `updates` are the attitude filter's accepted updates of the step, `fix` what the
+    /// orbit filter reports of the GPS fix used in it.
     pub fn evaluate(
         t_s: f64,
         truth: &TruthAt,
@@ -159,15 +170,16 @@ impl StepRecord {
         updates: &AcceptedUpdates,
         orbit_now: Option<&OrbitOutput>,
         orbit_output: Option<&OrbitOutput>,
-        orbit_nis: Option<f64>,
-        orbit_innovation_m: Option<&Vector3<f64>>,
+        fix: &FixUpdate,
     ) -> StepRecord {
         let mut record = StepRecord {
             t_s,
             measurements_used: updates.measurements_used,
             attitude_nis: [0, 1, 2, 3].map(|i| updates.nis_or_nan(i)),
-            orbit_nis: orbit_nis.unwrap_or(f64::NAN),
-            orbit_innovation_m: orbit_innovation_m.map_or([f64::NAN; 3], |nu| (*nu).into()),
+            orbit_nis: fix.nis.unwrap_or(f64::NAN),
+            orbit_innovation_m: fix
+                .innovation_position_m
+                .map_or([f64::NAN; 3], Vector3::into),
             lit_fraction: truth.lit_fraction,
             gps_power_on: truth.gps_power_on,
             q_true_wxyz: quaternion_wxyz(truth.q_body_from_eci.quaternion()),
