@@ -27,7 +27,7 @@
 //!
 //! Cost measured on this machine (2 cores shared with other builds, dev profile): `--quick`
 //! 52 runs in 41 s (48 runs in 23-37 s before the four attitude-offset cases of
-//! `initial-state`); the full campaign 259 runs (about 6.4 million engine steps) in 14.7 min,
+//! `initial-state`; 60-74 s in the release build at a load average of 8, 13 Dec 2026); the full campaign 259 runs (about 6.4 million engine steps) in 14.7 min,
 //! measured before those cases (they add 40 runs of two orbits).
 
 #[path = "campaign_plots.rs"]
