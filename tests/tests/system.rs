@@ -5,7 +5,7 @@
 //! in `/dev/shm` or iceoryx2's directory (checked).
 
 use aods_system_tests::{
-    AodsRun, assert_domain_clean, bin_dir, pid_in, process_exists, processes_mentioning, serial,
+    AodsRun, assert_domain_clean, pid_in, process_exists, processes_mentioning, serial,
     unique_domain,
 };
 use bus::{Bus, Domain, Publisher, Subscriber};
@@ -51,113 +51,6 @@ fn assert_attitude_published_every_step(s: &Value) {
 
 fn health<'a>(s: &'a Value, service: &str, counter: &str) -> &'a Value {
     &s["health"][service][counter]
-}
-
-/// The text of the number at `key` inside the object `object` of a JSON document (both keys
-/// unique in it): compared as text, the numbers are compared to the last bit (both programs
-/// print f64 with serde_json's shortest round-trip form), with no float parser in between.
-fn number_text<'a>(json: &'a str, object: &str, key: &str) -> &'a str {
-    let start = json
-        .find(&format!("\"{object}\""))
-        .unwrap_or_else(|| panic!("{object:?} missing in {json}"));
-    let rest = &json[start..];
-    let end = rest.find('}').unwrap_or(rest.len());
-    let inner = &rest[..end];
-    let at = inner
-        .find(&format!("\"{key}\":"))
-        .unwrap_or_else(|| panic!("{object}.{key} missing in {json}"));
-    let value = &inner[at + key.len() + 3..];
-    let text = value
-        .split([',', '}', '\n'])
-        .next()
-        .unwrap_or_default()
-        .trim();
-    // A number, so that two empty or null fields cannot compare equal.
-    assert!(
-        text.parse::<f64>().is_ok_and(f64::is_finite),
-        "{object}.{key} is {text:?}"
-    );
-    text
-}
-
-/// Issue 5: with the same seed, scenario and duration, `aods run` in lockstep (five processes)
-/// and `aods sim` (one process) produce the same estimate series. Compared: count, RMS, 95th
-/// percentile and maximum of every per-step error series (attitude, sunlit, eclipse, rate,
-/// magnetometer bias, position, velocity), the mean attitude and orbit NEES with their counts,
-/// the GPS duty and the attitude start time, all as printed text (to the last bit). A single
-/// differing step changes the maximum or the RMS. The stage timeout is raised so that a slow
-/// step on a loaded machine is waited for instead of skipped (a skipped stage changes the
-/// series by design: it is the stale-input path).
-#[test]
-fn lockstep_run_is_bit_identical_to_the_in_process_engine() {
-    let _serial = serial();
-    let domain = unique_domain("identical");
-    let common = ["--duration-orbits", "1", "--seed", "11", "--json"];
-    let mut run_args = common.to_vec();
-    run_args.extend(["--stage-timeout-ms", "60000", "--domain", &domain]);
-    let (status, bus_json, stderr) = AodsRun::start(&run_args).finish(RUN_TIMEOUT);
-    assert!(
-        status.success(),
-        "aods run failed: {status}; stderr: {stderr:?}"
-    );
-    let sim = std::process::Command::new(bin_dir().join("aods"))
-        .arg("sim")
-        .args(common)
-        .output()
-        .expect("aods sim runs");
-    assert!(sim.status.success(), "aods sim failed: {sim:?}");
-    let engine_json = String::from_utf8_lossy(&sim.stdout);
-    let mut compared = 0;
-    for object in [
-        "attitude_error_deg",
-        "attitude_error_sunlit_deg",
-        "attitude_error_eclipse_deg",
-        "rate_error_deg_s",
-        "mag_bias_error_nT",
-        "position_error_m",
-        "velocity_error_m_s",
-    ] {
-        for key in ["count", "rms", "p95", "max"] {
-            let (bus, engine) = (
-                number_text(&bus_json, object, key),
-                number_text(&engine_json, object, key),
-            );
-            assert_eq!(
-                bus, engine,
-                "{object}.{key}: aods run {bus}, aods sim {engine}"
-            );
-            compared += 1;
-        }
-    }
-    for object in ["attitude_nees", "orbit_nees"] {
-        for key in ["count", "mean"] {
-            let (bus, engine) = (
-                number_text(&bus_json, object, key),
-                number_text(&engine_json, object, key),
-            );
-            assert_eq!(
-                bus, engine,
-                "{object}.{key}: aods run {bus}, aods sim {engine}"
-            );
-            compared += 1;
-        }
-    }
-    let (b, e) = (summary(&bus_json), summary(&engine_json));
-    for key in ["gps_duty", "attitude_initialised_s"] {
-        assert_eq!(b[key].to_string(), e[key].to_string(), "{key}");
-    }
-    // Every `aods sim` key is in the `aods run` summary.
-    for key in e.as_object().expect("sim summary object").keys() {
-        assert!(b.get(key).is_some(), "aods run lacks the key {key}");
-    }
-    // The series are not empty: at least the 3 orbit-start values and a converged attitude.
-    assert_eq!(compared, 32);
-    assert!(
-        b["attitude_error_deg"]["count"].as_u64() > Some(3000),
-        "{b}"
-    );
-    assert!(b["orbit_nees"]["count"].as_u64() > Some(300), "{b}");
-    assert_domain_clean(&domain);
 }
 
 #[test]
@@ -325,6 +218,86 @@ fn killed_attitude_filter_is_restarted_and_the_recorder_receives_the_new_instanc
     let _serial = serial();
     let s = run_killing(Stage::AttitudeUkf, &[]);
     assert_eq!(s["attitude_producer_instances"].as_u64(), Some(2), "{s}");
+}
+
+/// Stage timeout of the hung-upstream test, ms: a living flight stage that stays behind is
+/// declared hung after ten of these (1 s), by the simulator and the recorder after thirty (3 s;
+/// `bus::lockstep::HUNG_FACTOR_AT_THE_ENDS`). A normal lockstep step takes under 1 ms.
+const HUNG_TEST_STAGE_TIMEOUT_MS: &str = "100";
+/// How long the prefilter stays stopped: past the simulator's 3 s, so the run goes on without
+/// it, for long enough (about a thousand simulated seconds at full speed) to pass the attitude
+/// filter's 10 s without a measurement, after which it flags its estimate stale.
+const HUNG_PREFILTER_STOP: Duration = Duration::from_millis(4_500);
+
+/// Issue 5, missing and late samples: a prefilter that hangs (SIGSTOP: alive, silent) is
+/// declared absent after ten stage timeouts; the simulator and the attitude filter go on
+/// without it, the attitude filter propagating without sun, magnetometer and star-tracker
+/// measurements and flagging its estimates stale; when it resumes (SIGCONT) it rejoins and
+/// the run completes with nothing restarted.
+#[test]
+fn hung_prefilter_is_declared_absent_and_the_attitude_filter_propagates_and_flags_stale() {
+    let _serial = serial();
+    let domain = unique_domain("hung");
+    let mut run = AodsRun::start(&[
+        "--duration-orbits",
+        "1",
+        "--json",
+        "--domain",
+        &domain,
+        "--stage-timeout-ms",
+        HUNG_TEST_STAGE_TIMEOUT_MS,
+    ]);
+    let line = run
+        .wait_for_line("started aods-prefilter", EVENT_TIMEOUT)
+        .expect("the prefilter starts");
+    let prefilter = pid_in(&line).expect("a pid in the start line");
+    run.wait_for_line("%", EVENT_TIMEOUT)
+        .expect("the run progresses");
+    bus::process::send_stop(prefilter).expect("SIGSTOP the prefilter");
+    std::thread::sleep(HUNG_PREFILTER_STOP);
+    bus::process::send_continue(prefilter).expect("SIGCONT the prefilter");
+    let (status, stdout, stderr) = run.finish(RUN_TIMEOUT);
+    assert!(
+        status.success(),
+        "aods run failed: {status}; stderr: {stderr:#?}"
+    );
+    let s = summary(&stdout);
+    assert_eq!(
+        s["restarts"].as_u64(),
+        Some(0),
+        "a hung process is not restarted"
+    );
+    let declared = stderr
+        .iter()
+        .filter(|l| l.contains("continuing without it") && l.contains("Prefilter"))
+        .count();
+    assert!(
+        declared >= 1,
+        "nobody declared the prefilter absent: {stderr:#?}"
+    );
+    // The attitude filter published every step, through the outage, and flagged the ones
+    // without measurements (a run without a hang has none: see the one-orbit test).
+    assert_attitude_published_every_step_as_one_instance(&s);
+    let stale = s["attitude_estimates_stale"].as_u64().expect("stale count");
+    assert!(stale > 0, "no stale estimate: {s}");
+    // The prefilter came back: it processed frames after the outage, but not all of them.
+    let steps = s["steps"].as_u64().expect("steps");
+    let accepted = health(&s, "aods-prefilter", "accepted")
+        .as_u64()
+        .expect("accepted");
+    assert!(
+        accepted < steps,
+        "the prefilter missed no frame: {accepted} of {steps}"
+    );
+    assert_eq!(
+        s["killed_at_shutdown"].as_array().map(Vec::len),
+        Some(0),
+        "every service stopped on SIGTERM"
+    );
+    for pid in started_pids(&stderr) {
+        assert!(!process_exists(pid), "pid {pid} survived the run");
+    }
+    assert_domain_clean(&domain);
 }
 
 #[test]

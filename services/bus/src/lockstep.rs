@@ -15,7 +15,13 @@ use std::time::{Duration, Instant};
 const STAGES: usize = Stage::ALL.len();
 /// A stage whose process lives but that stays behind for this many timeouts is declared
 /// absent anyway (it hangs), so a lockstep run can never deadlock.
-const HUNG_FACTOR: u32 = 10;
+pub const HUNG_FACTOR: u32 = 10;
+/// The same for the stages at the ends of the pipeline (the simulator, which drives it, and
+/// the recorder): three times longer, so that the flight stages stuck behind a hung upstream
+/// drop it first and catch up, and only the hung stage itself is declared absent (with one
+/// threshold for all, the simulator also dropped the attitude filter that was waiting for a
+/// hung prefilter, which then skipped a step: measured in the hung-prefilter system test).
+pub const HUNG_FACTOR_AT_THE_ENDS: u32 = 3 * HUNG_FACTOR;
 
 /// Marker bookkeeping for the upstream stages of one stage.
 #[derive(Debug, Clone)]
@@ -25,6 +31,7 @@ pub struct LockstepGate {
     absent: [bool; STAGES],
     waiting_since: Option<Instant>,
     timeout: Duration,
+    hung_factor: u32,
     processed: Option<u64>,
 }
 
@@ -39,8 +46,9 @@ pub struct DeclaredAbsent {
 
 impl LockstepGate {
     /// A gate waiting for the markers of `upstream`; an upstream behind for longer than
-    /// `timeout` (wall clock) is declared absent.
-    pub fn new(upstream: &[Stage], timeout: Duration) -> Self {
+    /// `timeout` (wall clock) is declared absent if its process died, after `hung_factor`
+    /// timeouts if it lives ([`HUNG_FACTOR`], or [`HUNG_FACTOR_AT_THE_ENDS`]).
+    pub fn new(upstream: &[Stage], timeout: Duration, hung_factor: u32) -> Self {
         let mut is_upstream = [false; STAGES];
         for stage in upstream {
             is_upstream[usize::from(stage.code())] = true;
@@ -51,6 +59,7 @@ impl LockstepGate {
             absent: [false; STAGES],
             waiting_since: None,
             timeout,
+            hung_factor,
             processed: None,
         }
     }
@@ -96,8 +105,8 @@ impl LockstepGate {
         if waited < self.timeout {
             return Vec::new();
         }
-        // A living stage is waited for up to HUNG_FACTOR timeouts (it hangs beyond that).
-        let hung = waited >= self.timeout * HUNG_FACTOR;
+        // A living stage is waited for up to `hung_factor` timeouts (it hangs beyond that).
+        let hung = waited >= self.timeout * self.hung_factor;
         let laggards: Vec<usize> = self
             .present()
             .filter(|&i| self.latest[i].is_none_or(|m| m.step < step))
@@ -229,7 +238,8 @@ mod tests {
     fn consumer_waits_for_every_upstream_then_processes_each_step_once() {
         let t0 = Instant::now();
         let mut absent = Vec::new();
-        let mut gate = LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT);
+        let mut gate =
+            LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT, HUNG_FACTOR);
         assert_eq!(gate.next_ready(t0, &dead, &mut absent), None);
         gate.observe(marker(Stage::Prefilter, 0));
         assert_eq!(gate.next_ready(t0, &dead, &mut absent), None);
@@ -253,7 +263,8 @@ mod tests {
     fn a_silent_upstream_is_dropped_after_the_timeout_and_rejoins_with_its_next_marker() {
         let t0 = Instant::now();
         let mut absent = Vec::new();
-        let mut gate = LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT);
+        let mut gate =
+            LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT, HUNG_FACTOR);
         gate.observe(marker(Stage::Prefilter, 0));
         gate.observe(marker(Stage::OrbitUkf, 0));
         assert!(gate.next_ready(t0, &dead, &mut absent).is_some());
@@ -294,7 +305,8 @@ mod tests {
     fn a_slow_but_living_upstream_is_waited_for_past_the_timeout() {
         let t0 = Instant::now();
         let mut absent = Vec::new();
-        let mut gate = LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT);
+        let mut gate =
+            LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT, HUNG_FACTOR);
         gate.observe(marker(Stage::OrbitUkf, 0));
         let much_later = t0 + 9 * TIMEOUT;
         assert_eq!(gate.next_ready(t0, &living, &mut absent), None);
@@ -312,7 +324,8 @@ mod tests {
     fn a_living_upstream_that_hangs_is_dropped_after_ten_timeouts() {
         let t0 = Instant::now();
         let mut absent = Vec::new();
-        let mut gate = LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT);
+        let mut gate =
+            LockstepGate::new(&[Stage::Prefilter, Stage::OrbitUkf], TIMEOUT, HUNG_FACTOR);
         gate.observe(marker(Stage::OrbitUkf, 0));
         assert_eq!(gate.next_ready(t0, &living, &mut absent), None);
         let hung = t0 + 10 * TIMEOUT;
@@ -328,7 +341,7 @@ mod tests {
         let t0 = Instant::now();
         let mut absent = Vec::new();
         let consumers = [Stage::Acquisition, Stage::Prefilter];
-        let mut gate = LockstepGate::new(&consumers, TIMEOUT);
+        let mut gate = LockstepGate::new(&consumers, TIMEOUT, HUNG_FACTOR);
         gate.observe(marker(Stage::Acquisition, 0));
         assert!(!gate.all_reached(0, t0, &dead, &mut absent));
         gate.observe(marker(Stage::Prefilter, 0));

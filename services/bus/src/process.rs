@@ -8,22 +8,32 @@ use iceoryx2_bb_posix::process::{Process, ProcessId as PosixPid};
 use iceoryx2_bb_posix::signal::Signal;
 use std::path::PathBuf;
 
-/// Sends SIGTERM to process `pid` (a clean-shutdown request).
-pub fn send_terminate(pid: u32) -> Result<(), BusError> {
+fn send(pid: u32, signal: Signal, name: &str) -> Result<(), BusError> {
     let raw =
         i32::try_from(pid).map_err(|_| BusError::Signal(format!("pid {pid} out of range")))?;
     Process::from_pid(PosixPid::new(raw))
-        .send_signal(Signal::Terminate)
-        .map_err(|e| BusError::Signal(format!("SIGTERM to {pid}: {e:?}")))
+        .send_signal(signal)
+        .map_err(|e| BusError::Signal(format!("{name} to {pid}: {e:?}")))
+}
+
+/// Sends SIGTERM to process `pid` (a clean-shutdown request).
+pub fn send_terminate(pid: u32) -> Result<(), BusError> {
+    send(pid, Signal::Terminate, "SIGTERM")
 }
 
 /// Sends SIGKILL to process `pid` (fault injection in the system tests: a crash).
 pub fn send_kill(pid: u32) -> Result<(), BusError> {
-    let raw =
-        i32::try_from(pid).map_err(|_| BusError::Signal(format!("pid {pid} out of range")))?;
-    Process::from_pid(PosixPid::new(raw))
-        .send_signal(Signal::Kill)
-        .map_err(|e| BusError::Signal(format!("SIGKILL to {pid}: {e:?}")))
+    send(pid, Signal::Kill, "SIGKILL")
+}
+
+/// Sends SIGSTOP to process `pid` (fault injection: a hung process, alive but silent).
+pub fn send_stop(pid: u32) -> Result<(), BusError> {
+    send(pid, Signal::StopExecution, "SIGSTOP")
+}
+
+/// Sends SIGCONT to process `pid` (the hung process resumes).
+pub fn send_continue(pid: u32) -> Result<(), BusError> {
+    send(pid, Signal::Continue, "SIGCONT")
 }
 
 /// The executable `name` in the directory of the running executable (where cargo puts all

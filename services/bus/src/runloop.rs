@@ -43,7 +43,8 @@ pub enum Flow {
 /// Why the loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LoopExit {
-    /// SIGTERM or SIGINT was received.
+    /// SIGTERM or SIGINT was received (any other signal, and a stop and resume, is not an
+    /// exit).
     Signal,
     /// The handler returned [`Flow::Stop`].
     Stopped,
@@ -178,10 +179,10 @@ pub fn run<E: From<BusError>>(
                 timeout,
             )
             .map_err(|e| BusError::WaitSet(format!("{e:?}")))?;
-        if matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        ) {
+        // `Interrupt` is any EINTR of the wait, not only SIGINT: a process stopped (SIGSTOP,
+        // a debugger) and resumed gets one (signal(7), "interruption of system calls ... by
+        // stop signals"). A SIGINT or SIGTERM makes the next wait return `TerminationRequest`.
+        if result == WaitSetRunResult::TerminationRequest {
             return Ok(LoopExit::Signal);
         }
         let mut any_notified = false;

@@ -2,6 +2,7 @@
 //! reports and the run loop, so a service's `main.rs` is only "open ports, then per step:
 //! drain inputs -> step -> publish".
 
+use crate::lockstep::{HUNG_FACTOR, HUNG_FACTOR_AT_THE_ENDS};
 use crate::runloop::{self, Flow, LoopExit, LoopStats, Wake};
 use crate::{
     Bus, BusError, DeclaredAbsent, Domain, GuardCounts, LockstepGate, Publisher, ServiceArgs,
@@ -174,9 +175,14 @@ impl StageShell {
     ) -> Result<LoopExit, E> {
         let markers: Subscriber<StepDone> = self.bus.subscriber()?;
         let timeout = self.stage_timeout();
+        let hung_factor = if self.stage == Stage::Recorder {
+            HUNG_FACTOR_AT_THE_ENDS
+        } else {
+            HUNG_FACTOR
+        };
         let mut gates: Vec<LockstepGate> = phases
             .iter()
-            .map(|p| LockstepGate::new(p.upstream, timeout))
+            .map(|p| LockstepGate::new(p.upstream, timeout, hung_factor))
             .collect();
         let mut report = StepReport::default();
         let loop_stats = LoopStats::default();
@@ -288,7 +294,7 @@ impl StageShell {
         drop(health_in);
         tracing::info!(stage = ?self.stage, "all consumers ready");
 
-        let mut gate = LockstepGate::new(consumers, self.stage_timeout());
+        let mut gate = LockstepGate::new(consumers, self.stage_timeout(), HUNG_FACTOR_AT_THE_ENDS);
         let mut absent = Vec::new();
         let mut next_step: u64 = 0;
         let mut finished = false;
