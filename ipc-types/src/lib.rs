@@ -203,6 +203,9 @@ pub struct OrbitEstimate {
     pub fix_used: u8,
     /// Normalised innovation squared of that fix (6 dof); 0 when `fix_used` is 0.
     pub fix_nis: f64,
+    /// Its pre-fit position residual (fix minus predicted position), GCRF, m; 0 when
+    /// `fix_used` is 0.
+    pub fix_innovation_position_m: [f64; 3],
     /// Position, GCRF, m.
     pub r_eci_m: [f64; 3],
     /// Velocity, GCRF, m/s.
@@ -218,6 +221,7 @@ impl Default for OrbitEstimate {
             gps_power_on: 0,
             fix_used: 0,
             fix_nis: 0.0,
+            fix_innovation_position_m: [0.0; 3],
             r_eci_m: [0.0; 3],
             v_eci_m_s: [0.0; 3],
             covariance_rv: [0.0; ORBIT_STATE_DIM * ORBIT_STATE_DIM],
@@ -446,6 +450,7 @@ all_finite!(StarTrackerQuat, q_body_from_eci_wxyz);
 impl AllFinite for OrbitEstimate {
     fn all_finite(&self) -> bool {
         self.fix_nis.is_finite()
+            && finite(&self.fix_innovation_position_m)
             && finite(&self.r_eci_m)
             && finite(&self.v_eci_m_s)
             && finite(&self.covariance_rv)

@@ -5,7 +5,8 @@
 //! Both write `timeseries.csv` with `--out` through the same writer, which prints every f64 in
 //! Rust's shortest round-trip form, so equal text is equal bits. Compared: every row (one per
 //! 1 s step) and every column that the bus carries: the truth, the attitude and orbit
-//! estimates with their 1-sigma, every error, NEES, the accepted measurements and their NIS.
+//! estimates with their 1-sigma, every error, NEES, the accepted measurements and their NIS,
+//! the GPS fixes' NIS and pre-fit residuals.
 //! The one column left out is the prefilter's sun-vector error, which needs the true Sun
 //! direction (not on the bus: `aods run` writes NaN there, checked). Then the summaries'
 //! statistics, which both compute from those rows.

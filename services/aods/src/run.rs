@@ -16,7 +16,7 @@
 //!    stderr.
 
 use crate::engine::Collector;
-use crate::engine::record::{CsvWriter, StepRecord, TruthAt};
+use crate::engine::record::{CsvWriter, FixUpdate, StepRecord, TruthAt};
 use crate::engine::stats::ErrorStats;
 use astro::gravity::Geopotential;
 use astro::time::Epoch;
@@ -217,8 +217,8 @@ struct Recorder {
     /// Samples of the steps not yet evaluated, by valid time (TAI ns).
     truth: BTreeMap<i64, Truth>,
     attitude: BTreeMap<i64, (attitude_ukf::AttitudeEstimate, AcceptedUpdates)>,
-    /// Orbit outputs with the NIS of the fix used in the step that made them.
-    orbit_outputs: BTreeMap<i64, (OrbitOutput, Option<f64>)>,
+    /// Orbit outputs with the update by the fix used in the step that made them.
+    orbit_outputs: BTreeMap<i64, (OrbitOutput, FixUpdate)>,
     last_orbit: Option<OrbitOutput>,
     extrapolation_gravity: Geopotential,
     collector: Collector,
@@ -282,8 +282,12 @@ impl Recorder {
             v_eci_m_s: Vector3::from(est.v_eci_m_s),
             covariance: Matrix6::from_row_slice(&est.covariance_rv),
         };
-        let fix_nis = (est.fix_used != 0).then_some(est.fix_nis);
-        self.orbit_outputs.insert(t_ns, (output, fix_nis));
+        let update = FixUpdate {
+            nis: (est.fix_used != 0).then_some(est.fix_nis),
+            innovation_position_m: (est.fix_used != 0)
+                .then(|| Vector3::from(est.fix_innovation_position_m)),
+        };
+        self.orbit_outputs.insert(t_ns, (output, update));
     }
 
     /// Evaluates step `step` (valid at `t_ns`) once every sample of it arrived: the truth,
@@ -338,11 +342,7 @@ impl Recorder {
             &attitude.map_or_else(AcceptedUpdates::default, |(_, updates)| updates),
             orbit_now.as_ref(),
             orbit_output.as_ref().map(|(output, _)| output),
-            &crate::engine::record::FixUpdate {
-                nis: orbit_output.and_then(|(_, nis)| nis),
-                // The bus's orbit estimate does not carry the fix's pre-fit residual.
-                innovation_position_m: None,
-            },
+            &orbit_output.map_or_else(FixUpdate::default, |(_, update)| update),
         );
         self.collector.add(&record, t_s >= self.convergence_s);
         if let Some(csv) = self.csv.as_mut() {

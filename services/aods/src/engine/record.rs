@@ -141,7 +141,7 @@ pub struct FixUpdate {
     /// NIS of the fix (6 dof).
     pub nis: Option<f64>,
     /// Pre-fit position residual: fix position minus the filter's position predicted to the
-    /// fix time, GCRF, m (`None` where not known: the bus does not carry it).
+    /// fix time, GCRF, m.
     pub innovation_position_m: Option<Vector3<f64>>,
 }
 

@@ -65,8 +65,8 @@ fn run() -> Result<(), String> {
             })?;
             let t = Epoch::from_tai_ns(step.t_ns);
             let published = shell.published_ns(step.t_ns);
-            let (output, power_on, fix_nis) = match stage.step(t, fix.as_ref()) {
-                Ok(s) => (s.output, s.power_on, s.nis),
+            let (output, power_on, update) = match stage.step(t, fix.as_ref()) {
+                Ok(s) => (s.output, s.power_on, s.nis.zip(s.innovation_position_m)),
                 Err(e) => {
                     // A refused step leaves the filter as it was; the receiver is powered so
                     // that fixes can bring the estimate back.
@@ -88,8 +88,9 @@ fn run() -> Result<(), String> {
                 let estimate = OrbitEstimate {
                     stale: u8::from(!fresh),
                     gps_power_on: u8::from(power_on),
-                    fix_used: u8::from(fix_nis.is_some()),
-                    fix_nis: fix_nis.unwrap_or(0.0),
+                    fix_used: u8::from(update.is_some()),
+                    fix_nis: update.map_or(0.0, |(nis, _)| nis),
+                    fix_innovation_position_m: update.map_or([0.0; 3], |(_, r)| r.into()),
                     r_eci_m: o.r_eci_m.into(),
                     v_eci_m_s: o.v_eci_m_s.into(),
                     covariance_rv,
