@@ -33,12 +33,13 @@ fn boom_tracker_covariance_puts_the_roll_sigma_on_body_y() {
     );
 }
 
-/// `q_rate` 1e-12 rad^2/s^3 and the mean principal moment (0.040 + 0.189 + 0.155) / 3
-/// = 0.128 kg m^2 give sqrt(1e-12) * 0.128 = 1.28e-7 N m / sqrt(Hz) (to 1 ulp of the products).
+/// `q_rate` 1.6e-13 rad^2/s^3 and the mean principal moment (0.040 + 0.189 + 0.155) / 3
+/// = 0.128 kg m^2 give sqrt(1.6e-13) * 0.128 = 5.12e-8 N m / sqrt(Hz) (to a few ulp of the
+/// products: 1e-21 is 2e-14 relative).
 #[test]
 fn attitude_torque_noise_is_the_rate_psd_times_the_mean_moment() {
     let c = attitude_config(&seam());
-    assert!((c.torque_noise_nm_per_sqrt_hz - 1.28e-7).abs() <= 1e-21);
+    assert!((c.torque_noise_nm_per_sqrt_hz - 5.12e-8).abs() <= 1e-21);
 }
 
 /// The SEAM window: 90 s on, 50 s worst time to first fix, 1 s fixes: 40 fixes per window,

@@ -18,8 +18,9 @@
 //!    extrapolated to `t_k` (`orbit::OrbitOutput::extrapolate`, one RKF7(8) step of the J2
 //!    field), then either
 //!    `AttitudeUkf::initialise` (with either tracker's quaternion) or one `AttitudeUkf::step`
-//!    (frame tracker, magnetometer, Sun) under the gravity-gradient torque of
-//!    `mission::known_torque_nm` (gravity gradient) at the filter's own estimate, followed by
+//!    (frame tracker, magnetometer, Sun) under the known torque of
+//!    `mission::KnownTorqueModel::torque_nm` (gravity gradient, and the residual dipole in the
+//!    reference field) at the filter's own estimate, followed by
 //!    `update_star_tracker_with_covariance` for the boom tracker with
 //!    [`boom_tracker_covariance`];
 //! 5. evaluation: errors against the truth, into the CSV and the statistics.
@@ -442,7 +443,7 @@ pub struct Engine {
     references: ReferenceModel,
     boom_tracker_r_body_rad2: Matrix3<f64>,
     attitude: AttitudeUkf,
-    inertia: Matrix3<f64>,
+    torque_model: mission::KnownTorqueModel,
     attitude_initialised_s: Option<f64>,
     counters: RunCounters,
 }
@@ -471,7 +472,7 @@ impl Engine {
             .map_err(|e| format!("attitude reference models: {e}"))?,
             boom_tracker_r_body_rad2: boom_tracker_covariance(scenario),
             attitude,
-            inertia: mission::inertia_matrix(scenario),
+            torque_model: mission::KnownTorqueModel::from_scenario(scenario),
             attitude_initialised_s: None,
             counters: RunCounters::default(),
             spec,
@@ -543,7 +544,8 @@ impl Engine {
                 .map_err(|e| format!("attitude reference vectors at t = {t_s} s: {e}"))?;
             if self.attitude.is_initialised() {
                 let torque = self.attitude.estimate().map_or_else(Vector3::zeros, |est| {
-                    mission::known_torque_nm(&est.q_body_from_eci, r_est, &self.inertia)
+                    self.torque_model
+                        .torque_nm(&est.q_body_from_eci, r_est, &refs.field_eci_nt)
                 });
                 report = self
                     .attitude

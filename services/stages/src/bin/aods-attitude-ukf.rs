@@ -13,7 +13,7 @@
 //! [`ORBIT_STALE_AFTER_NS`] or flagged stale itself.
 //!
 //! The scenario-to-filter mapping (`mission::attitude_config`) and the known torque
-//! (`mission::known_torque_nm`) are the in-process engine's.
+//! (`mission::KnownTorqueModel`) are the in-process engine's.
 
 use astro::gravity::Geopotential;
 use astro::time::Epoch;
@@ -58,7 +58,7 @@ fn run() -> Result<(), String> {
     let references =
         ReferenceModel::new(mission::REFERENCE_IGRF_DEGREE, scenario.earth_orientation())
             .map_err(|e| e.to_string())?;
-    let inertia = mission::inertia_matrix(&scenario);
+    let torque_model = mission::KnownTorqueModel::from_scenario(&scenario);
     let boom_tracker_r_body_rad2 = mission::boom_tracker_covariance(&scenario);
     let extrapolation_gravity = Geopotential::j2_only();
 
@@ -141,7 +141,11 @@ fn run() -> Result<(), String> {
                     match references.evaluate(t, &r_est) {
                         Ok(refs) if filter.is_initialised() => {
                             let torque = filter.estimate().map_or_else(Vector3::zeros, |est| {
-                                mission::known_torque_nm(&est.q_body_from_eci, &r_est, &inertia)
+                                torque_model.torque_nm(
+                                    &est.q_body_from_eci,
+                                    &r_est,
+                                    &refs.field_eci_nt,
+                                )
                             });
                             match filter.step(t, &torque, &m, &refs) {
                                 Ok(report) => {
