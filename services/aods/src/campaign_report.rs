@@ -1134,16 +1134,8 @@ mod tests {
             post_fit_error_m,
         };
         let trace = |fixes: Vec<FixResidual>| Trace {
-            points: Vec::new(),
-            attitude_error_deg: ErrorStats::default(),
-            position_error_m: ErrorStats::default(),
-            velocity_error_m_s: ErrorStats::default(),
-            attitude_nees: Default::default(),
-            orbit_nees: Default::default(),
-            orbit_nis: Default::default(),
             fixes,
-            gps_duty: 0.0,
-            attitude_settled_s: [None; 2],
+            ..Trace::default()
         };
         // |(3, 4, 12)| = 13 and |(0, 0, 5)| = 5: per-axis RMS sqrt((169 + 25) / 6); post-fit
         // errors 1 and 7: RMS 5.
@@ -1170,15 +1162,7 @@ mod tests {
         };
         let trace = |points: Vec<TracePoint>| Trace {
             points,
-            attitude_error_deg: ErrorStats::default(),
-            position_error_m: ErrorStats::default(),
-            velocity_error_m_s: ErrorStats::default(),
-            attitude_nees: Default::default(),
-            orbit_nees: Default::default(),
-            orbit_nis: Default::default(),
-            fixes: Vec::new(),
-            gps_duty: 0.0,
-            attitude_settled_s: [None; 2],
+            ..Trace::default()
         };
         let a = trace(vec![
             point(0.0, f64::NAN),

@@ -36,7 +36,7 @@ pub struct FixResidual {
 }
 
 /// What a traced run gives: the decimated history and full-rate statistics.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Trace {
     /// One point every `interval_s` (from the epoch).
     pub points: Vec<TracePoint>,
