@@ -410,6 +410,61 @@ fn sigterm_mid_run_stops_every_service_and_leaves_nothing_behind() {
     assert_domain_clean(&domain);
 }
 
+/// Speed-up of the real-time test: 50 simulated seconds per wall-clock second.
+const REAL_TIME_SPEED: f64 = 50.0;
+
+/// Issue 5, the real-time mode: the simulator paces the steps by the wall clock (sped up), the
+/// services follow their inputs instead of the lockstep markers, and the run ends as cleanly as
+/// a lockstep one. Asserted: the pacing (a lockstep run of these 290 steps takes about 0.2 s),
+/// not the speed of the machine.
+#[test]
+fn real_time_run_is_paced_by_the_wall_clock() {
+    let _serial = serial();
+    let domain = unique_domain("realtime");
+    let speed = REAL_TIME_SPEED.to_string();
+    let run = AodsRun::start(&[
+        "--realtime",
+        "--speed",
+        &speed,
+        "--duration-orbits",
+        "0.05",
+        "--json",
+        "--domain",
+        &domain,
+    ]);
+    let (status, stdout, stderr) = run.finish(RUN_TIMEOUT);
+    assert!(
+        status.success(),
+        "aods run failed: {status}; stderr: {stderr:#?}"
+    );
+    let s = summary(&stdout);
+    assert_eq!(s["timing"].as_str(), Some("realtime x50"));
+    let duration_s = s["duration_s"].as_f64().expect("duration_s");
+    let steps = s["steps"].as_u64().expect("steps");
+    // In real time a step that comes too late is skipped rather than waited for (the loaded
+    // machine's share), so not every step need reach the recorder; most must.
+    let expected = duration_s.floor() as u64 + 1;
+    assert!(
+        steps <= expected && steps > expected / 2,
+        "{steps} of {expected} steps recorded"
+    );
+    // Steps 0 to N - 1 on the absolute grid of 1 s / speed: at least (N - 1) / speed of wall
+    // time (less 10 % for the grid's start and the measurement's end).
+    let wall_s = s["wall_s"].as_f64().expect("wall_s");
+    let paced_s = (expected - 1) as f64 / REAL_TIME_SPEED;
+    assert!(
+        wall_s >= 0.9 * paced_s,
+        "{wall_s} s for {steps} steps at x{speed}"
+    );
+    // The filters ran: the attitude filter published from its start on.
+    assert!(s["attitude_estimates"].as_u64() > Some(steps / 2), "{s}");
+    assert_eq!(s["restarts"].as_u64(), Some(0));
+    for pid in started_pids(&stderr) {
+        assert!(!process_exists(pid), "pid {pid} survived the run");
+    }
+    assert_domain_clean(&domain);
+}
+
 #[test]
 fn invalid_scenario_file_is_refused_before_anything_starts() {
     let _serial = serial();
