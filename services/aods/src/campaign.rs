@@ -142,6 +142,11 @@ const GPS_NOISE_M: [f64; 3] = [2.0, 10.0, 50.0];
 const INITIAL_RATES_DEG_S: [f64; 4] = [0.1, 0.5, 1.0, 2.0];
 /// Initial attitude errors of the initial-state study (thesis Fig. 5.1), deg.
 const INITIAL_ATTITUDE_ERRORS_DEG: [f64; 4] = [10.0, 45.0, 90.0, 180.0];
+/// Sensor sets the initial attitude errors are flown with, and the label suffix of each: all
+/// sensors (a star tracker resets the error within seconds: recovery), and the sun sensors and
+/// magnetometer alone (two vector measurements: the gradual convergence of Fig. 5.1).
+const INITIAL_ATTITUDE_SENSORS: [(&str, &str); 2] =
+    [("sun,mag,st1,st2", ""), ("sun,mag", ", sun+mag")];
 /// Body axis of the initial attitude errors: the diagonal `(1, 1, 1)`, so the error is shared
 /// by all three body axes, and so by each star tracker's boresight (weak, roll) and cross axes.
 const INITIAL_ATTITUDE_ERROR_AXIS: [f64; 3] = [1.0, 1.0, 1.0];
@@ -304,13 +309,15 @@ fn study_cases(study: &Study, base: &sim::Scenario) -> Result<Vec<Case>, String>
     let mut cases = Vec::new();
     match study.name {
         "initial-state" => {
-            for angle_deg in INITIAL_ATTITUDE_ERRORS_DEG {
-                let mut case = with(format!("{angle_deg} deg"), "sun,mag,st1,st2", &|_| {})?;
-                case.attitude_offset = Some(engine::InitialAttitudeOffset {
-                    angle_deg,
-                    axis_body: INITIAL_ATTITUDE_ERROR_AXIS,
-                });
-                cases.push(case);
+            for (sensors, suffix) in INITIAL_ATTITUDE_SENSORS {
+                for angle_deg in INITIAL_ATTITUDE_ERRORS_DEG {
+                    let mut case = with(format!("{angle_deg} deg{suffix}"), sensors, &|_| {})?;
+                    case.attitude_offset = Some(engine::InitialAttitudeOffset {
+                        angle_deg,
+                        axis_body: INITIAL_ATTITUDE_ERROR_AXIS,
+                    });
+                    cases.push(case);
+                }
             }
             let w0 = nalgebra::Vector3::from(base.initial_attitude.w_body_deg_s);
             let direction = w0.try_normalize(0.0).unwrap_or_else(nalgebra::Vector3::x);

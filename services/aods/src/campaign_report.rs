@@ -460,7 +460,8 @@ fn attitude_trace_section(
         report,
         "Cases in deg: the filter starts from the true attitude rotated by that angle about \
          the body axis (1, 1, 1), with zero rate and bias and an attitude sigma equal to the \
-         error; the scenario's own initial rate. Cases in deg/s: the filter starts from its \
+         error; the scenario's own initial rate; all sensors, or (\"sun+mag\") the sun sensors \
+         and the magnetometer alone. Cases in deg/s: the filter starts from its \
          first measurements with zero body rate, so the initial rate is the initial rate error. \
          Either way the filter starts at the first orbit output (after the first GPS fix), \
          and times count from the epoch. Settled: the latest time, over the runs, from which the attitude error stays below the \
