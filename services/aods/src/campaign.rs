@@ -25,10 +25,9 @@
 //! deterministic and results are collected by job index, so a rerun with the same arguments
 //! reproduces every number (only the wall-clock time in `report.md` differs).
 //!
-//! Cost measured on this machine (2 cores shared with other builds, dev profile): `--quick`
-//! 52 runs in 41 s (48 runs in 23-37 s before the four attitude-offset cases of
-//! `initial-state`; 60-74 s in the release build at a load average of 8, 13 Dec 2026); the full campaign 259 runs (about 6.4 million engine steps) in 14.7 min,
-//! measured before those cases (they add 40 runs of two orbits).
+//! Cost measured on this machine (2 cores, release build, 13 Dec 2026): `--quick` 56 runs in
+//! about 20 s; the full campaign 339 runs in 378 s on 2 threads (`aods campaign --out DIR`;
+//! seeds 1 to 10).
 
 #[path = "campaign_plots.rs"]
 mod plots;
