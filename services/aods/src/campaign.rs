@@ -70,7 +70,7 @@ pub struct CampaignArgs {
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
     /// Compiled-in scenario name or a scenario TOML file.
-    #[arg(long, default_value = "seam")]
+    #[arg(long, default_value = mission::DEFAULT_SCENARIO)]
     pub scenario: String,
 }
 
@@ -187,8 +187,8 @@ struct Study {
 const STUDIES: [Study; 7] = [
     Study {
         name: "initial-state",
-        title: "Initial state: convergence from initial attitude and body-rate errors, all \
-                sensors (thesis Fig. 5.1)",
+        title: "Initial state: convergence from initial attitude errors (all sensors, and sun \
+                sensors with magnetometer) and from body-rate errors (thesis Fig. 5.1)",
         kind: Kind::AttitudeTrace,
         runs: [10, 1],
         orbits: [Some(2.0), Some(0.5)],

@@ -54,7 +54,7 @@ const SERVICES: [Stage; 5] = [
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     /// Compiled-in scenario name or a scenario TOML file.
-    #[arg(long, default_value = "seam")]
+    #[arg(long, default_value = mission::DEFAULT_SCENARIO)]
     pub scenario: String,
     /// Run length in orbital periods (default: the scenario's duration).
     #[arg(long)]

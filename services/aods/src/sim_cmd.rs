@@ -13,7 +13,7 @@ use crate::engine::{self, RunSpec, SensorSet, Summary};
 #[derive(Debug, clap::Args)]
 pub struct SimArgs {
     /// Compiled-in scenario name or a scenario TOML file.
-    #[arg(long, default_value = "seam")]
+    #[arg(long, default_value = mission::DEFAULT_SCENARIO)]
     pub scenario: String,
     /// Run length in orbital periods (default: the scenario's duration).
     #[arg(long)]

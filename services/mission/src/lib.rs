@@ -24,7 +24,7 @@ pub use config::{
     orbital_period_s, prefilter_config, scheduler_config,
 };
 pub use error::MissionError;
-pub use scenario::Scenario;
+pub use scenario::{DEFAULT_SCENARIO, Scenario};
 
 /// The step of both runs, s: step k is at `t_k = epoch + k * STEP_S`, in the in-process engine
 /// and in the bus run's simulator alike (the lockstep contract that makes them bit-identical).

@@ -16,9 +16,14 @@ use serde::Deserialize;
 
 use crate::error::MissionError;
 
+/// The compiled-in scenario flown when none is named: SEAM (`deploy/scenarios/seam.toml`).
+pub const DEFAULT_SCENARIO: &str = "seam";
+
 /// Compiled-in scenarios, by name: `Scenario::load("seam")` needs no file system.
-const BUILTIN_SCENARIOS: &[(&str, &str)] =
-    &[("seam", include_str!("../../../deploy/scenarios/seam.toml"))];
+const BUILTIN_SCENARIOS: &[(&str, &str)] = &[(
+    DEFAULT_SCENARIO,
+    include_str!("../../../deploy/scenarios/seam.toml"),
+)];
 
 /// Earth's J2 (unnormalised, EGM96: -sqrt(5) * C20bar with C20bar = -0.484165371736e-3).
 const J2_EGM96: f64 = 1.082_626_683_6e-3;
@@ -398,6 +403,20 @@ impl Scenario {
         let text = std::fs::read_to_string(name_or_path)
             .map_err(|_| MissionError::UnknownScenario(name_or_path.to_owned()))?;
         Self::from_toml_str(&text)
+    }
+
+    /// [`Self::load`] of a service's `--scenario` (a name or a TOML file), or of
+    /// [`DEFAULT_SCENARIO`] when it was given none.
+    ///
+    /// # Errors
+    /// As [`Self::load`].
+    pub fn load_or_default(
+        name_or_path: Option<&std::path::Path>,
+    ) -> Result<Scenario, MissionError> {
+        match name_or_path {
+            Some(path) => Self::load(&path.display().to_string()),
+            None => Self::load(DEFAULT_SCENARIO),
+        }
     }
 
     /// Names of the compiled-in scenarios.

@@ -20,12 +20,8 @@ use std::process::ExitCode;
 
 fn run() -> Result<(), AcquisitionError> {
     let args = ServiceArgs::from_env()?;
-    let scenario_name = args
-        .scenario
-        .as_ref()
-        .map_or_else(|| "seam".to_string(), |p| p.display().to_string());
-    let scenario =
-        mission::Scenario::load(&scenario_name).map_err(|e| AcquisitionError::Io(e.to_string()))?;
+    let scenario = mission::Scenario::load_or_default(args.scenario.as_deref())
+        .map_err(|e| AcquisitionError::Io(e.to_string()))?;
     let mut acquisition = Acquisition::new(RangeLimits::for_scenario(&scenario))?;
 
     let shell = StageShell::open(Stage::Acquisition, &args)?;

@@ -114,11 +114,8 @@ fn truth_payload(t: &TruthSnapshot) -> Truth {
 
 fn run() -> Result<(), String> {
     let args = ServiceArgs::from_env().map_err(|e| e.to_string())?;
-    let scenario_name = args
-        .scenario
-        .as_ref()
-        .map_or_else(|| "seam".to_string(), |p| p.display().to_string());
-    let mut scenario = sim::Scenario::load(&scenario_name).map_err(|e| e.to_string())?;
+    let mut scenario =
+        sim::Scenario::load_or_default(args.scenario.as_deref()).map_err(|e| e.to_string())?;
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }

@@ -48,11 +48,8 @@ fn orbit_output(t_valid_ns: i64, orbit: &OrbitEstimate) -> OrbitOutput {
 
 fn run() -> Result<(), String> {
     let args = ServiceArgs::from_env().map_err(|e| e.to_string())?;
-    let scenario_name = args
-        .scenario
-        .as_ref()
-        .map_or_else(|| "seam".to_string(), |p| p.display().to_string());
-    let scenario = mission::Scenario::load(&scenario_name).map_err(|e| e.to_string())?;
+    let scenario =
+        mission::Scenario::load_or_default(args.scenario.as_deref()).map_err(|e| e.to_string())?;
     let mut filter =
         AttitudeUkf::new(&mission::attitude_config(&scenario)).map_err(|e| e.to_string())?;
     let references =

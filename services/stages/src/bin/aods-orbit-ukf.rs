@@ -28,11 +28,8 @@ const STALE_AFTER_S: f64 = 1_800.0;
 
 fn run() -> Result<(), String> {
     let args = ServiceArgs::from_env().map_err(|e| e.to_string())?;
-    let scenario_name = args
-        .scenario
-        .as_ref()
-        .map_or_else(|| "seam".to_string(), |p| p.display().to_string());
-    let scenario = mission::Scenario::load(&scenario_name).map_err(|e| e.to_string())?;
+    let scenario =
+        mission::Scenario::load_or_default(args.scenario.as_deref()).map_err(|e| e.to_string())?;
     let epoch = scenario.epoch().map_err(|e| e.to_string())?;
     let mut stage = OrbitStage::new(&scenario, epoch).map_err(|e| e.to_string())?;
 
