@@ -146,9 +146,6 @@ const INITIAL_ATTITUDE_ERRORS_DEG: [f64; 4] = [10.0, 45.0, 90.0, 180.0];
 /// magnetometer alone (two vector measurements: the gradual convergence of Fig. 5.1).
 const INITIAL_ATTITUDE_SENSORS: [(&str, &str); 2] =
     [("sun,mag,st1,st2", ""), ("sun,mag", ", sun+mag")];
-/// Body axis of the initial attitude errors: the diagonal `(1, 1, 1)`, so the error is shared
-/// by all three body axes, and so by each star tracker's boresight (weak, roll) and cross axes.
-const INITIAL_ATTITUDE_ERROR_AXIS: [f64; 3] = [1.0, 1.0, 1.0];
 /// 3D position sigma thresholds of the covariance-driven GPS scheduler, m.
 const SCHEDULER_THRESHOLDS_M: [f64; 6] = [25.0, 50.0, 100.0, 200.0, 400.0, 800.0];
 /// One day, s.
@@ -313,7 +310,7 @@ fn study_cases(study: &Study, base: &sim::Scenario) -> Result<Vec<Case>, String>
                     let mut case = with(format!("{angle_deg} deg{suffix}"), sensors, &|_| {})?;
                     case.attitude_offset = Some(engine::InitialAttitudeOffset {
                         angle_deg,
-                        axis_body: INITIAL_ATTITUDE_ERROR_AXIS,
+                        axis_body: engine::InitialAttitudeOffset::DIAGONAL_AXIS,
                     });
                     cases.push(case);
                 }

@@ -27,6 +27,11 @@ pub struct SimArgs {
     /// Statistics start this long after the epoch, s (filter convergence).
     #[arg(long, default_value_t = 1800.0)]
     pub convergence_s: f64,
+    /// Start the attitude filter from the true attitude rotated by this angle (deg, 0-180)
+    /// about the body diagonal (1, 1, 1), with an honest covariance, instead of from its
+    /// first measurements (the campaign's initial-state study).
+    #[arg(long)]
+    pub initial_attitude_error_deg: Option<f64>,
     /// Directory for timeseries.csv and summary.json (created if missing).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -53,13 +58,14 @@ pub fn spec_from_args(args: &SimArgs) -> Result<RunSpec, String> {
             args.convergence_s
         ));
     }
-    Ok(RunSpec::new(
-        scenario,
-        args.seed,
-        duration_s,
-        sensors,
-        args.convergence_s,
-    ))
+    let mut spec = RunSpec::new(scenario, args.seed, duration_s, sensors, args.convergence_s);
+    spec.initial_attitude_offset =
+        args.initial_attitude_error_deg
+            .map(|angle_deg| engine::InitialAttitudeOffset {
+                angle_deg,
+                axis_body: engine::InitialAttitudeOffset::DIAGONAL_AXIS,
+            });
+    Ok(spec)
 }
 
 fn print_human(summary: &Summary) {

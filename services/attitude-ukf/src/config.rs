@@ -85,6 +85,15 @@ pub struct AttitudeConfig {
     /// Consecutive gate rejections of star-tracker samples after which the filter, which
     /// trusts the tracker, re-acquires from it (attitude, and the rate from the last pair).
     pub star_tracker_reacquire_after_gated: u32,
+    /// Attitude sigma (the square root of the largest eigenvalue of the attitude covariance),
+    /// rad, above which the sun and magnetometer samples of a step are applied together as one
+    /// QUEST attitude measurement, linear in the state like a star tracker's, instead of two
+    /// vector updates whose sigma points would straddle tens of degrees of a curved model
+    /// (see [`crate::filter`], "Coarse attitude and recovery without a star tracker").
+    pub coarse_attitude_sigma_rad: f64,
+    /// Consecutive gate rejections of both the sun sensor and the magnetometer after which
+    /// the filter, confidently wrong, re-initialises by QUEST from the next step that has both.
+    pub vector_reinitialise_after_gated: u32,
 }
 
 impl AttitudeConfig {
@@ -119,6 +128,13 @@ impl AttitudeConfig {
             star_tracker_pair_max_interval_s: 30.0,
             // Three samples in a row beyond the 99.99 % gate: chance probability 1e-12.
             star_tracker_reacquire_after_gated: 3,
+            // The outermost simplex point (4.24 sigma for L = 9, W0 = 0.5) of a 5 deg prior
+            // sits at 21 deg, where a unit vector's rotation departs from its linearisation
+            // by theta^3/6 = 0.49 deg, half the sun sensor's 1 deg noise.
+            coarse_attitude_sigma_rad: 5f64.to_radians(),
+            // Both vector sensors three times in a row beyond a 99.9 % gate: chance
+            // probability 1e-18 for a consistent filter.
+            vector_reinitialise_after_gated: 3,
         }
     }
 
@@ -208,6 +224,13 @@ impl AttitudeConfig {
         if self.star_tracker_reacquire_after_gated == 0 {
             return Err(AttitudeError::InvalidConfig {
                 field: "star_tracker_reacquire_after_gated",
+                reason: "must be at least 1",
+            });
+        }
+        positive("coarse_attitude_sigma_rad", self.coarse_attitude_sigma_rad)?;
+        if self.vector_reinitialise_after_gated == 0 {
+            return Err(AttitudeError::InvalidConfig {
+                field: "vector_reinitialise_after_gated",
                 reason: "must be at least 1",
             });
         }

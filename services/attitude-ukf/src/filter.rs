@@ -67,6 +67,40 @@
 //!
 //! The sample given to [`AttitudeUkf::initialise`] has no covariance of its own (it may come
 //! from either tracker); in its pair the second sample's covariance stands for both.
+//!
+//! # Coarse attitude and recovery without a star tracker
+//! - **Coarse attitude.** While the attitude sigma (the square root of the largest eigenvalue
+//!   of the attitude covariance) exceeds `coarse_attitude_sigma_rad`, a step with a sun vector
+//!   (lit) and a magnetometer sample applies them as **one** measurement: the QUEST attitude of
+//!   the pair, the magnetometer corrected by the bias estimate, with the Shuster-Oh covariance
+//!   of the same sigmas (the magnetometer's widened by the bias sigma), as the GRP residual
+//!   `attitude_residual(q_quest, q_ref)`, linear in the state like the star tracker's. Two
+//!   vector updates from a prior tens of degrees wide would put sigma points where the unit
+//!   vector model is far from linear, and their gain would pump the rate through the
+//!   attitude-rate cross-covariance (measured: the rate ran past 1 rad/s from 45 deg initial
+//!   errors in 5 to 7 of 10 runs). QUEST solves the nonlinear part exactly, so one update
+//!   lands on the pair's attitude from any initial error. A vector sample that comes alone
+//!   (the magnetometer in eclipse) cannot fix a coarse attitude and its update from such a
+//!   prior pumps the rate the same way (measured: 2.5 deg/s of rate error from one
+//!   magnetometer update in eclipse, 45 deg prior), so it is skipped
+//!   ([`UpdateOutcome::SkippedCoarse`]) until the attitude is fine again or a pair arrives.
+//! - **Re-initialisation from the vectors.** After `vector_reinitialise_after_gated`
+//!   consecutive gate rejections of either vector sensor, the next step with both checks the
+//!   estimate against their QUEST pair instead of updating with each: a pair that passes the
+//!   gate is applied (and clears the sensors' counts), a pair that is gated too (the
+//!   estimate contradicts both sensors together: a confidently wrong filter, measured 10-15 deg
+//!   off about the Sun line at a 0.3 deg sigma) re-initialises the filter by QUEST
+//!   ([`AttitudeUkf::initialise_from_vectors`]). While the attitude is coarse the same number
+//!   of consecutive gated pairs re-initialises it.
+//! - **Re-initialisation after a failed prediction.** A prediction refused for the filter's
+//!   own reasons (an implausible predicted rate, a covariance the engine could not repair, a
+//!   propagation failure, or an outage longer than `max_predict_interval_s`) is rolled back
+//!   and, in [`AttitudeUkf::step`], the filter re-initialises at once from the step's
+//!   measurements ([`AttitudeUkf::initialise`]); a rolled-back state would fail the same way
+//!   at every later step. Without initialisation data the error is returned and the next step
+//!   tries again. A bad input (time backwards, non-finite torque) never re-initialises.
+//!
+//! Each re-initialisation is reported in [`StepReport::reinitialised`] and counted.
 
 use astro::time::Epoch;
 use nalgebra::{Matrix3, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3};
@@ -101,6 +135,8 @@ pub enum Sensor {
     Magnetometer,
     /// Star-tracker quaternion.
     StarTracker,
+    /// Sun vector and magnetometer together, as one QUEST attitude (coarse attitude).
+    VectorPair,
 }
 
 /// What happened to one measurement that passed the plausibility checks.
@@ -120,6 +156,9 @@ pub enum UpdateOutcome {
     },
     /// Sun sample not used because the spacecraft is in (partial) eclipse.
     SkippedEclipse,
+    /// Vector sample not used because it came alone (without its partner for a QUEST pair)
+    /// while the attitude is coarse (see [`crate::filter`], "Coarse attitude").
+    SkippedCoarse,
 }
 
 /// Per-sensor counters for health telemetry.
@@ -142,6 +181,8 @@ pub struct SensorCounters {
     pub rolled_back: u64,
     /// Sun samples skipped in eclipse.
     pub skipped_eclipse: u64,
+    /// Vector samples skipped because they came alone while the attitude was coarse.
+    pub skipped_coarse: u64,
 }
 
 /// All counters of the attitude filter.
@@ -162,6 +203,12 @@ pub struct FilterCounters {
     pub tracker_rate_acquisitions: u64,
     /// Re-acquisitions from the star tracker after consecutive gate rejections.
     pub tracker_reacquisitions: u64,
+    /// Sun and magnetometer pairs applied as one QUEST attitude measurement (coarse attitude).
+    pub vector_pair: SensorCounters,
+    /// Re-initialisations by QUEST after consecutive gate rejections of both vector sensors.
+    pub vector_reinitialisations: u64,
+    /// Re-initialisations after a prediction failed for the filter's own reasons.
+    pub prediction_reinitialisations: u64,
 }
 
 impl FilterCounters {
@@ -170,6 +217,7 @@ impl FilterCounters {
             Sensor::Sun => &mut self.sun,
             Sensor::Magnetometer => &mut self.magnetometer,
             Sensor::StarTracker => &mut self.star_tracker,
+            Sensor::VectorPair => &mut self.vector_pair,
         }
     }
 }
@@ -186,7 +234,8 @@ pub struct Measurements {
     pub star_tracker: Option<Quaternion<f64>>,
 }
 
-/// What [`AttitudeUkf::step`] did with each sensor; `None` where no sample arrived.
+/// What [`AttitudeUkf::step`] did with each sensor; `None` where no sample arrived or where
+/// the sample went into a joint update or a re-initialisation instead.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StepReport {
     /// Sun update.
@@ -195,6 +244,13 @@ pub struct StepReport {
     pub magnetometer: Option<Result<UpdateOutcome, AttitudeError>>,
     /// Star-tracker update.
     pub star_tracker: Option<Result<UpdateOutcome, AttitudeError>>,
+    /// Sun and magnetometer as one QUEST attitude measurement (coarse attitude; `sun` and
+    /// `magnetometer` are then `None`).
+    pub vector_pair: Option<Result<UpdateOutcome, AttitudeError>>,
+    /// Set when the step re-initialised the filter (see [`crate::filter`], "Coarse attitude and
+    /// recovery without a star tracker") from the source named; the samples it used are not
+    /// reported as updates.
+    pub reinitialised: Option<InitSource>,
 }
 
 /// How the filter was initialised.
@@ -408,19 +464,36 @@ impl AttitudeUkf {
         mag_body_nt: &Vector3<f64>,
         refs: &ReferenceVectors,
     ) -> Result<(), AttitudeError> {
+        let c = &self.config;
+        let mag_sigma_nt = c.mag_sigma_nt.hypot(c.initial_mag_bias_sigma_nt);
+        let (q, attitude_rad2) =
+            self.quest_attitude(sun_body_unit, mag_body_nt, mag_sigma_nt, refs)?;
+        self.start(t, q, &attitude_rad2, true)
+    }
+
+    /// QUEST attitude (`q_body_from_eci`) of a sun unit vector and a magnetometer vector (nT,
+    /// bias already removed, per-axis sigma `mag_sigma_nt` including the bias uncertainty),
+    /// with its covariance (rad^2, body axes) from the observation geometry (Shuster and Oh
+    /// 1981). Errors: implausible samples, eclipse, degenerate geometry.
+    fn quest_attitude(
+        &self,
+        sun_body_unit: &Vector3<f64>,
+        mag_body_nt: &Vector3<f64>,
+        mag_sigma_nt: f64,
+        refs: &ReferenceVectors,
+    ) -> Result<(UnitQuaternion<f64>, Matrix3<f64>), AttitudeError> {
         check_sun(sun_body_unit)?;
         check_magnetometer(mag_body_nt, self.config.mag_axis_range_nt)?;
         refs.check()?;
-        if refs.lit_fraction < self.config.min_lit_fraction_for_sun {
+        let c = &self.config;
+        if refs.lit_fraction < c.min_lit_fraction_for_sun {
             return Err(AttitudeError::OutOfRange {
-                what: "lit fraction for a sun-based initialisation",
+                what: "lit fraction for a sun-based attitude",
                 value: refs.lit_fraction,
-                min: self.config.min_lit_fraction_for_sun,
+                min: c.min_lit_fraction_for_sun,
                 max: 1.0,
             });
         }
-        let c = &self.config;
-        let mag_sigma_rad = c.mag_sigma_nt.hypot(c.initial_mag_bias_sigma_nt) / mag_body_nt.norm();
         let observations = [
             VectorObservation {
                 body: *sun_body_unit,
@@ -430,19 +503,18 @@ impl AttitudeUkf {
             VectorObservation {
                 body: *mag_body_nt,
                 reference: refs.field_eci_nt,
-                sigma_rad: mag_sigma_rad,
+                sigma_rad: mag_sigma_nt / mag_body_nt.norm(),
             },
         ];
         let q = quest(&observations, c.min_vector_separation_deg)?;
-        // The attitude covariance of the QUEST solution from the observation geometry
-        // (Shuster and Oh 1981); the separation check above keeps it invertible.
+        // The separation check of `quest` keeps the information matrix invertible.
         let attitude_rad2 = vector_observation_covariance(&observations).ok_or(
             AttitudeError::DegenerateGeometry {
                 separation_deg: sun_body_unit.angle(mag_body_nt).to_degrees(),
                 min_deg: c.min_vector_separation_deg,
             },
         )?;
-        self.start(t, q, &attitude_rad2, true)
+        Ok((q, attitude_rad2))
     }
 
     /// Restores a stored estimate (e.g. read back from the critical data store after a reboot,
@@ -854,6 +926,45 @@ impl AttitudeUkf {
         })
     }
 
+    /// Sun and magnetometer together as one QUEST attitude measurement (the coarse attitude
+    /// update of [`crate::filter`]): the pair's QUEST attitude with the magnetometer corrected
+    /// by the bias estimate and its sigma widened by the bias sigma (the largest of the bias
+    /// block's diagonal), applied like a star-tracker sample with the QUEST covariance. Errors
+    /// (counted under [`Sensor::VectorPair`], state unchanged): implausible samples, eclipse,
+    /// degenerate geometry, and those of the update.
+    pub fn update_vector_pair(
+        &mut self,
+        sun_body_unit: &Vector3<f64>,
+        mag_body_nt: &Vector3<f64>,
+        refs: &ReferenceVectors,
+    ) -> Result<UpdateOutcome, AttitudeError> {
+        let Some(running) = self.running.as_ref() else {
+            return Err(AttitudeError::NotInitialised);
+        };
+        let x = running.engine.state();
+        let p = running.engine.covariance();
+        let bias_sigma_nt = p.fixed_view::<3, 3>(6, 6).diagonal().max().max(0.0).sqrt();
+        let mag_sigma_nt = self.config.mag_sigma_nt.hypot(bias_sigma_nt);
+        let mag_corrected = mag_body_nt - x.fixed_rows::<3>(6);
+        let q_ref = running.q_ref;
+        let (q, r) = match self.quest_attitude(sun_body_unit, &mag_corrected, mag_sigma_nt, refs) {
+            Ok(solution) => solution,
+            Err(e) => return self.reject(Sensor::VectorPair, e),
+        };
+        let z = attitude_residual(&q, &q_ref);
+        self.update3(Sensor::VectorPair, &z, &r, |chi, _| {
+            chi.fixed_rows::<3>(0).into_owned()
+        })
+    }
+
+    /// The attitude sigma of the current covariance, rad: the square root of the largest
+    /// eigenvalue of its attitude block (`None` before initialisation).
+    pub fn attitude_sigma_rad(&self) -> Option<f64> {
+        let p = self.running.as_ref()?.engine.covariance();
+        let attitude = p.fixed_view::<3, 3>(0, 0).into_owned();
+        Some(attitude.symmetric_eigenvalues().max().max(0.0).sqrt())
+    }
+
     /// Star-tracker update with the configured noise `star_tracker_sigma_rad` (body axes):
     /// the measurement is `attitude_residual(q_meas, q_ref)` (GRP, rad) and each sigma point
     /// predicts `attitude_residual(q_i, q_ref)`, which is exactly its own `dp`: the update is
@@ -941,10 +1052,14 @@ impl AttitudeUkf {
     }
 
     /// One filter cycle: predict to `t` under the known torque, then update sequentially with
-    /// whatever arrived (star tracker, magnetometer, Sun). `refs` must be the reference vectors
-    /// at `t` ([`crate::reference::ReferenceModel::evaluate`]). A refused prediction is
-    /// returned as the error and no update is tried; a refused measurement is reported in the
-    /// [`StepReport`] and does not stop the others.
+    /// whatever arrived (star tracker, magnetometer, Sun; or, while the attitude is coarse, the
+    /// sun and magnetometer pair as one QUEST attitude). `refs` must be the reference vectors
+    /// at `t` ([`crate::reference::ReferenceModel::evaluate`]). A prediction that fails for the
+    /// filter's own reasons re-initialises it from the step's measurements, as do repeated gate
+    /// rejections of both vector sensors (see [`crate::filter`], "Coarse attitude and recovery
+    /// without a star tracker"); a refused prediction that cannot be recovered, or a bad input,
+    /// is returned as the error and no update is tried. A refused measurement is reported in
+    /// the [`StepReport`] and does not stop the others.
     pub fn step(
         &mut self,
         t: Epoch,
@@ -952,17 +1067,88 @@ impl AttitudeUkf {
         measurements: &Measurements,
         refs: &ReferenceVectors,
     ) -> Result<StepReport, AttitudeError> {
-        self.predict(t, torque_body_nm)?;
-        Ok(StepReport {
+        if let Err(e) = self.predict(t, torque_body_nm) {
+            if !is_filter_failure(&e) {
+                return Err(e);
+            }
+            let source = self.initialise(t, measurements, refs).map_err(|_| e)?;
+            self.counters.prediction_reinitialisations += 1;
+            return Ok(StepReport {
+                reinitialised: Some(source),
+                ..StepReport::default()
+            });
+        }
+        let mut report = StepReport {
             star_tracker: measurements
                 .star_tracker
                 .map(|q| self.update_star_tracker(&q)),
-            magnetometer: measurements
-                .mag_body_nt
-                .map(|m| self.update_magnetometer(&m, refs)),
-            sun: measurements
-                .sun_body_unit
-                .map(|s| self.update_sun(&s, refs)),
-        })
+            ..StepReport::default()
+        };
+        let lit = refs.lit_fraction >= self.config.min_lit_fraction_for_sun;
+        let coarse = self
+            .attitude_sigma_rad()
+            .is_some_and(|sigma| sigma > self.config.coarse_attitude_sigma_rad);
+        if let (Some(sun), Some(mag), true) =
+            (measurements.sun_body_unit, measurements.mag_body_nt, lit)
+        {
+            let after = u64::from(self.config.vector_reinitialise_after_gated);
+            let c = &self.counters;
+            let suspect =
+                c.sun.consecutive_gated >= after || c.magnetometer.consecutive_gated >= after;
+            if coarse || suspect {
+                let outcome = self.update_vector_pair(&sun, &mag, refs);
+                let gated = matches!(outcome, Ok(UpdateOutcome::Gated { .. }));
+                let lost =
+                    gated && (suspect || self.counters.vector_pair.consecutive_gated >= after);
+                if lost && self.initialise_from_vectors(t, &sun, &mag, refs).is_ok() {
+                    let c = &mut self.counters;
+                    c.vector_reinitialisations += 1;
+                    c.vector_pair.consecutive_gated = 0;
+                    c.sun.consecutive_gated = 0;
+                    c.magnetometer.consecutive_gated = 0;
+                    report.reinitialised = Some(InitSource::Quest);
+                    return Ok(report);
+                }
+                if matches!(outcome, Ok(UpdateOutcome::Accepted { .. })) {
+                    self.counters.sun.consecutive_gated = 0;
+                    self.counters.magnetometer.consecutive_gated = 0;
+                }
+                report.vector_pair = Some(outcome);
+                return Ok(report);
+            }
+        }
+        if coarse {
+            let mut skip = |sensor: Sensor| {
+                self.counters.sensor_mut(sensor).skipped_coarse += 1;
+                Ok(UpdateOutcome::SkippedCoarse)
+            };
+            report.magnetometer = measurements.mag_body_nt.map(|_| skip(Sensor::Magnetometer));
+            report.sun = match measurements.sun_body_unit {
+                Some(_) if lit => Some(skip(Sensor::Sun)),
+                Some(s) => Some(self.update_sun(&s, refs)),
+                None => None,
+            };
+            return Ok(report);
+        }
+        report.magnetometer = measurements
+            .mag_body_nt
+            .map(|m| self.update_magnetometer(&m, refs));
+        report.sun = measurements
+            .sun_body_unit
+            .map(|s| self.update_sun(&s, refs));
+        Ok(report)
     }
+}
+
+/// Whether a refused prediction is the filter's own failure (an implausible predicted rate, a
+/// covariance or propagation failure, an outage beyond `max_predict_interval_s`), after which
+/// [`AttitudeUkf::step`] re-initialises, rather than a bad input (time backwards, a
+/// non-finite torque) or an uninitialised filter.
+fn is_filter_failure(e: &AttitudeError) -> bool {
+    !matches!(
+        e,
+        AttitudeError::TimeWentBackwards { .. }
+            | AttitudeError::NonFinite(_)
+            | AttitudeError::NotInitialised
+    )
 }

@@ -195,7 +195,10 @@ fn magnetometer_bias_is_estimated_within_10_percent_with_all_sensors() {
         err.norm()
     );
     let counters = filter.counters();
-    assert_eq!(counters.magnetometer.accepted, 1200);
+    // The tracker start's 5 deg sigma is coarse (`coarse_attitude_sigma_rad`) until the first
+    // tracker update (step 2): the lone magnetometer sample of step 1 waits.
+    assert_eq!(counters.magnetometer.skipped_coarse, 1);
+    assert_eq!(counters.magnetometer.accepted, 1199);
     assert_eq!(counters.sun.accepted, 300);
     assert_eq!(counters.star_tracker.accepted, 600);
 }

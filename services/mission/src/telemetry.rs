@@ -9,7 +9,9 @@ pub type AttitudeOutcome = Result<UpdateOutcome, AttitudeError>;
 
 /// Accepted updates of one step, in the bit order of
 /// `ipc_types::AttitudeEstimate::measurements_used`: sun, magnetometer, frame star tracker
-/// (index 0), boom star tracker (index 1).
+/// (index 0), boom star tracker (index 1). A sun and magnetometer pair applied as one QUEST
+/// attitude (the coarse attitude update, [`StepReport::vector_pair`]) sets both vector bits and
+/// carries its one 3-dof NIS in both slots.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AcceptedUpdates {
     /// Bit `i` set when measurement `i` was accepted.
@@ -35,6 +37,11 @@ impl AcceptedUpdates {
                 summary.nis[i] = *nis;
             }
         }
+        if let Some(Ok(UpdateOutcome::Accepted { nis })) = report.vector_pair {
+            summary.measurements_used |= 0b11;
+            summary.nis[0] = nis;
+            summary.nis[1] = nis;
+        }
         summary
     }
 
@@ -59,6 +66,7 @@ mod tests {
             sun: Some(Ok(UpdateOutcome::Accepted { nis: 2.5 })),
             magnetometer: Some(Err(AttitudeError::NonFinite("magnetometer"))),
             star_tracker: None,
+            ..StepReport::default()
         };
         let boom = Ok(UpdateOutcome::Accepted { nis: 4.0 });
         let summary = AcceptedUpdates::of(&report, Some(&boom));
@@ -66,5 +74,16 @@ mod tests {
         assert_eq!(summary.nis, [2.5, 0.0, 0.0, 4.0]);
         assert_eq!(summary.nis_or_nan(0), 2.5);
         assert!(summary.nis_or_nan(1).is_nan());
+    }
+
+    #[test]
+    fn a_joint_vector_pair_update_sets_both_vector_bits() {
+        let report = StepReport {
+            vector_pair: Some(Ok(UpdateOutcome::Accepted { nis: 1.5 })),
+            ..StepReport::default()
+        };
+        let summary = AcceptedUpdates::of(&report, None);
+        assert_eq!(summary.measurements_used, 0b0011);
+        assert_eq!(summary.nis, [1.5, 1.5, 0.0, 0.0]);
     }
 }

@@ -159,6 +159,11 @@ pub struct InitialAttitudeOffset {
 }
 
 impl InitialAttitudeOffset {
+    /// The body diagonal `(1, 1, 1)`, the axis of the campaign's initial errors: the error is
+    /// shared by all three body axes, and so by each star tracker's boresight (weak, roll) and
+    /// cross axes.
+    pub const DIAGONAL_AXIS: [f64; 3] = [1.0, 1.0, 1.0];
+
     /// The filter's starting estimate at `t` for the true attitude `q_true` (body from ECI):
     /// the rotated attitude, zero rate and zero magnetometer bias (the filter knows neither, as
     /// after a tracker start), and a covariance honest for the offset. The attitude block is
@@ -295,6 +300,12 @@ pub struct RunCounters {
     pub attitude_updates_gated: u64,
     /// Attitude samples refused as invalid.
     pub attitude_updates_invalid: u64,
+    /// Attitude filter re-initialisations during the run (after a failed prediction, or after
+    /// repeated gate rejections of both vector sensors), not counting the first start.
+    pub attitude_reinitialisations: u64,
+    /// Attitude steps refused as a whole (a failed prediction with nothing to re-initialise
+    /// from): the filter keeps its last good state and the next step tries again.
+    pub attitude_steps_refused: u64,
     /// GPS fixes used by the orbit filter (the first one initialises it).
     pub gps_fixes_used: u64,
     /// GPS fixes rejected by the orbit filter's NIS gate.
@@ -547,14 +558,19 @@ impl Engine {
                     self.torque_model
                         .torque_nm(&est.q_body_from_eci, r_est, &refs.field_eci_nt)
                 });
-                report = self
-                    .attitude
-                    .step(t, &torque, &measurements, &refs)
-                    .map_err(|e| format!("attitude filter at t = {t_s} s: {e}"))?;
-                boom_report = boom_tracker.map(|q| {
-                    self.attitude
-                        .update_star_tracker_with_covariance(&q, &self.boom_tracker_r_body_rad2)
-                });
+                match self.attitude.step(t, &torque, &measurements, &refs) {
+                    Ok(stepped) => {
+                        report = stepped;
+                        boom_report = boom_tracker.map(|q| {
+                            self.attitude.update_star_tracker_with_covariance(
+                                &q,
+                                &self.boom_tracker_r_body_rad2,
+                            )
+                        });
+                    }
+                    // As in the bus service: counted, and the next step tries again.
+                    Err(_) => self.counters.attitude_steps_refused += 1,
+                }
             } else if let Some(offset) = &self.spec.initial_attitude_offset {
                 let start = offset.initial_estimate(
                     t,
@@ -636,12 +652,20 @@ impl Engine {
     }
 
     fn count_attitude(&mut self, report: &StepReport, boom: Option<&AttitudeOutcome>) {
-        let outcomes = [&report.sun, &report.magnetometer, &report.star_tracker];
+        if report.reinitialised.is_some() {
+            self.counters.attitude_reinitialisations += 1;
+        }
+        let outcomes = [
+            &report.sun,
+            &report.magnetometer,
+            &report.star_tracker,
+            &report.vector_pair,
+        ];
         for outcome in outcomes.into_iter().flatten().chain(boom) {
             match outcome {
                 Ok(UpdateOutcome::Accepted { .. }) => self.counters.attitude_updates_accepted += 1,
                 Ok(UpdateOutcome::Gated { .. }) => self.counters.attitude_updates_gated += 1,
-                Ok(UpdateOutcome::SkippedEclipse) => {}
+                Ok(UpdateOutcome::SkippedEclipse | UpdateOutcome::SkippedCoarse) => {}
                 Err(_) => self.counters.attitude_updates_invalid += 1,
             }
         }

@@ -146,6 +146,14 @@ fn run() -> Result<(), String> {
                             });
                             match filter.step(t, &torque, &m, &refs) {
                                 Ok(report) => {
+                                    if let Some(source) = report.reinitialised {
+                                        tracing::warn!(
+                                            ?source,
+                                            t_ns = step.t_ns,
+                                            "attitude re-initialised"
+                                        );
+                                        initialised = true;
+                                    }
                                     let boom = boom_tracker.map(|q| {
                                         filter.update_star_tracker_with_covariance(
                                             &q,
