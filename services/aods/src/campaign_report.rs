@@ -12,6 +12,7 @@ use std::path::Path;
 use super::plots::{Curve, Figure, Line};
 use super::trace::{FixResidual, SETTLING_LINES_DEG, Trace, TracePoint};
 use super::{Kind, Outcome};
+use crate::engine::RunCounters;
 use crate::engine::stats::ErrorStats;
 
 /// Requirement line of the thesis (REFERENCE.md section 1): position known within 1 km.
@@ -84,6 +85,7 @@ struct Metrics<'a> {
     /// only).
     attitude_nis: [Option<f64>; 4],
     gps_duty: f64,
+    counters: &'a RunCounters,
 }
 
 fn metrics(outcome: &Outcome) -> Option<Metrics<'_>> {
@@ -102,6 +104,7 @@ fn metrics(outcome: &Outcome) -> Option<Metrics<'_>> {
                 s.attitude_nis.star_tracker_boom.mean,
             ],
             gps_duty: s.gps_duty,
+            counters: &s.counters,
         }),
         Outcome::Trace(t) => Some(Metrics {
             attitude: &t.attitude_error_deg,
@@ -112,6 +115,7 @@ fn metrics(outcome: &Outcome) -> Option<Metrics<'_>> {
             orbit_nis: t.orbit_nis.mean,
             attitude_nis: [None; 4],
             gps_duty: t.gps_duty,
+            counters: &t.counters,
         }),
         Outcome::Failed(_) => None,
     }
@@ -465,16 +469,18 @@ fn attitude_trace_section(
          first measurements with zero body rate, so the initial rate is the initial rate error. \
          Either way the filter starts at the first orbit output (after the first GPS fix), \
          and times count from the epoch. Settled: the latest time, over the runs, from which the attitude error stays below the \
-         line to the end of the run (runs that settle / runs). Error statistics after the \
+         line to the end of the run (runs that settle / runs). Re-initialised: the attitude \
+         filter's re-initialisations during the runs (after repeated gating of the vector \
+         sensors or a failed prediction; runs with any / runs). Error statistics after the \
          convergence time.\n\n\
-         | case | runs | failed | settled < 10 deg | settled < 1 deg | RMS deg | p95 deg | \
-         max deg |\n\
-         |---|---|---|---|---|---|---|---|"
+         | case | runs | failed | settled < 10 deg | settled < 1 deg | re-initialised | \
+         RMS deg | p95 deg | max deg |\n\
+         |---|---|---|---|---|---|---|---|---|"
     );
     let _ = writeln!(
         csv,
         "case,runs,runs_failed,settled_10deg_worst_s,settled_10deg_runs,settled_1deg_worst_s,\
-         settled_1deg_runs,rms_deg,p95_deg,max_deg"
+         settled_1deg_runs,reinitialisations,runs_reinitialised,rms_deg,p95_deg,max_deg"
     );
     let mut curves = Vec::new();
     for (case, members) in cases(runs, study) {
@@ -483,19 +489,29 @@ fn attitude_trace_section(
         let stats = pool(t.iter().map(|t| &t.attitude_error_deg));
         let coarse = settled_text(&t, 0);
         let fine = settled_text(&t, 1);
+        let reinitialisations: u64 = t
+            .iter()
+            .map(|t| t.counters.attitude_reinitialisations)
+            .sum();
+        let reinitialised = t
+            .iter()
+            .filter(|t| t.counters.attitude_reinitialisations > 0)
+            .count();
         let _ = writeln!(
             report,
-            "| {case} | {} | {failed} | {} | {} | {:.4} | {:.4} | {:.4} |",
+            "| {case} | {} | {failed} | {} | {} | {reinitialisations} ({reinitialised}/{}) | \
+             {:.4} | {:.4} | {:.4} |",
             t.len(),
             coarse.0,
             fine.0,
+            t.len(),
             stats.rms,
             stats.p95,
             stats.max
         );
         let _ = writeln!(
             csv,
-            "{},{},{failed},{},{},{},{},{},{},{}",
+            "{},{},{failed},{},{},{},{},{reinitialisations},{reinitialised},{},{},{}",
             quoted(case),
             t.len(),
             coarse.1,
@@ -968,7 +984,7 @@ fn runs_csv(runs: &[Run<'_>]) -> String {
          attitude_sunlit_rms_deg,attitude_eclipse_rms_deg,sun_vector_rms_deg,mag_bias_rms_nT,\
          position_rms_m,position_p95_m,position_max_m,velocity_rms_m_s,velocity_p95_m_s,\
          velocity_max_m_s,gps_duty,attitude_nees,orbit_nees,orbit_nis,gps_fixes_used,\
-         gps_fixes_gated,error\n",
+         gps_fixes_gated,attitude_reinitialisations,attitude_steps_refused,error\n",
     );
     for run in runs {
         let Some(m) = metrics(run.outcome) else {
@@ -976,8 +992,8 @@ fn runs_csv(runs: &[Run<'_>]) -> String {
                 Outcome::Failed(e) => e.as_str(),
                 _ => "",
             };
-            // The 19 number columns between the seed and the error.
-            let nan = ["NaN"; 19].join(",");
+            // The 21 number columns between the seed and the error.
+            let nan = ["NaN"; 21].join(",");
             let _ = writeln!(
                 csv,
                 "{},{},{},{},{nan},{}",
@@ -989,21 +1005,20 @@ fn runs_csv(runs: &[Run<'_>]) -> String {
             );
             continue;
         };
-        let (sunlit, eclipse, sun_vector, mag_bias, used, gated) = match run.outcome {
+        let (sunlit, eclipse, sun_vector, mag_bias) = match run.outcome {
             Outcome::Summary(s) => (
                 opt(s.attitude_error_sunlit_deg.rms),
                 opt(s.attitude_error_eclipse_deg.rms),
                 opt(s.sun_vector_error_deg.rms),
                 opt(s.mag_bias_error_nt.rms),
-                s.counters.gps_fixes_used.to_string(),
-                s.counters.gps_fixes_gated.to_string(),
             ),
             Outcome::Trace(_) | Outcome::Failed(_) => Default::default(),
         };
+        let c = m.counters;
         let _ = writeln!(
             csv,
             "{},{},{},{},{},{},{},{sunlit},{eclipse},{sun_vector},{mag_bias},{},{},{},{},{},{},\
-             {},{},{},{},{used},{gated},",
+             {},{},{},{},{},{},{},{},",
             run.study,
             quoted(run.case),
             run.run,
@@ -1021,6 +1036,10 @@ fn runs_csv(runs: &[Run<'_>]) -> String {
             opt(m.attitude_nees),
             opt(m.orbit_nees),
             opt(m.orbit_nis),
+            c.gps_fixes_used,
+            c.gps_fixes_gated,
+            c.attitude_reinitialisations,
+            c.attitude_steps_refused,
         );
     }
     csv

@@ -3,7 +3,7 @@
 //! studies report computed at full rate (every engine step after the convergence time).
 
 use crate::engine::stats::{ErrorSeries, ErrorStats, MeanStat};
-use crate::engine::{Engine, RunSpec};
+use crate::engine::{Engine, RunCounters, RunSpec};
 
 /// One decimated sample of a traced run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,6 +59,8 @@ pub struct Trace {
     /// For each line of [`SETTLING_LINES_DEG`]: the first time (s since the epoch) from which
     /// the attitude error stays below the line to the end of the run; `None` if it never does.
     pub attitude_settled_s: [Option<f64>; 2],
+    /// The run's counters.
+    pub counters: RunCounters,
 }
 
 /// Attitude error lines of the settling times, deg: the requirement and its stretch line.
@@ -145,5 +147,6 @@ pub fn run(spec: RunSpec, interval_s: f64) -> Result<Trace, String> {
         fixes,
         gps_duty: gps_on_steps as f64 / steps.max(1) as f64,
         attitude_settled_s,
+        counters: *engine.counters(),
     })
 }

@@ -76,10 +76,18 @@ fn quick_campaign_meets_the_requirement_lines() {
         attitude_rms_deg < 1.0,
         "attitude RMS {attitude_rms_deg} deg with all sensors"
     );
-    // Thesis Fig. 5.1: from every initial attitude error, up to 180 deg, the filter (all
-    // sensors) gets below the 1 deg stretch line and stays there to the end of the run.
+    // Thesis Fig. 5.1: from every initial attitude error, up to 180 deg, the filter gets below
+    // the 1 deg stretch line and stays there to the end of the run, with all sensors and with
+    // the sun sensors and magnetometer alone (the QUEST pair of the coarse attitude, from the
+    // first sunlit step).
     let initial_state = out.join("initial_state.csv");
-    for case in ["10 deg", "45 deg", "90 deg", "180 deg"] {
+    let offsets = ["10 deg", "45 deg", "90 deg", "180 deg"];
+    let vector_only = offsets.map(|case| format!("{case}, sun+mag"));
+    for case in offsets
+        .iter()
+        .copied()
+        .chain(vector_only.iter().map(String::as_str))
+    {
         let settled_s = csv_value(&initial_state, case, "settled_1deg_worst_s");
         let settled_runs = csv_value(&initial_state, case, "settled_1deg_runs");
         let runs = csv_value(&initial_state, case, "runs");

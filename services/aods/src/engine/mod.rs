@@ -490,6 +490,11 @@ impl Engine {
         })
     }
 
+    /// The run's counters so far.
+    pub fn counters(&self) -> &RunCounters {
+        &self.counters
+    }
+
     /// Number of steps of the run (the last lands on or before `duration_s`).
     pub fn step_count(&self) -> u64 {
         (self.spec.duration_s / self.spec.step_s).floor() as u64 + 1

@@ -1,0 +1,283 @@
+//! Recovery of the attitude filter without a star tracker (`attitude_ukf::filter`, "Coarse
+//! attitude and recovery without a star tracker"), against the simple truth of `common`:
+//! coarse starts from 10 to 180 deg settle on the sun and magnetometer alone, a lone vector
+//! sample waits while the attitude is coarse, a confidently wrong filter re-initialises from
+//! the vector pair, and a prediction that fails for the filter's own reasons re-initialises
+//! from the step's measurements while a bad input never does.
+
+mod common;
+
+use attitude_ukf::{
+    AttitudeConfig, AttitudeError, AttitudeEstimate, AttitudeUkf, InitSource, Measurements,
+    UpdateOutcome,
+};
+use common::{SensorPeriods, SensorTruth, Truth, known_torque};
+use nalgebra::{SMatrix, UnitQuaternion, Vector3};
+
+/// Filter step, s.
+const DT_S: f64 = 0.5;
+
+/// Sun sensor and magnetometer at every step, no star tracker.
+const VECTORS_ONLY: SensorPeriods = SensorPeriods {
+    star_tracker: 0,
+    magnetometer: 1,
+    sun: 1,
+};
+
+/// A slow tumble (0.1-0.2 deg/s per axis), unknown to the filter.
+fn true_rate() -> Vector3<f64> {
+    Vector3::new(0.003, -0.002, 0.0035)
+}
+
+fn truth(cfg: &AttitudeConfig, seed: u64) -> Truth {
+    let q0 = UnitQuaternion::from_euler_angles(0.5, -0.3, 1.2);
+    Truth::new(cfg, SensorTruth::matching(cfg), q0, true_rate(), seed)
+}
+
+/// The true attitude rotated by `angle_deg` about the body diagonal, with zero rate and bias,
+/// an isotropic attitude sigma `sigma_rad` and the configured rate and bias sigmas.
+fn start_off_by(
+    truth: &Truth,
+    angle_deg: f64,
+    sigma_rad: f64,
+    cfg: &AttitudeConfig,
+) -> AttitudeEstimate {
+    let axis = Vector3::new(1.0, 1.0, 1.0).normalize();
+    let mut covariance = SMatrix::<f64, 9, 9>::zeros();
+    for i in 0..3 {
+        covariance[(i, i)] = sigma_rad.powi(2);
+        covariance[(i + 3, i + 3)] = cfg.initial_rate_sigma_rad_s.powi(2);
+        covariance[(i + 6, i + 6)] = cfg.initial_mag_bias_sigma_nt.powi(2);
+    }
+    AttitudeEstimate {
+        t: truth.epoch(),
+        q_body_from_eci: UnitQuaternion::from_scaled_axis(axis * angle_deg.to_radians()) * truth.q,
+        omega_body_rad_s: Vector3::zeros(),
+        mag_bias_nt: Vector3::zeros(),
+        covariance,
+    }
+}
+
+/// The honest sigma of an offset: its GRP magnitude `4 tan(angle/4)`, rad (the filter's
+/// error parameters), so the offset is a 1-sigma error along its axis.
+fn honest_sigma_rad(angle_deg: f64) -> f64 {
+    4.0 * (angle_deg.to_radians() / 4.0).tan()
+}
+
+/// Steps the filter `steps` times against the truth; returns the attitude error (deg) after
+/// each step and the reports' re-initialisations.
+fn fly(
+    filter: &mut AttitudeUkf,
+    truth: &mut Truth,
+    steps: u64,
+    periods: &SensorPeriods,
+) -> (Vec<f64>, Vec<InitSource>) {
+    let mut errors = Vec::with_capacity(steps as usize);
+    let mut reinitialisations = Vec::new();
+    for k in 1..=steps {
+        let torque = known_torque(truth.t_s);
+        truth.advance(DT_S);
+        let meas = truth.measurements(k, periods);
+        let report = filter
+            .step(truth.epoch(), &torque, &meas, &truth.refs())
+            .expect("step");
+        reinitialisations.extend(report.reinitialised);
+        let est = filter.estimate().expect("initialised");
+        errors.push(est.q_body_from_eci.angle_to(&truth.q).to_degrees());
+    }
+    (errors, reinitialisations)
+}
+
+#[test]
+fn coarse_starts_from_10_to_180_deg_settle_below_1_deg_on_sun_and_magnetometer() {
+    let cfg = AttitudeConfig::seam();
+    for angle_deg in [10.0, 45.0, 90.0, 180.0] {
+        for seed in 1..=5 {
+            let mut truth = truth(&cfg, seed);
+            let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+            filter
+                .restore(&start_off_by(
+                    &truth,
+                    angle_deg,
+                    honest_sigma_rad(angle_deg),
+                    &cfg,
+                ))
+                .expect("valid start");
+            let (errors, reinitialisations) = fly(&mut filter, &mut truth, 1200, &VECTORS_ONLY);
+            let worst_last_minute = errors[1080..].iter().copied().fold(0.0, f64::max);
+            let c = filter.counters();
+            println!(
+                "{angle_deg} deg, seed {seed}: error after three steps {:.2} deg, worst over \
+                 540-600 s {worst_last_minute:.3} deg, {} pair updates, {} re-initialisations",
+                errors[2],
+                c.vector_pair.accepted,
+                reinitialisations.len()
+            );
+            // Within `vector_reinitialise_after_gated` steps the QUEST pair has fixed the
+            // attitude (sun 1 deg, magnetometer 150 nT widened by the 500 nT bias sigma: a few
+            // degrees): by a pair update, or, from 180 deg, by a re-initialisation (a 180 deg
+            // sigma puts the outer sigma points past 360 deg, the prediction folds them back,
+            // the covariance shrinks and the pair is gated three times).
+            let after = usize::try_from(cfg.vector_reinitialise_after_gated).expect("small");
+            assert!(
+                c.vector_pair.accepted + c.vector_reinitialisations >= 1,
+                "coarse path not taken"
+            );
+            assert!(
+                errors[after - 1] < 5.0,
+                "{angle_deg} deg: {} deg after {after} steps",
+                errors[after - 1]
+            );
+            // Then the ordinary vector updates bring it to a few tenths of a degree.
+            assert!(
+                worst_last_minute < 1.0,
+                "{angle_deg} deg, seed {seed}: {worst_last_minute} deg"
+            );
+            let est = filter.estimate().expect("initialised");
+            let rate_error_deg_s = (est.omega_body_rad_s - truth.w).norm().to_degrees();
+            assert!(
+                rate_error_deg_s < 0.01,
+                "rate error {rate_error_deg_s} deg/s"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_lone_magnetometer_sample_waits_while_the_attitude_is_coarse() {
+    let cfg = AttitudeConfig::seam();
+    let mut truth = truth(&cfg, 11);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    filter
+        .restore(&start_off_by(&truth, 45.0, honest_sigma_rad(45.0), &cfg))
+        .expect("valid start");
+    let mut predicted_only = filter.clone();
+    truth.advance(DT_S);
+    let meas = Measurements {
+        mag_body_nt: Some(truth.magnetometer()),
+        ..Measurements::default()
+    };
+    let torque = Vector3::zeros();
+    let report = filter
+        .step(truth.epoch(), &torque, &meas, &truth.refs())
+        .expect("step");
+    assert_eq!(report.magnetometer, Some(Ok(UpdateOutcome::SkippedCoarse)));
+    assert_eq!(report.vector_pair, None);
+    assert_eq!(filter.counters().magnetometer.skipped_coarse, 1);
+    assert_eq!(filter.counters().magnetometer.accepted, 0);
+    // Nothing but the prediction touched the state.
+    predicted_only
+        .predict(truth.epoch(), &torque)
+        .expect("prediction");
+    assert_eq!(filter.estimate(), predicted_only.estimate());
+    // With a fine attitude the same sample is applied.
+    let mut fine = AttitudeUkf::new(&cfg).expect("valid config");
+    fine.restore(&start_off_by(&truth, 0.5, 1f64.to_radians(), &cfg))
+        .expect("valid start");
+    truth.advance(DT_S);
+    let meas = Measurements {
+        mag_body_nt: Some(truth.magnetometer()),
+        ..Measurements::default()
+    };
+    let report = fine
+        .step(truth.epoch(), &torque, &meas, &truth.refs())
+        .expect("step");
+    assert!(matches!(
+        report.magnetometer,
+        Some(Ok(UpdateOutcome::Accepted { .. }))
+    ));
+}
+
+#[test]
+fn a_confidently_wrong_filter_reinitialises_from_the_vector_pair() {
+    let cfg = AttitudeConfig::seam();
+    let mut truth = truth(&cfg, 12);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    // 20 deg off with a 0.3 deg sigma: every sun and magnetometer sample is far beyond the gate.
+    filter
+        .restore(&start_off_by(&truth, 20.0, 0.3f64.to_radians(), &cfg))
+        .expect("valid start");
+    let (errors, reinitialisations) = fly(&mut filter, &mut truth, 600, &VECTORS_ONLY);
+    let c = filter.counters();
+    println!(
+        "gated sun {} magnetometer {} pair {}, re-initialisations {reinitialisations:?}, \
+         error {:.3} deg at 300 s",
+        c.sun.gated, c.magnetometer.gated, c.vector_pair.gated, errors[599]
+    );
+    assert_eq!(reinitialisations, vec![InitSource::Quest]);
+    assert_eq!(c.vector_reinitialisations, 1);
+    // Both sensors gated `vector_reinitialise_after_gated` (3) times, then the pair check.
+    let after = u64::from(cfg.vector_reinitialise_after_gated);
+    assert_eq!((c.sun.gated, c.magnetometer.gated), (after, after));
+    assert_eq!(c.vector_pair.gated, 1);
+    assert!(errors[599] < 1.0, "{} deg at 300 s", errors[599]);
+}
+
+#[test]
+fn a_failed_prediction_reinitialises_from_the_step_and_a_bad_input_never_does() {
+    let cfg = AttitudeConfig::seam();
+    let mut truth = truth(&cfg, 13);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let first = truth.measurements(0, &VECTORS_ONLY);
+    filter
+        .initialise(truth.epoch(), &first, &truth.refs())
+        .expect("QUEST start");
+    fly(&mut filter, &mut truth, 20, &VECTORS_ONLY);
+    let torque = Vector3::zeros();
+
+    // An outage longer than max_predict_interval_s with nothing to start from: refused, the
+    // state kept.
+    let before = filter.estimate();
+    truth.advance(cfg.max_predict_interval_s + 60.0);
+    let nothing = Measurements::default();
+    let refused = filter.step(truth.epoch(), &torque, &nothing, &truth.refs());
+    assert!(matches!(refused, Err(AttitudeError::TimeJump { .. })));
+    assert_eq!(filter.estimate(), before);
+    // The next step with a sun and magnetometer pair starts again by QUEST, at its own time.
+    truth.advance(DT_S);
+    let meas = truth.measurements(1, &VECTORS_ONLY);
+    let report = filter
+        .step(truth.epoch(), &torque, &meas, &truth.refs())
+        .expect("re-initialised");
+    assert_eq!(report.reinitialised, Some(InitSource::Quest));
+    assert_eq!(filter.counters().prediction_reinitialisations, 1);
+    let est = filter.estimate().expect("initialised");
+    assert_eq!(est.t, truth.epoch());
+    assert!(est.q_body_from_eci.angle_to(&truth.q).to_degrees() < 5.0);
+
+    // A time going backwards is a bad input: refused, no re-initialisation.
+    let before = filter.estimate();
+    let earlier = truth.epoch().plus_seconds(-1.0);
+    let refused = filter.step(earlier, &torque, &meas, &truth.refs());
+    assert!(matches!(
+        refused,
+        Err(AttitudeError::TimeWentBackwards { .. })
+    ));
+    assert_eq!(filter.estimate(), before);
+    assert_eq!(filter.counters().prediction_reinitialisations, 1);
+
+    // A predicted rate beyond max_body_rate_rad_s (0.95 rad/s about x, spun up by 0.05 N m on
+    // the 0.035 kg m^2 axis) is a divergence: rolled back, and the star tracker of the step
+    // starts the filter again.
+    let mut spinning = filter.estimate().expect("initialised");
+    spinning.omega_body_rad_s = Vector3::new(0.95, 0.0, 0.0);
+    filter.restore(&spinning).expect("valid estimate");
+    truth.advance(DT_S);
+    let meas = Measurements {
+        star_tracker: Some(truth.star_tracker()),
+        ..Measurements::default()
+    };
+    let report = filter
+        .step(
+            truth.epoch(),
+            &Vector3::new(0.05, 0.0, 0.0),
+            &meas,
+            &truth.refs(),
+        )
+        .expect("re-initialised");
+    assert_eq!(report.reinitialised, Some(InitSource::StarTracker));
+    assert_eq!(filter.counters().prediction_reinitialisations, 2);
+    let est = filter.estimate().expect("initialised");
+    assert!(est.omega_body_rad_s.norm() < cfg.max_body_rate_rad_s);
+    assert!(est.q_body_from_eci.angle_to(&truth.q).to_degrees() < 0.1);
+}
