@@ -224,20 +224,23 @@ fn killed_attitude_filter_is_restarted_and_the_recorder_receives_the_new_instanc
 /// declared hung after ten of these (1 s), by the simulator and the recorder after thirty (3 s;
 /// `bus::lockstep::HUNG_FACTOR_AT_THE_ENDS`). A normal lockstep step takes under 1 ms.
 const HUNG_TEST_STAGE_TIMEOUT_MS: &str = "100";
-/// How long the prefilter stays stopped: past the simulator's 3 s, so the run goes on without
-/// it, for long enough (about a thousand simulated seconds at full speed) to pass the attitude
-/// filter's 10 s without a measurement, after which it flags its estimate stale.
-const HUNG_PREFILTER_STOP: Duration = Duration::from_millis(4_500);
+/// How long the prefilter stays stopped after it has been declared absent: long enough
+/// (about a thousand simulated seconds at full speed) to pass the attitude filter's 10 s
+/// without a measurement, after which it flags its estimate stale.
+const HUNG_PREFILTER_EXTRA_STOP: Duration = Duration::from_millis(1_500);
 
-/// Issue 5, missing and late samples: a prefilter that hangs (SIGSTOP: alive, silent) is
-/// declared absent after ten stage timeouts; the simulator and the attitude filter go on
-/// without it, the attitude filter propagating without sun, magnetometer and star-tracker
-/// measurements and flagging its estimates stale; when it resumes (SIGCONT) it rejoins and
-/// the run completes with nothing restarted.
-#[test]
-fn hung_prefilter_is_declared_absent_and_the_attitude_filter_propagates_and_flags_stale() {
-    let _serial = serial();
-    let domain = unique_domain("hung");
+/// Runs one orbit with the stage timeout of the hung-upstream tests, stops the service
+/// `binary` (SIGSTOP: alive, silent) once the run progresses, resumes it (SIGCONT) `extra`
+/// after the simulator has declared `stage` absent, and checks what every hang must leave: the run
+/// completes, nothing is restarted, every service stops on SIGTERM, no pid survives and the
+/// domain is clean. Returns the summary and the stderr lines.
+fn run_hanging(
+    binary: &str,
+    stage: &str,
+    domain_tag: &str,
+    extra: Duration,
+) -> (Value, Vec<String>) {
+    let domain = unique_domain(domain_tag);
     let mut run = AodsRun::start(&[
         "--duration-orbits",
         "1",
@@ -248,14 +251,19 @@ fn hung_prefilter_is_declared_absent_and_the_attitude_filter_propagates_and_flag
         HUNG_TEST_STAGE_TIMEOUT_MS,
     ]);
     let line = run
-        .wait_for_line("started aods-prefilter", EVENT_TIMEOUT)
-        .expect("the prefilter starts");
-    let prefilter = pid_in(&line).expect("a pid in the start line");
+        .wait_for_line(&format!("started {binary}"), EVENT_TIMEOUT)
+        .unwrap_or_else(|| panic!("{binary} starts"));
+    let victim = pid_in(&line).expect("a pid in the start line");
     run.wait_for_line("%", EVENT_TIMEOUT)
         .expect("the run progresses");
-    bus::process::send_stop(prefilter).expect("SIGSTOP the prefilter");
-    std::thread::sleep(HUNG_PREFILTER_STOP);
-    bus::process::send_continue(prefilter).expect("SIGCONT the prefilter");
+    bus::process::send_stop(victim).expect("SIGSTOP");
+    let declared = run.wait_for_line(&format!("stage=Sim upstream={stage} "), EVENT_TIMEOUT);
+    std::thread::sleep(extra);
+    bus::process::send_continue(victim).expect("SIGCONT");
+    assert!(
+        declared.is_some(),
+        "{binary} stopped, but the simulator did not go on without it"
+    );
     let (status, stdout, stderr) = run.finish(RUN_TIMEOUT);
     assert!(
         status.success(),
@@ -267,12 +275,47 @@ fn hung_prefilter_is_declared_absent_and_the_attitude_filter_propagates_and_flag
         Some(0),
         "a hung process is not restarted"
     );
-    let declared = stderr
+    assert_eq!(
+        s["killed_at_shutdown"].as_array().map(Vec::len),
+        Some(0),
+        "every service stopped on SIGTERM"
+    );
+    for pid in started_pids(&stderr) {
+        assert!(!process_exists(pid), "pid {pid} survived the run");
+    }
+    assert_domain_clean(&domain);
+    (s, stderr)
+}
+
+/// The last step each line declaring `upstream` absent ("continuing without it") saw from it.
+fn declared_absent(stderr: &[String], upstream: &str) -> Vec<u64> {
+    let needle = format!("upstream={upstream} last_step=Some(");
+    stderr
         .iter()
-        .filter(|l| l.contains("continuing without it") && l.contains("Prefilter"))
-        .count();
+        .filter(|l| l.contains("continuing without it"))
+        .filter_map(|l| {
+            let rest = &l[l.find(&needle)? + needle.len()..];
+            rest[..rest.find(')')?].parse().ok()
+        })
+        .collect()
+}
+
+/// Issue 5, missing and late samples: a prefilter that hangs is declared absent after ten
+/// stage timeouts; the simulator and the attitude filter go on without it, the attitude
+/// filter propagating without sun, magnetometer and star-tracker measurements and flagging
+/// its estimates stale; when it resumes it rejoins and the run completes with nothing
+/// restarted.
+#[test]
+fn hung_prefilter_is_declared_absent_and_the_attitude_filter_propagates_and_flags_stale() {
+    let _serial = serial();
+    let (s, stderr) = run_hanging(
+        "aods-prefilter",
+        "Prefilter",
+        "hung",
+        HUNG_PREFILTER_EXTRA_STOP,
+    );
     assert!(
-        declared >= 1,
+        !declared_absent(&stderr, "Prefilter").is_empty(),
         "nobody declared the prefilter absent: {stderr:#?}"
     );
     // The attitude filter published every step, through the outage, and flagged the ones
@@ -289,15 +332,57 @@ fn hung_prefilter_is_declared_absent_and_the_attitude_filter_propagates_and_flag
         accepted < steps,
         "the prefilter missed no frame: {accepted} of {steps}"
     );
-    assert_eq!(
-        s["killed_at_shutdown"].as_array().map(Vec::len),
-        Some(0),
-        "every service stopped on SIGTERM"
+}
+
+/// A hung sensor acquisition, the head of the flight pipeline: every flight stage waits
+/// behind it (their steps come from its frames), so the simulator, after thirty stage
+/// timeouts, goes on without all five at the same step; when acquisition resumes, it and
+/// every stage behind it rejoin: the prefilter takes frames and the attitude filter publishes
+/// estimates again after the outage. (What the simulator published while acquisition was
+/// stopped waits in acquisition's subscriber buffers, up to their depth: resumed at once, as
+/// here, it usually loses nothing.)
+#[test]
+fn hung_acquisition_stalls_the_stages_behind_it_which_all_rejoin_when_it_resumes() {
+    let _serial = serial();
+    let (s, stderr) = run_hanging(
+        "aods-sensor-acquisition",
+        "Acquisition",
+        "hungacq",
+        Duration::ZERO,
     );
-    for pid in started_pids(&stderr) {
-        assert!(!process_exists(pid), "pid {pid} survived the run");
+    let at = declared_absent(&stderr, "Acquisition");
+    assert_eq!(at.len(), 1, "acquisition declared absent once: {stderr:#?}");
+    for behind in ["Prefilter", "AttitudeUkf", "OrbitUkf", "GpsPowerRelay"] {
+        assert_eq!(
+            declared_absent(&stderr, behind),
+            at,
+            "{behind} was dropped at the same step as acquisition: {stderr:#?}"
+        );
     }
-    assert_domain_clean(&domain);
+    // Published after the outage: more frames and estimates than steps before it (the
+    // attitude filter starts at the first orbit output, some 40 steps in).
+    let estimates = s["attitude_estimates"]
+        .as_u64()
+        .expect("attitude_estimates");
+    let first_s = s["attitude_initialised_s"].as_f64().expect("started") as u64;
+    assert!(
+        estimates + first_s > at[0] + 100,
+        "{estimates} estimates, stalled at step {}",
+        at[0]
+    );
+    let steps = s["steps"].as_u64().expect("steps");
+    let frames = health(&s, "aods-prefilter", "accepted")
+        .as_u64()
+        .expect("accepted");
+    assert!(
+        frames > at[0] + 100 && frames <= steps,
+        "{frames} frames of {steps}, stalled at step {}",
+        at[0]
+    );
+    assert_eq!(
+        health(&s, "aods-attitude-ukf", "upstream_restarts").as_u64(),
+        Some(0)
+    );
 }
 
 #[test]

@@ -30,7 +30,8 @@ pub use runloop::{Flow, LoopExit, Wake};
 pub use stage::{Phase, StageShell, StepReport};
 
 /// Sets up `tracing` for the process: human-readable lines on stderr, filtered by `RUST_LOG`
-/// (default `info`). iceoryx2's own log reaches the same subscriber through its `tracing`
+/// (default `info`), coloured only when stderr is a terminal (plain text for journald, a log
+/// file or a supervising `aods run`). iceoryx2's own log reaches the same subscriber through its `tracing`
 /// logger feature; its level is set from `IOX2_LOG_LEVEL` (default `Warn`) so its start-up
 /// chatter stays out of the run's output. Calling it twice is harmless.
 pub fn init_tracing(process_name: &str) {
@@ -39,6 +40,7 @@ pub fn init_tracing(process_name: &str) {
     let installed = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_target(false)
         .try_init()
         .is_ok();
