@@ -25,7 +25,7 @@ use bus::{Domain, ServiceArgs, StageShell, StepReport, Subscriber, Timing};
 use ipc_types::{AttitudeEstimate, Health, OrbitEstimate, Stage, Truth};
 use mission::orbit::OrbitOutput;
 use mission::telemetry::AcceptedUpdates;
-use nalgebra::{Matrix6, SMatrix, UnitQuaternion, Vector3};
+use nalgebra::{SMatrix, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
@@ -276,12 +276,7 @@ impl Recorder {
     fn orbit(&mut self, t_ns: i64, est: &OrbitEstimate) {
         self.orbit_estimates += 1;
         self.orbit_stale += u64::from(est.stale != 0);
-        let output = OrbitOutput {
-            t: Epoch::from_tai_ns(t_ns),
-            r_eci_m: Vector3::from(est.r_eci_m),
-            v_eci_m_s: Vector3::from(est.v_eci_m_s),
-            covariance: Matrix6::from_row_slice(&est.covariance_rv),
-        };
+        let output = OrbitOutput::from_arrays(t_ns, est.r_eci_m, est.v_eci_m_s, &est.covariance_rv);
         let update = FixUpdate {
             nis: (est.fix_used != 0).then_some(est.fix_nis),
             innovation_position_m: (est.fix_used != 0)

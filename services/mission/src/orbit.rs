@@ -56,6 +56,23 @@ pub struct OrbitOutput {
 }
 
 impl OrbitOutput {
+    /// The output in the plain-array form the bus payload (`ipc_types::OrbitEstimate`) carries:
+    /// validity time in TAI ns since J2000, position (m) and velocity (m/s) in GCRF, and the
+    /// [r, v] covariance row-major.
+    pub fn from_arrays(
+        t_tai_ns: i64,
+        r_eci_m: [f64; 3],
+        v_eci_m_s: [f64; 3],
+        covariance_row_major: &[f64; 36],
+    ) -> OrbitOutput {
+        OrbitOutput {
+            t: Epoch::from_tai_ns(t_tai_ns),
+            r_eci_m: Vector3::from(r_eci_m),
+            v_eci_m_s: Vector3::from(v_eci_m_s),
+            covariance: Matrix6::from_row_slice(covariance_row_major),
+        }
+    }
+
     /// Position and velocity at `t` by one RKF7(8) step of the J2 field `gravity`
     /// ([`Geopotential::j2_only`]) evaluated with the GCRF position as if it were ECEF: J2 is
     /// symmetric about the pole, so only the GCRF-to-ITRF pole offset (precession and nutation

@@ -26,7 +26,7 @@ use ipc_types::{
 };
 use mission::orbit::OrbitOutput;
 use mission::telemetry::AcceptedUpdates;
-use nalgebra::{Matrix6, Quaternion, Vector3};
+use nalgebra::{Quaternion, Vector3};
 use std::process::ExitCode;
 
 /// Without an accepted measurement for this long the estimate is flagged stale, ns (10 s: ten
@@ -38,12 +38,12 @@ const ORBIT_STALE_AFTER_NS: i64 = 30_000_000_000;
 
 /// The orbit output an estimate on the bus carries (valid at its header's time).
 fn orbit_output(t_valid_ns: i64, orbit: &OrbitEstimate) -> OrbitOutput {
-    OrbitOutput {
-        t: Epoch::from_tai_ns(t_valid_ns),
-        r_eci_m: Vector3::from(orbit.r_eci_m),
-        v_eci_m_s: Vector3::from(orbit.v_eci_m_s),
-        covariance: Matrix6::from_row_slice(&orbit.covariance_rv),
-    }
+    OrbitOutput::from_arrays(
+        t_valid_ns,
+        orbit.r_eci_m,
+        orbit.v_eci_m_s,
+        &orbit.covariance_rv,
+    )
 }
 
 fn run() -> Result<(), String> {
