@@ -76,6 +76,12 @@ pub struct CampaignArgs {
 
 /// The sensor combinations of Table 5.1.
 const SENSOR_CASES: [&str; 6] = ["sun,mag", "mag", "st1", "st2", "st1,st2", "sun,mag,st1,st2"];
+/// Initial attitude error of the magnetometer-only case of the sensors study, deg. One field
+/// vector cannot fix an attitude, so that filter cannot start by itself; it is started from
+/// the true attitude rotated by this angle about the body diagonal, with zero rate (as the
+/// initial-state study starts its offsets), well inside the 5 deg `coarse_attitude_sigma_rad`
+/// below which a lone magnetometer sample is applied, like the thesis's given initial state.
+const MAG_ONLY_START_ERROR_DEG: f64 = 2.0;
 /// A filter force model of Table 5.2 with the process noise that goes with it.
 #[derive(Clone, Copy, Debug)]
 struct FilterModel {
@@ -330,7 +336,17 @@ fn study_cases(study: &Study, base: &sim::Scenario) -> Result<Vec<Case>, String>
         }
         "sensors" => {
             for combination in SENSOR_CASES {
-                cases.push(with(combination.to_owned(), combination, &|_| {})?);
+                if combination == "mag" {
+                    let label = format!("mag (started {MAG_ONLY_START_ERROR_DEG} deg off)");
+                    let mut case = with(label, combination, &|_| {})?;
+                    case.attitude_offset = Some(engine::InitialAttitudeOffset {
+                        angle_deg: MAG_ONLY_START_ERROR_DEG,
+                        axis_body: engine::InitialAttitudeOffset::DIAGONAL_AXIS,
+                    });
+                    cases.push(case);
+                } else {
+                    cases.push(with(combination.to_owned(), combination, &|_| {})?);
+                }
             }
         }
         "st-rate" => {

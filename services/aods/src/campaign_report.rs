@@ -288,13 +288,15 @@ fn attitude_summary_section(
     let _ = writeln!(
         report,
         "Attitude error after the convergence time, pooled over the runs.\n\n\
-         | case | failed | runs initialised | RMS deg | p95 deg | max deg | sunlit RMS deg | \
-         eclipse RMS deg | updates gated | RMS < 10 deg | RMS < 1 deg | max < 1 deg |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|"
+         | case | failed | runs initialised | runs with RMS < 1 deg | RMS deg | p95 deg | \
+         max deg | sunlit RMS deg | eclipse RMS deg | updates gated | RMS < 10 deg | \
+         RMS < 1 deg | max < 1 deg |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let _ = writeln!(
         csv,
-        "case,runs,runs_failed,runs_initialised,rms_deg,p95_deg,max_deg,sunlit_rms_deg,\
+        "case,runs,runs_failed,runs_initialised,runs_rms_below_1deg,rms_deg,p95_deg,max_deg,\
+         sunlit_rms_deg,\
          sunlit_p95_deg,\
          sunlit_max_deg,eclipse_rms_deg,eclipse_p95_deg,eclipse_max_deg,updates_gated_fraction,\
          rms_below_10deg,rms_below_1deg,max_below_1deg"
@@ -310,6 +312,14 @@ fn attitude_summary_section(
             .iter()
             .filter(|s| s.attitude_initialised_s.is_some())
             .count();
+        let fine_runs = s
+            .iter()
+            .filter(|s| {
+                s.attitude_error_deg
+                    .rms
+                    .is_some_and(|rms| rms < ATTITUDE_STRETCH_DEG)
+            })
+            .count();
         let gated = mean(s.iter().map(|s| {
             let c = &s.counters;
             let total = c.attitude_updates_accepted + c.attitude_updates_gated;
@@ -322,9 +332,9 @@ fn attitude_summary_section(
         ];
         let _ = writeln!(
             report,
-            "| {case} | {failed} | {initialised}/{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | \
-             {gated:.3} | \
-             {} | {} | {} |",
+            "| {case} | {failed} | {initialised}/{} | {fine_runs}/{} | {:.4} | {:.4} | {:.4} | \
+             {:.4} | {:.4} | {gated:.3} | {} | {} | {} |",
+            s.len(),
             s.len(),
             all.rms,
             all.p95,
@@ -337,7 +347,7 @@ fn attitude_summary_section(
         );
         let _ = writeln!(
             csv,
-            "{},{},{failed},{initialised},{},{},{},{},{},{},{},{},{},{gated},{},{},{}",
+            "{},{},{failed},{initialised},{fine_runs},{},{},{},{},{},{},{},{},{},{gated},{},{},{}",
             quoted(case),
             s.len(),
             all.rms,
@@ -358,9 +368,10 @@ fn attitude_summary_section(
     let _ = writeln!(
         report,
         "\nRequirement: attitude knowledge within {ATTITUDE_REQUIREMENT_DEG} deg (stretch line \
-         {ATTITUDE_STRETCH_DEG} deg). A filter that never initialised (the magnetometer alone \
-         cannot: it needs a star-tracker quaternion or a sun + magnetometer pair) shows NaN and \
-         fails every line. Sunlit: lit fraction >= 0.99; eclipse: <= 0.01 (penumbra in \
+         {ATTITUDE_STRETCH_DEG} deg). Every case starts from its first measurements except the \
+         magnetometer alone, which cannot (one vector does not fix an attitude): it starts \
+         from the true attitude rotated by the angle named, with zero rate; `runs.csv` has \
+         each run. A filter that never initialised shows NaN and fails every line. Sunlit: lit fraction >= 0.99; eclipse: <= 0.01 (penumbra in \
          neither).\n"
     );
     pooled_cases

@@ -80,10 +80,14 @@
 //!   attitude-rate cross-covariance (measured: the rate ran past 1 rad/s from 45 deg initial
 //!   errors in 5 to 7 of 10 runs). QUEST solves the nonlinear part exactly, so one update
 //!   lands on the pair's attitude from any initial error. A vector sample that comes alone
-//!   (the magnetometer in eclipse) cannot fix a coarse attitude and its update from such a
-//!   prior pumps the rate the same way (measured: 2.5 deg/s of rate error from one
-//!   magnetometer update in eclipse, 45 deg prior), so it is skipped
-//!   ([`UpdateOutcome::SkippedCoarse`]) until the attitude is fine again or a pair arrives.
+//!   (the magnetometer in eclipse) is applied only while the attitude spread *across* it
+//!   ([`AttitudeUkf::attitude_sigma_across_rad`]: a rotation about the vector does not move
+//!   it) is below the same threshold; otherwise its update from such a prior pumps the rate
+//!   the same way (measured: 2.5 deg/s of rate error from one magnetometer update in eclipse,
+//!   45 deg prior), so it is skipped ([`UpdateOutcome::SkippedCoarse`]) until a pair arrives.
+//!   A magnetometer-only filter started within a few degrees stays in the first case: each
+//!   update holds the spread across the field near its noise while the spread about it grows
+//!   and is turned across by the tumble (measured: 0.08 deg RMS over two orbits from 5 deg).
 //! - **Re-initialisation from the vectors.** After `vector_reinitialise_after_gated`
 //!   consecutive gate rejections of either vector sensor, the next step with both checks the
 //!   estimate against their QUEST pair instead of updating with each: a pair that passes the
@@ -157,7 +161,8 @@ pub enum UpdateOutcome {
     /// Sun sample not used because the spacecraft is in (partial) eclipse.
     SkippedEclipse,
     /// Vector sample not used because it came alone (without its partner for a QUEST pair)
-    /// while the attitude is coarse (see [`crate::filter`], "Coarse attitude").
+    /// while the attitude spread across it was coarse (see [`crate::filter`], "Coarse
+    /// attitude").
     SkippedCoarse,
 }
 
@@ -957,6 +962,23 @@ impl AttitudeUkf {
         })
     }
 
+    /// The attitude sigma across the body direction `v` (any non-zero length), rad: the square
+    /// root of the largest eigenvalue of `M P_pp M`, `M = I - v v^T` (`None` before
+    /// initialisation or for a zero `v`). A rotation about `v` does not move `v`: this is the
+    /// spread a unit-vector measurement along `v` sees.
+    pub fn attitude_sigma_across_rad(&self, v: &Vector3<f64>) -> Option<f64> {
+        let p = self.running.as_ref()?.engine.covariance();
+        let v = v.try_normalize(f64::MIN_POSITIVE)?;
+        let m = Matrix3::identity() - v * v.transpose();
+        let across = m * p.fixed_view::<3, 3>(0, 0) * m;
+        Some(across.symmetric_eigenvalues().max().max(0.0).sqrt())
+    }
+
+    fn skip_coarse(&mut self, sensor: Sensor) -> Result<UpdateOutcome, AttitudeError> {
+        self.counters.sensor_mut(sensor).skipped_coarse += 1;
+        Ok(UpdateOutcome::SkippedCoarse)
+    }
+
     /// The attitude sigma of the current covariance, rad: the square root of the largest
     /// eigenvalue of its attitude block (`None` before initialisation).
     pub fn attitude_sigma_rad(&self) -> Option<f64> {
@@ -1118,16 +1140,26 @@ impl AttitudeUkf {
             }
         }
         if coarse {
-            let mut skip = |sensor: Sensor| {
-                self.counters.sensor_mut(sensor).skipped_coarse += 1;
-                Ok(UpdateOutcome::SkippedCoarse)
+            let threshold = self.config.coarse_attitude_sigma_rad;
+            let sees_fine = |filter: &Self, v: &Vector3<f64>| {
+                filter
+                    .attitude_sigma_across_rad(v)
+                    .is_some_and(|sigma| sigma <= threshold)
             };
-            report.magnetometer = measurements.mag_body_nt.map(|_| skip(Sensor::Magnetometer));
-            report.sun = match measurements.sun_body_unit {
-                Some(_) if lit => Some(skip(Sensor::Sun)),
-                Some(s) => Some(self.update_sun(&s, refs)),
-                None => None,
-            };
+            report.magnetometer = measurements.mag_body_nt.map(|m| {
+                if sees_fine(self, &m) {
+                    self.update_magnetometer(&m, refs)
+                } else {
+                    self.skip_coarse(Sensor::Magnetometer)
+                }
+            });
+            report.sun = measurements.sun_body_unit.map(|s| {
+                if !lit || sees_fine(self, &s) {
+                    self.update_sun(&s, refs)
+                } else {
+                    self.skip_coarse(Sensor::Sun)
+                }
+            });
             return Ok(report);
         }
         report.magnetometer = measurements

@@ -1,7 +1,8 @@
 //! Recovery of the attitude filter without a star tracker (`attitude_ukf::filter`, "Coarse
 //! attitude and recovery without a star tracker"), against the simple truth of `common`:
 //! coarse starts from 10 to 180 deg settle on the sun and magnetometer alone, a lone vector
-//! sample waits while the attitude is coarse, a confidently wrong filter re-initialises from
+//! sample waits while the attitude is coarse across it, a magnetometer alone tracks from a
+//! start inside the coarse threshold, a confidently wrong filter re-initialises from
 //! the vector pair, and a prediction that fails for the filter's own reasons re-initialises
 //! from the step's measurements while a bad input never does.
 
@@ -280,4 +281,37 @@ fn a_failed_prediction_reinitialises_from_the_step_and_a_bad_input_never_does() 
     let est = filter.estimate().expect("initialised");
     assert!(est.omega_body_rad_s.norm() < cfg.max_body_rate_rad_s);
     assert!(est.q_body_from_eci.angle_to(&truth.q).to_degrees() < 0.1);
+}
+
+#[test]
+fn a_magnetometer_alone_tracks_from_a_start_inside_the_coarse_threshold() {
+    let cfg = AttitudeConfig::seam();
+    let mag_only = SensorPeriods {
+        star_tracker: 0,
+        magnetometer: 1,
+        sun: 0,
+    };
+    for seed in 1..=5 {
+        let mut truth = truth(&cfg, 20 + seed);
+        let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+        filter
+            .restore(&start_off_by(&truth, 2.0, honest_sigma_rad(2.0), &cfg))
+            .expect("valid start");
+        // 20 min at 2 Hz: the field direction turns in body axes with the tumble and along
+        // the orbit, so every axis is seen in turn.
+        let (errors, _) = fly(&mut filter, &mut truth, 2400, &mag_only);
+        let c = filter.counters();
+        let worst_last_minutes = errors[2160..].iter().copied().fold(0.0, f64::max);
+        println!(
+            "seed {seed}: {} magnetometer updates, {} skipped, worst over the last 2 min \
+             {worst_last_minutes:.3} deg",
+            c.magnetometer.accepted, c.magnetometer.skipped_coarse
+        );
+        // The spread across the field stays fine, so no sample waits.
+        assert_eq!(c.magnetometer.skipped_coarse, 0);
+        assert!(
+            worst_last_minutes < 1.0,
+            "seed {seed}: {worst_last_minutes} deg"
+        );
+    }
 }
