@@ -365,13 +365,21 @@ fn attitude_summary_section(
         );
         pooled_cases.push((case.to_owned(), all));
     }
+    let started_off = pooled_cases
+        .iter()
+        .any(|(case, _)| case.ends_with(" deg off)"));
+    let start_note = if started_off {
+        " except the magnetometer alone, which cannot (one vector does not fix an attitude): \
+         it starts from the true attitude rotated by the angle named, with zero rate"
+    } else {
+        ""
+    };
     let _ = writeln!(
         report,
         "\nRequirement: attitude knowledge within {ATTITUDE_REQUIREMENT_DEG} deg (stretch line \
-         {ATTITUDE_STRETCH_DEG} deg). Every case starts from its first measurements except the \
-         magnetometer alone, which cannot (one vector does not fix an attitude): it starts \
-         from the true attitude rotated by the angle named, with zero rate; `runs.csv` has \
-         each run. A filter that never initialised shows NaN and fails every line. Sunlit: lit fraction >= 0.99; eclipse: <= 0.01 (penumbra in \
+         {ATTITUDE_STRETCH_DEG} deg). Every case starts from its first measurements\
+         {start_note}; `runs.csv` has each run. A filter that never initialised shows NaN and \
+         fails every line. Sunlit: lit fraction >= 0.99; eclipse: <= 0.01 (penumbra in \
          neither).\n"
     );
     pooled_cases

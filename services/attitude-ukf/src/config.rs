@@ -91,9 +91,15 @@ pub struct AttitudeConfig {
     /// vector updates whose sigma points would straddle tens of degrees of a curved model
     /// (see [`crate::filter`], "Coarse attitude and recovery without a star tracker").
     pub coarse_attitude_sigma_rad: f64,
-    /// Consecutive gate rejections of both the sun sensor and the magnetometer after which
-    /// the filter, confidently wrong, re-initialises by QUEST from the next step that has both.
+    /// Consecutive gate rejections of either vector sensor (or, while the attitude is coarse,
+    /// of the QUEST pair) after which the next step with both checks the estimate against
+    /// their QUEST pair and, if the pair is gated too, re-initialises by QUEST (see
+    /// [`crate::filter`]).
     pub vector_reinitialise_after_gated: u32,
+    /// How long an accepted star-tracker sample vouches for the estimate, s: within it, vector
+    /// samples that contradict the estimate are gated as usual but never re-initialise the
+    /// filter (a bad vector sensor must not replace a tracker attitude).
+    pub star_tracker_vouches_for_s: f64,
 }
 
 impl AttitudeConfig {
@@ -130,11 +136,16 @@ impl AttitudeConfig {
             star_tracker_reacquire_after_gated: 3,
             // The outermost simplex point (4.24 sigma for L = 9, W0 = 0.5) of a 5 deg prior
             // sits at 21 deg, where a unit vector's rotation departs from its linearisation
-            // by theta^3/6 = 0.49 deg, half the sun sensor's 1 deg noise.
+            // by theta^3/6 = 0.49 deg, half the sun sensor's 1 deg noise. (So the 5 deg
+            // `initial_attitude_sigma_rad` above is coarse until the first tracker update.)
             coarse_attitude_sigma_rad: 5f64.to_radians(),
-            // Both vector sensors three times in a row beyond a 99.9 % gate: chance
-            // probability 1e-18 for a consistent filter.
+            // Three samples in a row beyond the gate, then the pair beyond it too: chance
+            // probability (1 - p)^4 for a consistent filter, 1e-12 at a 99.9 % gate.
             vector_reinitialise_after_gated: 3,
+            // After a tracker fix the attitude drifts by the rate error (a pair acquisition
+            // leaves about 1e-5 rad/s) and the torque noise: under 0.05 deg in 60 s, far
+            // inside what 1 deg sun and 0.2 deg field directions can contradict.
+            star_tracker_vouches_for_s: 60.0,
         }
     }
 
@@ -228,6 +239,10 @@ impl AttitudeConfig {
             });
         }
         positive("coarse_attitude_sigma_rad", self.coarse_attitude_sigma_rad)?;
+        non_negative(
+            "star_tracker_vouches_for_s",
+            self.star_tracker_vouches_for_s,
+        )?;
         if self.vector_reinitialise_after_gated == 0 {
             return Err(AttitudeError::InvalidConfig {
                 field: "vector_reinitialise_after_gated",

@@ -77,8 +77,8 @@
 //!   `attitude_residual(q_quest, q_ref)`, linear in the state like the star tracker's. Two
 //!   vector updates from a prior tens of degrees wide would put sigma points where the unit
 //!   vector model is far from linear, and their gain would pump the rate through the
-//!   attitude-rate cross-covariance (measured: the rate ran past 1 rad/s from 45 deg initial
-//!   errors in 5 to 7 of 10 runs). QUEST solves the nonlinear part exactly, so one update
+//!   attitude-rate cross-covariance (measured: from initial errors of 45, 90 and 180 deg the
+//!   rate ran past 1 rad/s in 5 to 7 of 10 runs per case). QUEST solves the nonlinear part exactly, so one update
 //!   lands on the pair's attitude from any initial error. A vector sample that comes alone
 //!   (the magnetometer in eclipse) is applied only while the attitude spread *across* it
 //!   ([`AttitudeUkf::attitude_sigma_across_rad`]: a rotation about the vector does not move
@@ -95,7 +95,9 @@
 //!   estimate contradicts both sensors together: a confidently wrong filter, measured 10-15 deg
 //!   off about the Sun line at a 0.3 deg sigma) re-initialises the filter by QUEST
 //!   ([`AttitudeUkf::initialise_from_vectors`]). While the attitude is coarse the same number
-//!   of consecutive gated pairs re-initialises it.
+//!   of consecutive gated pairs re-initialises it. Neither happens within
+//!   `star_tracker_vouches_for_s` of an accepted star-tracker sample: then the vector sensor
+//!   is the suspect, not the estimate.
 //! - **Re-initialisation after a failed prediction.** A prediction refused for the filter's
 //!   own reasons (an implausible predicted rate, a covariance the engine could not repair, a
 //!   propagation failure, or an outage longer than `max_predict_interval_s`) is rolled back
@@ -173,10 +175,12 @@ pub struct SensorCounters {
     pub accepted: u64,
     /// Updates rejected by the NIS gate.
     pub gated: u64,
-    /// Gate rejections since the last accepted update of this sensor: a long run of them
+    /// Gate rejections since the last accepted update of this sensor (or, for the vector
+    /// sensors, since the last accepted QUEST pair or (re-)initialisation): a long run of them
     /// means the estimate has lost the sensor. For the star tracker the filter re-acquires by
-    /// itself after `star_tracker_reacquire_after_gated` of them (and resets this count);
-    /// for the vector sensors the service decides ([`AttitudeUkf::initialise`]).
+    /// itself after `star_tracker_reacquire_after_gated` of them; for the vector sensors after
+    /// `vector_reinitialise_after_gated` of them it checks the estimate against their QUEST
+    /// pair (see [`crate::filter`]). Both reset this count.
     pub consecutive_gated: u64,
     /// Samples rejected as NaN/Inf/absurd, or refused by the engine; state unchanged.
     pub invalid: u64,
@@ -208,7 +212,8 @@ pub struct FilterCounters {
     pub tracker_rate_acquisitions: u64,
     /// Re-acquisitions from the star tracker after consecutive gate rejections.
     pub tracker_reacquisitions: u64,
-    /// Sun and magnetometer pairs applied as one QUEST attitude measurement (coarse attitude).
+    /// Sun and magnetometer pairs applied as one QUEST attitude measurement (coarse attitude,
+    /// or the check of a vector sensor gated `vector_reinitialise_after_gated` times).
     pub vector_pair: SensorCounters,
     /// Re-initialisations by QUEST after consecutive gate rejections of both vector sensors.
     pub vector_reinitialisations: u64,
@@ -249,8 +254,10 @@ pub struct StepReport {
     pub magnetometer: Option<Result<UpdateOutcome, AttitudeError>>,
     /// Star-tracker update.
     pub star_tracker: Option<Result<UpdateOutcome, AttitudeError>>,
-    /// Sun and magnetometer as one QUEST attitude measurement (coarse attitude; `sun` and
-    /// `magnetometer` are then `None`).
+    /// Sun and magnetometer as one QUEST attitude measurement (coarse attitude, or the check
+    /// of a suspect vector sensor). When it was applied or gated, `sun` and `magnetometer` are
+    /// `None`; when the pair was refused (degenerate geometry, a bad sample) they are tried
+    /// one by one.
     pub vector_pair: Option<Result<UpdateOutcome, AttitudeError>>,
     /// Set when the step re-initialised the filter (see [`crate::filter`], "Coarse attitude and
     /// recovery without a star tracker") from the source named; the samples it used are not
@@ -426,6 +433,7 @@ impl AttitudeUkf {
             ErrorState::zeros(),
             self.initial_covariance(attitude_rad2),
         )?;
+        self.clear_vector_gating();
         self.running = Some(Running {
             engine,
             q_ref: q,
@@ -568,6 +576,7 @@ impl AttitudeUkf {
             )?,
         };
         let repair = engine.set_state(x, estimate.covariance)?;
+        self.clear_vector_gating();
         self.running = Some(Running {
             engine,
             q_ref: q,
@@ -934,15 +943,21 @@ impl AttitudeUkf {
     /// Sun and magnetometer together as one QUEST attitude measurement (the coarse attitude
     /// update of [`crate::filter`]): the pair's QUEST attitude with the magnetometer corrected
     /// by the bias estimate and its sigma widened by the bias sigma (the largest of the bias
-    /// block's diagonal), applied like a star-tracker sample with the QUEST covariance. Errors
-    /// (counted under [`Sensor::VectorPair`], state unchanged): implausible samples, eclipse,
-    /// degenerate geometry, and those of the update.
+    /// block's diagonal), applied like a star-tracker sample with the QUEST covariance. The
+    /// correlation of that measurement with the bias estimate is neglected (the bias enters
+    /// only the noise), which a coarse attitude can afford: the pair's attitude error is
+    /// degrees, the bias's share of it a fraction of one. Errors (counted under
+    /// [`Sensor::VectorPair`], state unchanged): implausible samples, eclipse, degenerate
+    /// geometry, and those of the update.
     pub fn update_vector_pair(
         &mut self,
         sun_body_unit: &Vector3<f64>,
         mag_body_nt: &Vector3<f64>,
         refs: &ReferenceVectors,
     ) -> Result<UpdateOutcome, AttitudeError> {
+        if let Err(e) = check_magnetometer(mag_body_nt, self.config.mag_axis_range_nt) {
+            return self.reject(Sensor::VectorPair, e);
+        }
         let Some(running) = self.running.as_ref() else {
             return Err(AttitudeError::NotInitialised);
         };
@@ -967,24 +982,52 @@ impl AttitudeUkf {
     /// initialisation or for a zero `v`). A rotation about `v` does not move `v`: this is the
     /// spread a unit-vector measurement along `v` sees.
     pub fn attitude_sigma_across_rad(&self, v: &Vector3<f64>) -> Option<f64> {
-        let p = self.running.as_ref()?.engine.covariance();
         let v = v.try_normalize(f64::MIN_POSITIVE)?;
-        let m = Matrix3::identity() - v * v.transpose();
-        let across = m * p.fixed_view::<3, 3>(0, 0) * m;
-        Some(across.symmetric_eigenvalues().max().max(0.0).sqrt())
+        self.attitude_sigma_projected(&(Matrix3::identity() - v * v.transpose()))
     }
 
-    fn skip_coarse(&mut self, sensor: Sensor) -> Result<UpdateOutcome, AttitudeError> {
+    /// A lone vector sample that waits while the attitude is coarse across it, after its
+    /// plausibility `check` (a bad sample is rejected and counted as such).
+    fn skip_coarse(
+        &mut self,
+        sensor: Sensor,
+        check: Result<(), AttitudeError>,
+    ) -> Result<UpdateOutcome, AttitudeError> {
+        if let Err(e) = check {
+            return self.reject(sensor, e);
+        }
         self.counters.sensor_mut(sensor).skipped_coarse += 1;
         Ok(UpdateOutcome::SkippedCoarse)
+    }
+
+    /// Forgets the vector sensors' runs of gate rejections (a new start, or a pair that
+    /// settled them).
+    fn clear_vector_gating(&mut self) {
+        let c = &mut self.counters;
+        for counters in [&mut c.sun, &mut c.magnetometer, &mut c.vector_pair] {
+            counters.consecutive_gated = 0;
+        }
+    }
+
+    /// Whether an accepted star-tracker sample vouches for the estimate at `t` (see
+    /// `star_tracker_vouches_for_s`).
+    fn tracker_vouches(&self, t: Epoch) -> bool {
+        self.last_tracker.is_some_and(|sample| {
+            sample.accepted && t.seconds_since(sample.t) <= self.config.star_tracker_vouches_for_s
+        })
     }
 
     /// The attitude sigma of the current covariance, rad: the square root of the largest
     /// eigenvalue of its attitude block (`None` before initialisation).
     pub fn attitude_sigma_rad(&self) -> Option<f64> {
+        self.attitude_sigma_projected(&Matrix3::identity())
+    }
+
+    /// The square root of the largest eigenvalue of `M P_pp M`, rad.
+    fn attitude_sigma_projected(&self, m: &Matrix3<f64>) -> Option<f64> {
         let p = self.running.as_ref()?.engine.covariance();
-        let attitude = p.fixed_view::<3, 3>(0, 0).into_owned();
-        Some(attitude.symmetric_eigenvalues().max().max(0.0).sqrt())
+        let projected = m * p.fixed_view::<3, 3>(0, 0) * m;
+        Some(projected.symmetric_eigenvalues().max().max(0.0).sqrt())
     }
 
     /// Star-tracker update with the configured noise `star_tracker_sigma_rad` (body axes):
@@ -1114,60 +1157,55 @@ impl AttitudeUkf {
             (measurements.sun_body_unit, measurements.mag_body_nt, lit)
         {
             let after = u64::from(self.config.vector_reinitialise_after_gated);
+            let vouched = self.tracker_vouches(t);
             let c = &self.counters;
-            let suspect =
-                c.sun.consecutive_gated >= after || c.magnetometer.consecutive_gated >= after;
+            let suspect = !vouched
+                && (c.sun.consecutive_gated >= after || c.magnetometer.consecutive_gated >= after);
             if coarse || suspect {
                 let outcome = self.update_vector_pair(&sun, &mag, refs);
                 let gated = matches!(outcome, Ok(UpdateOutcome::Gated { .. }));
-                let lost =
-                    gated && (suspect || self.counters.vector_pair.consecutive_gated >= after);
+                let lost = gated
+                    && !vouched
+                    && (suspect || self.counters.vector_pair.consecutive_gated >= after);
                 if lost && self.initialise_from_vectors(t, &sun, &mag, refs).is_ok() {
-                    let c = &mut self.counters;
-                    c.vector_reinitialisations += 1;
-                    c.vector_pair.consecutive_gated = 0;
-                    c.sun.consecutive_gated = 0;
-                    c.magnetometer.consecutive_gated = 0;
+                    self.counters.vector_reinitialisations += 1;
                     report.reinitialised = Some(InitSource::Quest);
                     return Ok(report);
                 }
+                let refused = outcome.is_err();
                 if matches!(outcome, Ok(UpdateOutcome::Accepted { .. })) {
-                    self.counters.sun.consecutive_gated = 0;
-                    self.counters.magnetometer.consecutive_gated = 0;
+                    self.clear_vector_gating();
                 }
                 report.vector_pair = Some(outcome);
-                return Ok(report);
+                if !refused {
+                    return Ok(report);
+                }
             }
         }
-        if coarse {
-            let threshold = self.config.coarse_attitude_sigma_rad;
-            let sees_fine = |filter: &Self, v: &Vector3<f64>| {
-                filter
+        // One by one (magnetometer, then Sun); while the attitude is coarse, a sample whose
+        // vector sees a coarse spread across it waits.
+        let threshold = self.config.coarse_attitude_sigma_rad;
+        let waits = |filter: &Self, v: &Vector3<f64>| {
+            coarse
+                && !filter
                     .attitude_sigma_across_rad(v)
                     .is_some_and(|sigma| sigma <= threshold)
-            };
-            report.magnetometer = measurements.mag_body_nt.map(|m| {
-                if sees_fine(self, &m) {
-                    self.update_magnetometer(&m, refs)
-                } else {
-                    self.skip_coarse(Sensor::Magnetometer)
-                }
-            });
-            report.sun = measurements.sun_body_unit.map(|s| {
-                if !lit || sees_fine(self, &s) {
-                    self.update_sun(&s, refs)
-                } else {
-                    self.skip_coarse(Sensor::Sun)
-                }
-            });
-            return Ok(report);
-        }
-        report.magnetometer = measurements
-            .mag_body_nt
-            .map(|m| self.update_magnetometer(&m, refs));
-        report.sun = measurements
-            .sun_body_unit
-            .map(|s| self.update_sun(&s, refs));
+        };
+        let mag_range = self.config.mag_axis_range_nt;
+        report.magnetometer = measurements.mag_body_nt.map(|m| {
+            if waits(self, &m) {
+                self.skip_coarse(Sensor::Magnetometer, check_magnetometer(&m, mag_range))
+            } else {
+                self.update_magnetometer(&m, refs)
+            }
+        });
+        report.sun = measurements.sun_body_unit.map(|s| {
+            if lit && waits(self, &s) {
+                self.skip_coarse(Sensor::Sun, check_sun(&s))
+            } else {
+                self.update_sun(&s, refs)
+            }
+        });
         Ok(report)
     }
 }

@@ -215,6 +215,51 @@ fn a_confidently_wrong_filter_reinitialises_from_the_vector_pair() {
 }
 
 #[test]
+fn a_faulty_magnetometer_never_replaces_a_tracker_attitude() {
+    let cfg = AttitudeConfig::seam();
+    let mut truth = truth(&cfg, 14);
+    let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
+    let all = SensorPeriods {
+        star_tracker: 1,
+        magnetometer: 1,
+        sun: 1,
+    };
+    let first = truth.measurements(0, &all);
+    filter
+        .initialise(truth.epoch(), &first, &truth.refs())
+        .expect("tracker start");
+    fly(&mut filter, &mut truth, 120, &all);
+    // The magnetometer fails: 5000 nT added on x, beyond its gate at every sample.
+    let mut worst_deg: f64 = 0.0;
+    for k in 1..=120 {
+        let torque = known_torque(truth.t_s);
+        truth.advance(DT_S);
+        let mut meas = truth.measurements(k, &all);
+        meas.mag_body_nt = meas.mag_body_nt.map(|m| m + Vector3::new(5000.0, 0.0, 0.0));
+        let report = filter
+            .step(truth.epoch(), &torque, &meas, &truth.refs())
+            .expect("step");
+        assert_eq!(report.reinitialised, None, "step {k}");
+        let est = filter.estimate().expect("initialised");
+        worst_deg = worst_deg.max(est.q_body_from_eci.angle_to(&truth.q).to_degrees());
+    }
+    let c = filter.counters();
+    println!(
+        "faulty magnetometer: {} gated, {} pair checks, worst error {worst_deg:.4} deg",
+        c.magnetometer.gated,
+        c.vector_pair.accepted + c.vector_pair.gated
+    );
+    assert!(
+        c.magnetometer.gated >= 100,
+        "{} gated",
+        c.magnetometer.gated
+    );
+    assert_eq!(c.vector_reinitialisations, 0);
+    assert_eq!(c.vector_pair.accepted + c.vector_pair.gated, 0);
+    assert!(worst_deg < 0.05, "{worst_deg} deg");
+}
+
+#[test]
 fn a_failed_prediction_reinitialises_from_the_step_and_a_bad_input_never_does() {
     let cfg = AttitudeConfig::seam();
     let mut truth = truth(&cfg, 13);
@@ -255,6 +300,12 @@ fn a_failed_prediction_reinitialises_from_the_step_and_a_bad_input_never_does() 
         Err(AttitudeError::TimeWentBackwards { .. })
     ));
     assert_eq!(filter.estimate(), before);
+    // So is a non-finite torque.
+    let later = truth.epoch().plus_seconds(DT_S);
+    let nan_torque = Vector3::new(f64::NAN, 0.0, 0.0);
+    let refused = filter.step(later, &nan_torque, &meas, &truth.refs());
+    assert!(matches!(refused, Err(AttitudeError::NonFinite(_))));
+    assert_eq!(filter.estimate(), before);
     assert_eq!(filter.counters().prediction_reinitialisations, 1);
 
     // A predicted rate beyond max_body_rate_rad_s (0.95 rad/s about x, spun up by 0.05 N m on
@@ -264,17 +315,20 @@ fn a_failed_prediction_reinitialises_from_the_step_and_a_bad_input_never_does() 
     spinning.omega_body_rad_s = Vector3::new(0.95, 0.0, 0.0);
     filter.restore(&spinning).expect("valid estimate");
     truth.advance(DT_S);
+    let spin_up = Vector3::new(0.05, 0.0, 0.0);
+    // That prediction alone is refused as implausible ...
+    let mut alone = filter.clone();
+    assert!(matches!(
+        alone.predict(truth.epoch(), &spin_up),
+        Err(AttitudeError::ImplausibleState { .. })
+    ));
+    // ... and within a step it re-initialises from the step's tracker sample.
     let meas = Measurements {
         star_tracker: Some(truth.star_tracker()),
         ..Measurements::default()
     };
     let report = filter
-        .step(
-            truth.epoch(),
-            &Vector3::new(0.05, 0.0, 0.0),
-            &meas,
-            &truth.refs(),
-        )
+        .step(truth.epoch(), &spin_up, &meas, &truth.refs())
         .expect("re-initialised");
     assert_eq!(report.reinitialised, Some(InitSource::StarTracker));
     assert_eq!(filter.counters().prediction_reinitialisations, 2);
