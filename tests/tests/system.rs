@@ -229,7 +229,7 @@ const HUNG_TEST_STAGE_TIMEOUT_MS: &str = "100";
 /// without a measurement, after which it flags its estimate stale.
 const HUNG_PREFILTER_EXTRA_STOP: Duration = Duration::from_millis(1_500);
 
-/// Runs one orbit with the stage timeout of the hung-upstream tests, stops the service
+/// Runs two orbits with the stage timeout of the hung-upstream tests, stops the service
 /// `binary` (SIGSTOP: alive, silent) once the run progresses, resumes it (SIGCONT) `extra`
 /// after the simulator has declared `stage` absent, and checks what every hang must leave: the run
 /// completes, nothing is restarted, every service stops on SIGTERM, no pid survives and the
@@ -241,9 +241,11 @@ fn run_hanging(
     extra: Duration,
 ) -> (Value, Vec<String>) {
     let domain = unique_domain(domain_tag);
+    // Two orbits: the stop lands some way into the run (the progress line it waits for is
+    // read with a lag of up to a few thousand steps), leaving steps to run after the resume.
     let mut run = AodsRun::start(&[
         "--duration-orbits",
-        "1",
+        "2",
         "--json",
         "--domain",
         &domain,
@@ -336,7 +338,7 @@ fn hung_prefilter_is_declared_absent_and_the_attitude_filter_propagates_and_flag
 
 /// A hung sensor acquisition, the head of the flight pipeline: every flight stage waits
 /// behind it (their steps come from its frames), so the simulator, after thirty stage
-/// timeouts, goes on without all five at the same step; when acquisition resumes, it and
+/// timeouts, goes on without all five (within one step); when acquisition resumes, it and
 /// every stage behind it rejoin: the prefilter takes frames and the attitude filter publishes
 /// estimates again after the outage. (What the simulator published while acquisition was
 /// stopped waits in acquisition's subscriber buffers, up to their depth: resumed at once, as
@@ -352,11 +354,13 @@ fn hung_acquisition_stalls_the_stages_behind_it_which_all_rejoin_when_it_resumes
     );
     let at = declared_absent(&stderr, "Acquisition");
     assert_eq!(at.len(), 1, "acquisition declared absent once: {stderr:#?}");
+    // Each stage behind it is dropped once, in the same wait or (if it was still a step
+    // behind when acquisition stopped: measured for the GPS power relay) in the one before.
     for behind in ["Prefilter", "AttitudeUkf", "OrbitUkf", "GpsPowerRelay"] {
-        assert_eq!(
-            declared_absent(&stderr, behind),
-            at,
-            "{behind} was dropped at the same step as acquisition: {stderr:#?}"
+        let steps = declared_absent(&stderr, behind);
+        assert!(
+            steps.len() == 1 && steps[0] + 1 >= at[0] && steps[0] <= at[0],
+            "{behind} dropped at {steps:?}, acquisition at {at:?}: {stderr:#?}"
         );
     }
     // Published after the outage: more frames and estimates than steps before it (the

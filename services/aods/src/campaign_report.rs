@@ -898,20 +898,25 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
         "## Consistency: mean NEES and NIS against the 95 % chi-square band\n\n\
          Each run contributes its time mean over the statistics window (attitude NEES: 3 dof \
          at every step with an estimate; orbit NEES: 6 dof at the orbit outputs; orbit NIS: \
-         6 dof at the used fixes; attitude NIS: 3 dof at the accepted sun, magnetometer and \
-         each star tracker's updates, summary studies only); the table gives the mean over the \
+         6 dof at the used fixes; attitude NIS at the accepted sun, magnetometer and each \
+         star tracker's updates, summary studies only: 3 dof, but 2 for the sun, a unit \
+         vector whose error lies across it while its model noise is 3-D); the table gives the \
+         mean over the \
          runs and the two-sided 95 % band of a mean of N independent chi-square samples, \
          N = runs (REFERENCE.md section 8). The samples of a run are correlated in time, so \
          N = runs is the honest sample count and the band is wide; a mean far outside it is \
          an inconsistent filter all the same. `inside` judges the value against its band.\n\n\
-         | study | case | runs | attitude NEES | NIS sun / mag / st1 / st2 | band (3) | \
-         orbit NEES | orbit NIS | band (6) | inside (att NEES / orbit NEES / orbit NIS) |\n\
-         |---|---|---|---|---|---|---|---|---|---|"
+         | study | case | runs | attitude NEES | NIS sun / mag / st1 / st2 | band (2) | \
+         band (3) | orbit NEES | orbit NIS | band (6) | inside (att NEES / orbit NEES / \
+         orbit NIS) | NIS inside (sun / mag / st1 / st2) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let mut csv = String::from(
         "study,case,runs,attitude_nees,nis_sun,nis_mag,nis_star_tracker_frame,\
          nis_star_tracker_boom,attitude_band_lo,attitude_band_hi,orbit_nees,orbit_nis,\
-         orbit_band_lo,orbit_band_hi,attitude_inside,orbit_nees_inside,orbit_nis_inside\n",
+         orbit_band_lo,orbit_band_hi,attitude_inside,orbit_nees_inside,orbit_nis_inside,\
+         nis_sun_inside,nis_mag_inside,nis_star_tracker_frame_inside,\
+         nis_star_tracker_boom_inside\n",
     );
     for study in studies {
         for (case, members) in cases(runs, study) {
@@ -922,7 +927,7 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
             let nis = mean(m.iter().map(|m| m.orbit_nis));
             let attitude_nis = [0, 1, 2, 3].map(|i| mean(m.iter().map(|m| m.attitude_nis[i])));
             let [nis_sun, nis_mag, nis_st1, nis_st2] = attitude_nis;
-            let (b3, b6) = (band(3, n), band(6, n));
+            let (b2, b3, b6) = (band(2, n), band(3, n), band(6, n));
             let inside = |v: f64, b: Option<(f64, f64)>| match b {
                 Some((lo, hi)) if v.is_finite() => {
                     if (lo..=hi).contains(&v) {
@@ -934,24 +939,33 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
                 _ => "-",
             };
             let flags = [inside(att, b3), inside(nees, b6), inside(nis, b6)];
+            let nis_flags = [
+                inside(nis_sun, b2),
+                inside(nis_mag, b3),
+                inside(nis_st1, b3),
+                inside(nis_st2, b3),
+            ];
             let _ = writeln!(
                 report,
                 "| {study} | {case} | {n} | {att:.2} | {nis_sun:.2} / {nis_mag:.2} / \
-                 {nis_st1:.2} / {nis_st2:.2} | {} | {nees:.2} | {nis:.2} | {} | {} |",
+                 {nis_st1:.2} / {nis_st2:.2} | {} | {} | {nees:.2} | {nis:.2} | {} | {} | {} |",
+                band_text(2, n),
                 band_text(3, n),
                 band_text(6, n),
-                flags.join(" / ")
+                flags.join(" / "),
+                nis_flags.join(" / ")
             );
             let (lo3, hi3) = b3.unwrap_or((f64::NAN, f64::NAN));
             let (lo6, hi6) = b6.unwrap_or((f64::NAN, f64::NAN));
             let _ = writeln!(
                 csv,
                 "{study},{},{n},{att},{nis_sun},{nis_mag},{nis_st1},{nis_st2},{lo3},{hi3},{nees},\
-                 {nis},{lo6},{hi6},{},{},{}",
+                 {nis},{lo6},{hi6},{},{},{},{}",
                 quoted(case),
                 flags[0],
                 flags[1],
-                flags[2]
+                flags[2],
+                nis_flags.join(",")
             );
         }
     }
