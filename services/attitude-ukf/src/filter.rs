@@ -215,7 +215,8 @@ pub struct FilterCounters {
     /// Sun and magnetometer pairs applied as one QUEST attitude measurement (coarse attitude,
     /// or the check of a vector sensor gated `vector_reinitialise_after_gated` times).
     pub vector_pair: SensorCounters,
-    /// Re-initialisations by QUEST after consecutive gate rejections of both vector sensors.
+    /// Re-initialisations by QUEST after consecutive gate rejections of a vector sensor (or of
+    /// the coarse pair) confirmed by a gated QUEST pair.
     pub vector_reinitialisations: u64,
     /// Re-initialisations after a prediction failed for the filter's own reasons.
     pub prediction_reinitialisations: u64,
@@ -1121,7 +1122,8 @@ impl AttitudeUkf {
     /// sun and magnetometer pair as one QUEST attitude). `refs` must be the reference vectors
     /// at `t` ([`crate::reference::ReferenceModel::evaluate`]). A prediction that fails for the
     /// filter's own reasons re-initialises it from the step's measurements, as do repeated gate
-    /// rejections of both vector sensors (see [`crate::filter`], "Coarse attitude and recovery
+    /// rejections of a vector sensor that their QUEST pair confirms, unless a star-tracker
+    /// sample vouches for the estimate (see [`crate::filter`], "Coarse attitude and recovery
     /// without a star tracker"); a refused prediction that cannot be recovered, or a bad input,
     /// is returned as the error and no update is tried. A refused measurement is reported in
     /// the [`StepReport`] and does not stop the others.

@@ -301,7 +301,8 @@ pub struct RunCounters {
     /// Attitude samples refused as invalid.
     pub attitude_updates_invalid: u64,
     /// Attitude filter re-initialisations during the run (after a failed prediction, or after
-    /// repeated gate rejections of both vector sensors), not counting the first start.
+    /// repeated gate rejections of a vector sensor confirmed by their QUEST pair), not counting
+    /// the first start.
     pub attitude_reinitialisations: u64,
     /// Attitude steps refused as a whole (a failed prediction with nothing to re-initialise
     /// from): the filter keeps its last good state and the next step tries again.
