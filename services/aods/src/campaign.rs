@@ -321,16 +321,12 @@ fn study_cases(study: &Study, base: &sim::Scenario) -> Result<Vec<Case>, String>
                     cases.push(case);
                 }
             }
-            let w0 = nalgebra::Vector3::from(base.initial_attitude.w_body_deg_s);
-            let direction = w0.try_normalize(0.0).unwrap_or_else(nalgebra::Vector3::x);
             for rate in INITIAL_RATES_DEG_S {
-                let label = format!("{rate} deg/s");
+                let tumbling = base.with_tumble_rate(rate).map_err(|e| e.to_string())?;
                 cases.push(with(
-                    label,
+                    format!("{rate} deg/s"),
                     "sun,mag,st1,st2",
-                    &|sc: &mut sim::Scenario| {
-                        sc.initial_attitude.w_body_deg_s = (direction * rate).into();
-                    },
+                    &|sc: &mut sim::Scenario| *sc = tumbling.clone(),
                 )?);
             }
         }

@@ -32,6 +32,10 @@ pub struct SimArgs {
     /// first measurements (the campaign's initial-state study).
     #[arg(long)]
     pub initial_attitude_error_deg: Option<f64>,
+    /// Scale the scenario's initial body rate to this magnitude, deg/s, its direction kept (the
+    /// campaign's initial-rate study; e.g. 0.1 for a slow tumble).
+    #[arg(long)]
+    pub tumble_deg_s: Option<f64>,
     /// Directory for timeseries.csv and summary.json (created if missing).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -45,7 +49,13 @@ pub struct SimArgs {
 /// # Errors
 /// A message naming the bad argument or scenario field.
 pub fn spec_from_args(args: &SimArgs) -> Result<RunSpec, String> {
-    let scenario = sim::Scenario::load(&args.scenario).map_err(|e| format!("--scenario: {e}"))?;
+    let mut scenario =
+        sim::Scenario::load(&args.scenario).map_err(|e| format!("--scenario: {e}"))?;
+    if let Some(rate) = args.tumble_deg_s {
+        scenario = scenario
+            .with_tumble_rate(rate)
+            .map_err(|e| format!("--tumble-deg-s: {e}"))?;
+    }
     let sensors = SensorSet::parse(&args.sensors)?;
     let duration_s = match args.duration_orbits {
         Some(n) if n.is_finite() && n > 0.0 => Some(n * engine::orbital_period_s(&scenario)),

@@ -462,6 +462,27 @@ impl Scenario {
         }
     }
 
+    /// The same scenario with its initial body rate scaled to `rate_deg_s` (deg/s), its
+    /// direction in body axes kept (body x if the scenario's rate is zero): the campaign's
+    /// initial-rate study and `aods sim --tumble-deg-s`.
+    ///
+    /// # Errors
+    /// [`MissionError::InvalidField`] (`initial_attitude.w_body_deg_s`) if `rate_deg_s` is
+    /// negative or not finite, or if the scaled rate fails [`Self::validate`].
+    pub fn with_tumble_rate(&self, rate_deg_s: f64) -> Result<Scenario, MissionError> {
+        check(
+            rate_deg_s.is_finite() && rate_deg_s >= 0.0,
+            "initial_attitude.w_body_deg_s",
+            &format!("a tumble rate of {rate_deg_s} deg/s must be finite and >= 0"),
+        )?;
+        let w = nalgebra::Vector3::from(self.initial_attitude.w_body_deg_s);
+        let direction = w.try_normalize(0.0).unwrap_or_else(nalgebra::Vector3::x);
+        let mut scaled = self.clone();
+        scaled.initial_attitude.w_body_deg_s = (direction * rate_deg_s).into();
+        scaled.validate()?;
+        Ok(scaled)
+    }
+
     /// Checks every value; the error names the first offending field by its TOML path.
     ///
     /// # Errors

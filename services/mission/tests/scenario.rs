@@ -216,3 +216,25 @@ fn schema_errors_name_the_offending_key() {
         other => panic!("expected ScenarioSyntax, got {other:?}"),
     }
 }
+
+#[test]
+fn tumble_rate_scales_the_initial_rate_and_keeps_its_direction() {
+    let seam = Scenario::default_seam().expect("seam");
+    let w0 = nalgebra::Vector3::from(seam.initial_attitude.w_body_deg_s);
+    let slow = seam.with_tumble_rate(0.1).expect("0.1 deg/s");
+    let w = nalgebra::Vector3::from(slow.initial_attitude.w_body_deg_s);
+    assert!((w.norm() - 0.1).abs() < 1e-15, "|w| = {}", w.norm());
+    assert!((w.normalize() - w0.normalize()).amax() < 1e-15);
+    let mut rest = slow.clone();
+    rest.initial_attitude = seam.initial_attitude.clone();
+    assert_eq!(rest, seam, "only the rate changes");
+    let still = seam.with_tumble_rate(0.0).expect("0 deg/s");
+    assert_eq!(still.initial_attitude.w_body_deg_s, [0.0; 3]);
+    for bad in [-0.1, f64::NAN, f64::INFINITY, 100.0] {
+        let e = seam.with_tumble_rate(bad).expect_err("refused");
+        assert!(
+            e.to_string().contains("initial_attitude.w_body_deg_s"),
+            "{e}"
+        );
+    }
+}

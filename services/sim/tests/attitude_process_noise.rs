@@ -104,11 +104,43 @@ fn equivalent_torque_density(
         .max()
 }
 
+/// The worst equivalent density ([`equivalent_torque_density`]) over each window of `windows`
+/// (s) along one orbit of the built-in scenario, its tumble scaled to `tumble_deg_s` (deg/s, the
+/// direction of the scenario's initial rate kept), printed with the scenario's own density.
+/// Returns the equivalent densities and the scenario's (N m / sqrt(Hz)).
+fn densities_at_tumble(tumble_deg_s: Option<f64>, windows: &[usize]) -> (Vec<f64>, f64) {
+    let nominal = Scenario::default_seam().expect("built-in scenario");
+    let scenario = match tumble_deg_s {
+        Some(rate) => nominal.with_tumble_rate(rate).expect("tumble rate"),
+        None => nominal,
+    };
+    let orbit = truth_orbit(&scenario);
+    let body = RigidBody::new(inertia_matrix(&scenario)).expect("inertia");
+    let model = KnownTorqueModel::from_scenario(&scenario);
+    let configured = attitude_config(&scenario).torque_noise_nm_per_sqrt_hz;
+    let tumble = Vector3::from(scenario.initial_attitude.w_body_deg_s).norm();
+    let needed = windows
+        .iter()
+        .map(|&window| {
+            let needed = equivalent_torque_density(&orbit, window, &model, &body);
+            println!(
+                "tumble {tumble:.2} deg/s, {window} s: equivalent {needed:.3e}, scenario \
+                 {configured:.3e} N m/sqrt(Hz)"
+            );
+            needed
+        })
+        .collect();
+    (needed, configured)
+}
+
+/// Windows of the comparison, s: 60 s (a few samples of the boom tracker), 300 and 900 s (gaps
+/// behind the Sun and the Earth limb) and 1900 s (the boom tracker's longest gap at the nominal
+/// tumble: its -Y boresight is behind the Earth for 1600 to 1960 s once per orbit).
+const WINDOWS_S: [usize; 4] = [60, 300, 900, 1900];
+
 /// The known torque (gravity gradient and the residual dipole) leaves an error that the
-/// scenario's white torque noise covers on every time scale the filter meets: 60 s (a few
-/// samples of the boom tracker), 300 and 900 s (gaps behind the Sun and the Earth limb) and
-/// 1900 s (the boom tracker's longest gap: its -Y boresight is behind the Earth for 1600 to
-/// 1960 s once per orbit). The scenario's density must reach the worst equivalent density
+/// scenario's white torque noise covers on every time scale the filter meets ([`WINDOWS_S`]).
+/// The scenario's density must reach the worst equivalent density
 /// within a factor sqrt(3) (variance factor 3: the white model of a torque that the tumble
 /// decorrelates in about 1/|w| = 82 s holds only to a few, as the orbit filter's process-noise
 /// test allows). Measured: 4.4e-8, 8.6e-8, 5.3e-8 and 3.8e-8 N m / sqrt(Hz). Gravity gradient
@@ -116,18 +148,34 @@ fn equivalent_torque_density(
 /// at 300 s, 2.7 times the scenario's 1.28e-7: with it the boom-only attitude NEES was 10.
 #[test]
 fn scenario_torque_noise_covers_the_known_torque_model_error() {
-    let scenario = Scenario::default_seam().expect("built-in scenario");
-    let orbit = truth_orbit(&scenario);
-    let body = RigidBody::new(inertia_matrix(&scenario)).expect("inertia");
-    let model = KnownTorqueModel::from_scenario(&scenario);
-    let configured = attitude_config(&scenario).torque_noise_nm_per_sqrt_hz;
-    for window in [60, 300, 900, 1900] {
-        let needed = equivalent_torque_density(&orbit, window, &model, &body);
-        println!("{window} s: equivalent {needed:.3e}, scenario {configured:.3e} N m/sqrt(Hz)");
+    let (needed, configured) = densities_at_tumble(None, &WINDOWS_S);
+    for (window, needed) in WINDOWS_S.iter().zip(needed) {
         assert!(
             configured * 3f64.sqrt() >= needed,
             "{window} s: the model error needs {needed:e} N m/sqrt(Hz), the scenario has \
              {configured:e}"
+        );
+    }
+}
+
+/// The README's known limit, measured: the scenario's density is derived for its 0.7 deg/s
+/// tumble and does not cover a slow one. At 0.1 and 0.2 deg/s the unmodelled drag and SRP
+/// torque stays coherent in body axes for thousands of seconds, not 1/|w| (the part of the
+/// force along the rate vector is not averaged by the tumble, and the polhode slows with it),
+/// so the equivalent white density keeps growing with the window like that of a constant
+/// torque, `tau sqrt(3 T / 4)`. Measured at 1900 s: 3.0e-7 and 2.8e-7 N m / sqrt(Hz), 5.8 and
+/// 5.6 times the scenario's (1 orbit); at 0.05, 0.35 and 1.4 deg/s (the same function, not run
+/// here) 1.5e-7, 9.4e-8 and 2.2e-8, so no law in |w| alone fits. This test fails when the tuning or the
+/// torque models change so that the README's statement no longer holds.
+#[test]
+fn a_slow_tumble_needs_more_torque_noise_than_the_nominal_tuning() {
+    for tumble_deg_s in [0.1, 0.2] {
+        let (needed, configured) = densities_at_tumble(Some(tumble_deg_s), &WINDOWS_S);
+        let worst = needed.iter().copied().fold(0.0, f64::max);
+        assert!(
+            worst > 3.0 * configured,
+            "{tumble_deg_s} deg/s: the model error needs at most {worst:e} N m/sqrt(Hz), within \
+             3 times the scenario's {configured:e}: update the README's known limits"
         );
     }
 }
