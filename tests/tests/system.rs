@@ -80,6 +80,8 @@ fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
     assert_eq!(s["steps"].as_u64(), Some(duration_s.floor() as u64 + 1));
     assert_attitude_published_every_step(&s);
     assert_eq!(s["restarts"].as_u64(), Some(0));
+    // Every stamp is a simulated time in lockstep: no latency to report.
+    assert!(s["latency_us"].is_null(), "{}", s["latency_us"]);
     // The bounds of `aods sim` (issue 4): attitude RMS < 0.1 deg, position RMS < 1 km, after
     // the default 1800 s convergence time. No service is a stub any more.
     assert_eq!(
@@ -547,6 +549,18 @@ fn real_time_run_is_paced_by_the_wall_clock() {
     );
     // The filters ran: the attitude filter published from its start on.
     assert!(s["attitude_estimates"].as_u64() > Some(steps / 2), "{s}");
+    // Each recorded estimate has its latency from the step's sensor samples, read from the
+    // headers' wall-clock stamps: positive (published after the samples it was made from) and
+    // ordered. No bound on the figures: they measure the machine.
+    for (stream, least) in [("attitude", steps / 2), ("orbit", 1)] {
+        let latency = &s["latency_us"][stream];
+        assert!(
+            latency["count"].as_u64() >= Some(least),
+            "{stream}: {latency}"
+        );
+        let [p50, p99, max] = ["p50", "p99", "max"].map(|k| latency[k].as_f64().expect(k));
+        assert!(0.0 < p50 && p50 <= p99 && p99 <= max, "{stream}: {latency}");
+    }
     assert_eq!(s["restarts"].as_u64(), Some(0));
     for pid in started_pids(&stderr) {
         assert!(!process_exists(pid), "pid {pid} survived the run");

@@ -12,12 +12,13 @@
 //! 4. After the final step: SIGTERM to every child, reap (SIGKILL after
 //!    [`SHUTDOWN_GRACE`]), clean the domain, and check that no node and no file of the domain
 //!    is left in `/dev/shm` or iceoryx2's directory.
-//! 5. Prints the summary (the `aods sim` keys) on stdout, as JSON with `--json`; progress on
-//!    stderr.
+//! 5. Prints the summary (the `aods sim` keys; in real time also `latency_us`, each
+//!    estimate's publication after the step's sensor samples, from the sample headers) on
+//!    stdout, as JSON with `--json`; progress on stderr.
 
 use crate::engine::Collector;
 use crate::engine::record::{CsvWriter, FixUpdate, StepRecord, TruthAt};
-use crate::engine::stats::ErrorStats;
+use crate::engine::stats::{ErrorSeries, ErrorStats};
 use astro::gravity::Geopotential;
 use astro::time::Epoch;
 use bus::process::{node_census, send_terminate, sibling_binary};
@@ -214,11 +215,12 @@ impl Supervisor {
 struct Recorder {
     epoch_ns: i64,
     convergence_s: f64,
-    /// Samples of the steps not yet evaluated, by valid time (TAI ns).
-    truth: BTreeMap<i64, Truth>,
-    attitude: BTreeMap<i64, (attitude_ukf::AttitudeEstimate, AcceptedUpdates)>,
+    /// Samples of the steps not yet evaluated, by valid time (TAI ns), each with its header's
+    /// publication time (TAI ns).
+    truth: BTreeMap<i64, Published<Truth>>,
+    attitude: BTreeMap<i64, Published<(attitude_ukf::AttitudeEstimate, AcceptedUpdates)>>,
     /// Orbit outputs with the update by the fix used in the step that made them.
-    orbit_outputs: BTreeMap<i64, (OrbitOutput, FixUpdate)>,
+    orbit_outputs: BTreeMap<i64, Published<(OrbitOutput, FixUpdate)>>,
     last_orbit: Option<OrbitOutput>,
     extrapolation_gravity: Geopotential,
     collector: Collector,
@@ -231,7 +233,16 @@ struct Recorder {
     attitude_publishers: Vec<u64>,
     attitude_first_t_ns: Option<i64>,
     health: BTreeMap<u8, Health>,
+    /// Wall-clock latency of each attitude estimate, us: its publication minus the
+    /// simulator's publication of the step's sensor samples (both header `t_published_ns`, the
+    /// wall clock in real time; zero in lockstep, where they are the step time).
+    attitude_latency_us: ErrorSeries,
+    /// The same for each orbit estimate.
+    orbit_latency_us: ErrorSeries,
 }
+
+/// A sample and its header's `t_published_ns`.
+type Published<T> = (i64, T);
 
 /// A failure of the recorder: of the bus, or of the evaluation or its CSV file.
 #[derive(Debug)]
@@ -252,7 +263,7 @@ fn quaternion(wxyz: &[f64; 4]) -> UnitQuaternion<f64> {
 }
 
 impl Recorder {
-    fn attitude(&mut self, t_ns: i64, producer: u64, est: &AttitudeEstimate) {
+    fn attitude(&mut self, t_ns: i64, published_ns: i64, producer: u64, est: &AttitudeEstimate) {
         self.attitude_estimates += 1;
         self.attitude_first_t_ns.get_or_insert(t_ns);
         self.attitude_stale += u64::from(est.stale != 0);
@@ -270,10 +281,11 @@ impl Recorder {
             measurements_used: est.measurements_used,
             nis: est.nis,
         };
-        self.attitude.insert(t_ns, (estimate, updates));
+        self.attitude
+            .insert(t_ns, (published_ns, (estimate, updates)));
     }
 
-    fn orbit(&mut self, t_ns: i64, est: &OrbitEstimate) {
+    fn orbit(&mut self, t_ns: i64, published_ns: i64, est: &OrbitEstimate) {
         self.orbit_estimates += 1;
         self.orbit_stale += u64::from(est.stale != 0);
         let output = OrbitOutput::from_arrays(t_ns, est.r_eci_m, est.v_eci_m_s, &est.covariance_rv);
@@ -282,7 +294,8 @@ impl Recorder {
             innovation_position_m: (est.fix_used != 0)
                 .then(|| Vector3::from(est.fix_innovation_position_m)),
         };
-        self.orbit_outputs.insert(t_ns, (output, update));
+        self.orbit_outputs
+            .insert(t_ns, (published_ns, (output, update)));
     }
 
     /// Evaluates step `step` (valid at `t_ns`) once every sample of it arrived: the truth,
@@ -294,16 +307,25 @@ impl Recorder {
         let later = self.orbit_outputs.split_off(&(t_ns + 1));
         let due = std::mem::replace(&mut self.orbit_outputs, later);
         let orbit_output = due.get(&t_ns).copied();
-        if let Some((latest, _)) = due.values().next_back() {
+        if let Some((_, (latest, _))) = due.values().next_back() {
             self.last_orbit = Some(*latest);
         }
         let truth = self.truth.remove(&t_ns);
         let attitude = self.attitude.remove(&t_ns);
         self.truth = self.truth.split_off(&t_ns);
         self.attitude = self.attitude.split_off(&t_ns);
-        let Some(truth) = truth else {
+        let Some((samples_published_ns, truth)) = truth else {
             return Ok(());
         };
+        let latency_us = |published_ns: i64| (published_ns - samples_published_ns) as f64 * 1e-3;
+        if let Some((published_ns, _)) = &attitude {
+            self.attitude_latency_us.push(latency_us(*published_ns));
+        }
+        if let Some((published_ns, _)) = &orbit_output {
+            self.orbit_latency_us.push(latency_us(*published_ns));
+        }
+        let attitude = attitude.map(|(_, estimate)| estimate);
+        let orbit_output = orbit_output.map(|(_, output)| output);
         self.steps += 1;
         let t = Epoch::from_tai_ns(t_ns);
         let orbit_now = self
@@ -349,6 +371,15 @@ impl Recorder {
 
 fn stats_json(s: ErrorStats) -> serde_json::Value {
     serde_json::json!({ "count": s.count, "rms": s.rms, "p95": s.p95, "max": s.max })
+}
+
+fn latency_json(s: &ErrorSeries) -> serde_json::Value {
+    serde_json::json!({
+        "count": s.len(),
+        "p50": s.quantile(0.5),
+        "p99": s.quantile(0.99),
+        "max": s.quantile(1.0),
+    })
 }
 
 fn health_json(h: &Health) -> serde_json::Value {
@@ -495,6 +526,8 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         attitude_publishers: Vec::new(),
         attitude_first_t_ns: None,
         health: BTreeMap::new(),
+        attitude_latency_us: ErrorSeries::with_capacity(steps),
+        orbit_latency_us: ErrorSeries::with_capacity(steps),
     };
     let started = Instant::now();
     let mut last_progress = Instant::now();
@@ -504,16 +537,21 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         &[&truth_in, &attitude_in, &orbit_in, &health_in],
         |_, step| {
             truth_in.drain(|r| {
-                recorder.truth.insert(r.header.t_valid_ns, r.payload);
+                recorder
+                    .truth
+                    .insert(r.header.t_valid_ns, (r.header.t_published_ns, r.payload));
             })?;
             attitude_in.drain(|r| {
                 recorder.attitude(
                     r.header.t_valid_ns,
+                    r.header.t_published_ns,
                     r.header.producer_instance_id,
                     &r.payload,
                 );
             })?;
-            orbit_in.drain(|r| recorder.orbit(r.header.t_valid_ns, &r.payload))?;
+            orbit_in.drain(|r| {
+                recorder.orbit(r.header.t_valid_ns, r.header.t_published_ns, &r.payload);
+            })?;
             health_in.drain(|r| {
                 recorder.health.insert(r.payload.stage, r.payload);
             })?;
@@ -585,6 +623,11 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         "gps_duty": if recorder.steps > 0 { collected.gps_on_steps as f64 / recorder.steps as f64 } else { 0.0 },
         "steps": recorder.steps,
         "wall_s": wall_s,
+        // Real time only: in lockstep every stamp is the step's simulated time.
+        "latency_us": args.realtime.then(|| serde_json::json!({
+            "attitude": latency_json(&recorder.attitude_latency_us),
+            "orbit": latency_json(&recorder.orbit_latency_us),
+        })),
         "domain": domain_name,
         "processes": pids,
         "restarts": restarts,

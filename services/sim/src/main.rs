@@ -166,8 +166,10 @@ fn run() -> Result<(), String> {
                     world.set_gps_power(on);
                 }
                 let t = epoch.plus_seconds(step as f64 * STEP_S);
-                let published = shell.published_ns(t.tai_ns());
                 let samples = world.step(t).map_err(|e| SimFailure(e.to_string()))?;
+                // Stamped when the samples leave the hardware stand-in, after the world's own
+                // computation: the start of the latency that `aods run --realtime` reports.
+                let published = shell.published_ns(t.tai_ns());
                 for sample in &samples {
                     publish_sample(&mut ports, sample, published)?;
                 }

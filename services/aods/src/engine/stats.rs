@@ -46,17 +46,40 @@ impl ErrorSeries {
         if count == 0 {
             return ErrorStats::default();
         }
-        let mut sorted = self.samples.clone();
-        sorted.sort_by(f64::total_cmp);
-        let rank = (0.95 * count as f64).ceil() as usize;
+        let sorted = self.sorted();
         let mean_square = self.samples.iter().map(|e| e * e).sum::<f64>() / count as f64;
         ErrorStats {
             count,
             rms: Some(mean_square.sqrt()),
-            p95: Some(sorted[rank.clamp(1, count) - 1]),
+            p95: nearest_rank(&sorted, 0.95),
             max: sorted.last().copied(),
         }
     }
+
+    /// The `p` quantile (0 < p <= 1) of the samples so far, nearest-rank definition; `None`
+    /// without samples.
+    pub fn quantile(&self, p: f64) -> Option<f64> {
+        nearest_rank(&self.sorted(), p)
+    }
+
+    /// Number of samples so far.
+    pub fn len(&self) -> usize {
+        self.samples.len()
+    }
+
+    fn sorted(&self) -> Vec<f64> {
+        let mut sorted = self.samples.clone();
+        sorted.sort_by(f64::total_cmp);
+        sorted
+    }
+}
+
+/// The nearest-rank `p` quantile of ascending samples: the smallest sample with at least a
+/// fraction `p` of the samples at or below it (Hyndman and Fan 1996, definition 1).
+fn nearest_rank(sorted: &[f64], p: f64) -> Option<f64> {
+    let count = sorted.len();
+    let rank = (p * count as f64).ceil() as usize;
+    (count > 0).then(|| sorted[rank.clamp(1, count) - 1])
 }
 
 /// Running mean of a consistency statistic (NEES or NIS) and its degrees of freedom.
@@ -110,6 +133,12 @@ mod tests {
         assert_eq!(stats.p95, Some(95.0));
         assert_eq!(stats.max, Some(100.0));
         assert_eq!(ErrorSeries::default().stats(), ErrorStats::default());
+        // ceil(0.5 * 100) = 50th, ceil(0.99 * 100) = 99th, ceil(0.001 * 100) = 1st.
+        assert_eq!(series.quantile(0.5), Some(50.0));
+        assert_eq!(series.quantile(0.99), Some(99.0));
+        assert_eq!(series.quantile(0.001), Some(1.0));
+        assert_eq!(series.len(), 100);
+        assert_eq!(ErrorSeries::default().quantile(0.5), None);
     }
 
     #[test]
