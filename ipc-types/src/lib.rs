@@ -558,6 +558,9 @@ const fn qos(subscriber_max_buffer_size: usize, max_publishers: usize, deadline_
 const DATA_QUEUE: usize = 32;
 /// 2 s without a sample on a 1 Hz-or-faster topic means its producer hung.
 const DATA_DEADLINE_NS: u64 = 2_000_000_000;
+/// The orbit estimate comes at each GPS fix taken and otherwise every 10 s
+/// (`mission::orbit::OUTPUT_INTERVAL_S`): three intervals without one mean its producer hung.
+pub const ORBIT_ESTIMATE_DEADLINE_NS: u64 = 30_000_000_000;
 
 macro_rules! topic {
     ($ty:ty, $name:literal, $qos:expr) => {
@@ -609,7 +612,7 @@ topic!(StarTrackerQuat, "star_tracker_quat", qos(DATA_QUEUE, 2, 0));
 topic!(
     OrbitEstimate,
     "orbit_estimate",
-    qos(DATA_QUEUE, 2, DATA_DEADLINE_NS)
+    qos(DATA_QUEUE, 2, ORBIT_ESTIMATE_DEADLINE_NS)
 );
 topic!(
     AttitudeEstimate,

@@ -568,6 +568,61 @@ fn real_time_run_is_paced_by_the_wall_clock() {
     assert_domain_clean(&domain);
 }
 
+/// Real-time hang detection: a prefilter stopped (SIGSTOP) for 1 s of wall clock (50 s of
+/// simulated time at x50, past the 2 s deadline of its magnetometer vectors, which flow at
+/// every step) is reported by the attitude filter as silent past its deadline, and as heard
+/// again after SIGCONT (once per silence: `bus::runloop`'s unit test; here the loaded machine
+/// may add a silence of its own). (The magnetometer's topic is the one watched here: the sun
+/// vector beats through eclipse too, but the run starts in the Earth's shadow, where a lost
+/// sun vector would say nothing.)
+#[test]
+fn real_time_silence_of_an_input_is_reported_and_so_is_its_end() {
+    let _serial = serial();
+    let domain = unique_domain("rt_silence");
+    let speed = REAL_TIME_SPEED.to_string();
+    let mut run = AodsRun::start(&[
+        "--realtime",
+        "--speed",
+        &speed,
+        "--duration-orbits",
+        "0.1",
+        "--json",
+        "--domain",
+        &domain,
+    ]);
+    let line = run
+        .wait_for_line("started aods-prefilter", EVENT_TIMEOUT)
+        .expect("the prefilter starts");
+    let victim = pid_in(&line).expect("a pid in the start line");
+    run.wait_for_line("%", EVENT_TIMEOUT)
+        .expect("the run progresses");
+    bus::process::send_stop(victim).expect("SIGSTOP");
+    let silent = run.wait_for_line("silent past its deadline", EVENT_TIMEOUT);
+    std::thread::sleep(Duration::from_secs(1));
+    bus::process::send_continue(victim).expect("SIGCONT");
+    let (status, _stdout, stderr) = run.finish(RUN_TIMEOUT);
+    assert!(
+        status.success(),
+        "aods run failed: {status}; stderr: {stderr:#?}"
+    );
+    assert!(silent.is_some(), "no silence reported: {stderr:#?}");
+    let about_mag = |needle: &str| {
+        stderr
+            .iter()
+            .filter(|l| l.contains(needle) && l.contains("aods/v1/mag_vector"))
+            .count()
+    };
+    assert!(
+        about_mag("silent past its deadline") >= 1,
+        "the magnetometer vectors' silence: {stderr:#?}"
+    );
+    assert!(
+        about_mag("input heard again") >= 1,
+        "the magnetometer vectors' return: {stderr:#?}"
+    );
+    assert_domain_clean(&domain);
+}
+
 #[test]
 fn invalid_scenario_file_is_refused_before_anything_starts() {
     let _serial = serial();

@@ -20,9 +20,17 @@ pub enum Wake {
         missed: u64,
     },
     /// An input stayed silent past its topic's deadline (real-time mode): its producer hangs.
+    /// Reported once per silence, from the input's first notification on.
     MissedDeadline {
         /// Service name of the silent topic.
         service: &'static str,
+    },
+    /// An input reported by [`Wake::MissedDeadline`] was notified again.
+    Resumed {
+        /// Service name of the topic.
+        service: &'static str,
+        /// How long it had been silent.
+        silent_for: Duration,
     },
     /// The producer of an input died (iceoryx2's notifier-dead event after a clean-up).
     ProducerDied {
@@ -106,8 +114,18 @@ impl LoopStats {
 /// Runs the loop until a signal or [`Flow::Stop`]. `handler` is called with
 /// [`Wake::Inputs`] once at start (to drain samples queued before the loop began) and after
 /// every notification; with [`Wake::Tick`] on `tick_period`'s absolute grid; with
-/// [`Wake::MissedDeadline`] when an input with a deadline (real-time mode) falls silent.
-/// Errors from the handler end the loop and are returned.
+/// [`Wake::MissedDeadline`] when an input with a deadline falls silent and [`Wake::Resumed`]
+/// when it speaks again. `deadline_speed` is the real-time mode's speed: a topic's deadline
+/// (simulated time, `Qos::deadline_ns`) is watched on the wall clock divided by it; `None`
+/// (lockstep) watches none. Errors from the handler end the
+/// loop and are returned.
+///
+/// The loop measures each silence itself, from the last notification it found for the input
+/// (reported by the WaitSet or found by the sweep below). iceoryx2's own WaitSet deadline is
+/// restarted only when the WaitSet reports the attachment, so a notification found by the
+/// sweep left it running and it fired while samples flowed (measured before: 68 false alarms
+/// on `raw/star_tracker` in a 290 s run at 1 Hz), and it fired again every period of a
+/// silence.
 ///
 /// Every wake-up, and at least every [`SWEEP_PERIOD`], the loop also empties the listener of
 /// every input, not only of those the WaitSet reported. iceoryx2 0.10 coalesces notifications
@@ -120,7 +138,7 @@ impl LoopStats {
 pub fn run<E: From<BusError>>(
     inputs: &[&dyn WakeSource],
     tick_period: Option<Duration>,
-    use_deadlines: bool,
+    deadline_speed: Option<f64>,
     stats: &LoopStats,
     mut handler: impl FnMut(Wake) -> Result<Flow, E>,
 ) -> Result<LoopExit, E> {
@@ -129,18 +147,22 @@ pub fn run<E: From<BusError>>(
         .map_err(|e| BusError::WaitSet(format!("{e:?}")))?;
     let mut guards = Vec::with_capacity(inputs.len());
     for input in inputs {
-        let topic = input.topic();
-        let guard = if use_deadlines && topic.qos.deadline_ns > 0 {
-            waitset.attach_deadline(
-                input.listener(),
-                Duration::from_nanos(topic.qos.deadline_ns),
-            )
-        } else {
-            waitset.attach_notification(input.listener())
-        }
-        .map_err(|e| BusError::WaitSet(format!("attach {}: {e:?}", topic.name)))?;
+        let guard = waitset
+            .attach_notification(input.listener())
+            .map_err(|e| BusError::WaitSet(format!("attach {}: {e:?}", input.topic().name)))?;
         guards.push(guard);
     }
+    let mut silences: Vec<Silence> = inputs
+        .iter()
+        .map(|input| {
+            let deadline = Duration::from_nanos(input.topic().qos.deadline_ns);
+            Silence::new(
+                deadline_speed
+                    .filter(|_| !deadline.is_zero())
+                    .map(|speed| deadline.div_f64(speed)),
+            )
+        })
+        .collect();
     // A WaitSet needs at least one attachment; a loop with only a tick (e.g. the simulator in
     // real time) gets it from an interval far longer than any run.
     let _keepalive = if guards.is_empty() {
@@ -157,22 +179,16 @@ pub fn run<E: From<BusError>>(
         return Ok(LoopExit::Stopped);
     }
     let mut reported = vec![false; inputs.len()];
-    let mut missed = vec![false; inputs.len()];
     loop {
         let timeout = grid.as_ref().map_or(SWEEP_PERIOD, |g| {
             g.until_next(Instant::now()).min(SWEEP_PERIOD)
         });
         reported.fill(false);
-        missed.fill(false);
         let result = waitset
             .wait_and_process_once_with_timeout(
                 |id| {
                     for (i, guard) in guards.iter().enumerate() {
-                        if id.has_event_from(guard) {
-                            reported[i] = true;
-                        } else if id.has_missed_deadline(guard) {
-                            missed[i] = true;
-                        }
+                        reported[i] |= id.has_event_from(guard);
                     }
                     CallbackProgression::Continue
                 },
@@ -206,7 +222,17 @@ pub fn run<E: From<BusError>>(
             if died && handler(Wake::ProducerDied { service })? == Flow::Stop {
                 return Ok(LoopExit::Stopped);
             }
-            if missed[i] && handler(Wake::MissedDeadline { service })? == Flow::Stop {
+            let wake = match silences[i].observe(found || reported[i], Instant::now()) {
+                Some(SilenceChange::Began) => Some(Wake::MissedDeadline { service }),
+                Some(SilenceChange::Ended { silent_for }) => Some(Wake::Resumed {
+                    service,
+                    silent_for,
+                }),
+                None => None,
+            };
+            if let Some(wake) = wake
+                && handler(wake)? == Flow::Stop
+            {
                 return Ok(LoopExit::Stopped);
             }
         }
@@ -218,6 +244,52 @@ pub fn run<E: From<BusError>>(
         {
             return Ok(LoopExit::Stopped);
         }
+    }
+}
+
+/// The silence watch of one input with a deadline: armed by its first notification, it
+/// reports once when the input has been silent for longer than the deadline, and once when it
+/// is heard again.
+#[derive(Debug, Clone, Copy)]
+struct Silence {
+    deadline: Option<Duration>,
+    last_heard: Option<Instant>,
+    reported: bool,
+}
+
+/// A change of an input's silence, from [`Silence::observe`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum SilenceChange {
+    /// Silent past the deadline.
+    Began,
+    /// Heard again after a reported silence of `silent_for`.
+    Ended { silent_for: Duration },
+}
+
+impl Silence {
+    /// A watch with `deadline`, or none (`None`: never reports).
+    fn new(deadline: Option<Duration>) -> Self {
+        Self {
+            deadline,
+            last_heard: None,
+            reported: false,
+        }
+    }
+
+    /// Records whether the input was `heard` (notified) at `now`; returns the change, if any.
+    fn observe(&mut self, heard: bool, now: Instant) -> Option<SilenceChange> {
+        let deadline = self.deadline?;
+        if heard {
+            let since = self.last_heard.replace(now);
+            let ended = std::mem::take(&mut self.reported);
+            return ended.then(|| SilenceChange::Ended {
+                silent_for: since.map_or(Duration::ZERO, |t| now.duration_since(t)),
+            });
+        }
+        let silent = self
+            .last_heard
+            .is_some_and(|t| now.duration_since(t) > deadline);
+        (silent && !std::mem::replace(&mut self.reported, true)).then_some(SilenceChange::Began)
     }
 }
 
@@ -243,5 +315,30 @@ mod tests {
             grid.until_next(t0 + Duration::from_millis(55)),
             Duration::from_millis(5)
         );
+    }
+
+    #[test]
+    fn silence_is_reported_once_after_the_first_sample_and_its_end_once() {
+        let t0 = Instant::now();
+        let ms = |n| t0 + Duration::from_millis(n);
+        let mut watch = Silence::new(Some(Duration::from_millis(100)));
+        // Not armed before the first notification, however long the wait.
+        assert_eq!(watch.observe(false, ms(500)), None);
+        assert_eq!(watch.observe(true, ms(600)), None);
+        assert_eq!(watch.observe(false, ms(700)), None, "exactly the deadline");
+        assert_eq!(watch.observe(false, ms(701)), Some(SilenceChange::Began));
+        assert_eq!(watch.observe(false, ms(900)), None, "reported once");
+        assert_eq!(
+            watch.observe(true, ms(950)),
+            Some(SilenceChange::Ended {
+                silent_for: Duration::from_millis(350)
+            })
+        );
+        assert_eq!(watch.observe(true, ms(1000)), None);
+        assert_eq!(watch.observe(false, ms(1101)), Some(SilenceChange::Began));
+        // Without a deadline nothing is ever reported.
+        let mut none = Silence::new(None);
+        assert_eq!(none.observe(true, ms(0)), None);
+        assert_eq!(none.observe(false, ms(10_000)), None);
     }
 }

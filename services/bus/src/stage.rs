@@ -190,11 +190,14 @@ impl StageShell {
         let mut absent = Vec::new();
         let mut wake_sources: Vec<&dyn WakeSource> = vec![&markers];
         wake_sources.extend_from_slice(inputs);
-        let deadlines = matches!(self.timing, Timing::Realtime { .. });
+        let deadline_speed = match self.timing {
+            Timing::Realtime { speed } => Some(speed),
+            Timing::Lockstep { .. } => None,
+        };
         let exit = runloop::run::<E>(
             &wake_sources,
             Some(HEALTH_PERIOD),
-            deadlines,
+            deadline_speed,
             &loop_stats,
             |wake| {
                 markers.drain(|m| gates.iter_mut().for_each(|g| g.observe(m.payload)))?;
@@ -203,6 +206,18 @@ impl StageShell {
                     Wake::Tick { .. } => self.publish_health(report, &loop_stats)?,
                     Wake::MissedDeadline { service } => {
                         tracing::warn!(service, "input silent past its deadline");
+                    }
+                    Wake::Resumed {
+                        service,
+                        silent_for,
+                    } => {
+                        // At the warning's level, so that the default log closes what it
+                        // opened.
+                        tracing::warn!(
+                            service,
+                            silent_s = silent_for.as_secs_f64(),
+                            "input heard again"
+                        );
                     }
                     Wake::ProducerDied { service } => {
                         tracing::warn!(service, "an input's producer died");
@@ -259,7 +274,7 @@ impl StageShell {
         let exit = runloop::run::<E>(
             &[&health_in],
             Some(HEALTH_PERIOD),
-            false,
+            None,
             &loop_stats,
             |_| {
                 health_in.drain(|h| {
@@ -315,7 +330,7 @@ impl StageShell {
         let mut ticks = 0u64;
         let mut wake_sources: Vec<&dyn WakeSource> = vec![&markers];
         wake_sources.extend_from_slice(inputs);
-        let exit = runloop::run::<E>(&wake_sources, Some(tick), false, &loop_stats, |wake| {
+        let exit = runloop::run::<E>(&wake_sources, Some(tick), None, &loop_stats, |wake| {
             markers.drain(|m| gate.observe(m.payload))?;
             if let Wake::Tick { missed } = wake {
                 ticks += 1;

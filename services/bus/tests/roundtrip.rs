@@ -34,7 +34,7 @@ fn samples_carry_the_header_wake_the_loop_and_leave_no_files() {
         let mut received = Vec::new();
         let mut rejected = Vec::new();
         let stats = LoopStats::default();
-        let exit = runloop::run::<bus::BusError>(&[&subscriber], None, false, &stats, |wake| {
+        let exit = runloop::run::<bus::BusError>(&[&subscriber], None, None, &stats, |wake| {
             assert_eq!(wake, Wake::Inputs);
             subscriber.drain(|r| match guard.check(&r.header, &r.payload) {
                 Ok(()) => received.push(r),

@@ -129,7 +129,7 @@ fn a_consumer_never_sleeps_on_a_sent_sample() {
     });
     let mut last: BTreeMap<u8, u64> = BTreeMap::new();
     let stats = LoopStats::default();
-    let exit = runloop::run::<bus::BusError>(&[&subscriber], None, false, &stats, |_| {
+    let exit = runloop::run::<bus::BusError>(&[&subscriber], None, None, &stats, |_| {
         let received = subscriber.drain(|r| {
             last.insert(r.payload.stage, r.payload.step);
         })?;

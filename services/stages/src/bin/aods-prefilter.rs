@@ -72,7 +72,13 @@ fn run() -> Result<(), String> {
                         };
                         out.sun.send(t, published, &v)?;
                     }
-                    Some(Err(reason)) => tracing::debug!(%reason, "no sun vector"),
+                    Some(Err(reason)) => {
+                        // Published all the same, marked invalid (the attitude filter skips
+                        // it): the topic keeps its 1 Hz beat through eclipse, so that its
+                        // real-time deadline tells a hung prefilter from the Earth's shadow.
+                        tracing::debug!(%reason, "no sun vector");
+                        out.sun.send(t, published, &SunVector::default())?;
+                    }
                     None => {}
                 }
                 match result.mag {
