@@ -117,8 +117,7 @@ impl LoopStats {
 /// [`Wake::MissedDeadline`] when an input with a deadline falls silent and [`Wake::Resumed`]
 /// when it speaks again. `deadline_speed` is the real-time mode's speed: a topic's deadline
 /// (simulated time, `Qos::deadline_ns`) is watched on the wall clock divided by it; `None`
-/// (lockstep) watches none. Errors from the handler end the
-/// loop and are returned.
+/// (lockstep) watches none. Errors from the handler end the loop and are returned.
 ///
 /// The loop measures each silence itself, from the last notification it found for the input
 /// (reported by the WaitSet or found by the sweep below). iceoryx2's own WaitSet deadline is
