@@ -519,8 +519,8 @@ pub struct Qos {
     /// Overwrite the oldest sample when a subscriber's queue is full, so a stalled consumer
     /// never blocks its producer. Always on in AODS; must match between openers.
     pub safe_overflow: bool,
-    /// Longest expected silence of the topic's wake-up event in real-time mode, ns; the
-    /// WaitSet reports a missed deadline after it (hang detection). 0 = no deadline.
+    /// Longest expected silence of the topic in real-time mode, simulated ns; a consumer's run
+    /// loop reports a longer one (hang detection, `bus::runloop::run`). 0 = no deadline.
     pub deadline_ns: u64,
 }
 

@@ -401,7 +401,7 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
     {
         // A fault injector on the raw magnetometer topic, next to the simulator.
         let domain = Domain::new(&domain_name).expect("valid domain");
-        let injector = Bus::open("fault-injector", &domain, false).expect("injector node");
+        let injector = Bus::open("fault-injector", &domain).expect("injector node");
         let truth: Subscriber<Truth> = injector.subscriber().expect("truth subscriber");
         let mut raw: Publisher<RawMagnetometer> = injector.publisher().expect("raw publisher");
         // The third truth sample: the simulator published step 2, so acquisition has
@@ -549,6 +549,13 @@ fn real_time_run_is_paced_by_the_wall_clock() {
     );
     // The filters ran: the attitude filter published from its start on.
     assert!(s["attitude_estimates"].as_u64() > Some(steps / 2), "{s}");
+    // Nothing hung, so no input was reported silent (deadlines of at least 0.5 s of wall
+    // clock at this speed: `bus::runloop`).
+    let silences: Vec<&String> = stderr
+        .iter()
+        .filter(|l| l.contains("silent past its deadline"))
+        .collect();
+    assert!(silences.is_empty(), "false alarms: {silences:#?}");
     // Each recorded estimate has its latency from the step's sensor samples, read from the
     // headers' wall-clock stamps: positive (published after the samples it was made from) and
     // ordered. No bound on the figures: they measure the machine.
@@ -568,13 +575,12 @@ fn real_time_run_is_paced_by_the_wall_clock() {
     assert_domain_clean(&domain);
 }
 
-/// Real-time hang detection: a prefilter stopped (SIGSTOP) for 1 s of wall clock (50 s of
-/// simulated time at x50, past the 2 s deadline of its magnetometer vectors, which flow at
-/// every step) is reported by the attitude filter as silent past its deadline, and as heard
-/// again after SIGCONT (once per silence: `bus::runloop`'s unit test; here the loaded machine
-/// may add a silence of its own). (The magnetometer's topic is the one watched here: the sun
-/// vector beats through eclipse too, but the run starts in the Earth's shadow, where a lost
-/// sun vector would say nothing.)
+/// Real-time hang detection: a prefilter stopped (SIGSTOP) for 1.5 s of wall clock (75 s of
+/// simulated time at x50, past the deadlines of its outputs: 2 s of simulated time, at least
+/// 0.5 s of wall clock) is reported by the attitude filter as silent and, after SIGCONT, as
+/// heard again after a silence of at least 1 s, for the magnetometer vectors and for the sun
+/// vectors, which keep their beat through the eclipse the run starts in (marked invalid).
+/// (Once per silence: `bus::runloop`'s unit test.)
 #[test]
 fn real_time_silence_of_an_input_is_reported_and_so_is_its_end() {
     let _serial = serial();
@@ -597,29 +603,37 @@ fn real_time_silence_of_an_input_is_reported_and_so_is_its_end() {
     run.wait_for_line("%", EVENT_TIMEOUT)
         .expect("the run progresses");
     bus::process::send_stop(victim).expect("SIGSTOP");
-    let silent = run.wait_for_line("silent past its deadline", EVENT_TIMEOUT);
-    std::thread::sleep(Duration::from_secs(1));
+    std::thread::sleep(Duration::from_millis(1_500));
     bus::process::send_continue(victim).expect("SIGCONT");
     let (status, _stdout, stderr) = run.finish(RUN_TIMEOUT);
     assert!(
         status.success(),
         "aods run failed: {status}; stderr: {stderr:#?}"
     );
-    assert!(silent.is_some(), "no silence reported: {stderr:#?}");
-    let about_mag = |needle: &str| {
-        stderr
+    for topic in ["aods/v1/mag_vector", "aods/v1/sun_vector"] {
+        let of_topic = |needle: &str| {
+            stderr
+                .iter()
+                .filter(|l| l.contains(needle) && l.contains(topic))
+                .cloned()
+                .collect::<Vec<_>>()
+        };
+        assert!(
+            !of_topic("silent past its deadline").is_empty(),
+            "{topic}: no silence reported: {stderr:#?}"
+        );
+        let longest_s = of_topic("input heard again")
             .iter()
-            .filter(|l| l.contains(needle) && l.contains("aods/v1/mag_vector"))
-            .count()
-    };
-    assert!(
-        about_mag("silent past its deadline") >= 1,
-        "the magnetometer vectors' silence: {stderr:#?}"
-    );
-    assert!(
-        about_mag("input heard again") >= 1,
-        "the magnetometer vectors' return: {stderr:#?}"
-    );
+            .filter_map(|l| {
+                let rest = &l[l.find("silent_s=")? + "silent_s=".len()..];
+                rest.split_whitespace().next()?.parse::<f64>().ok()
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            longest_s >= 1.0,
+            "{topic}: heard again after at most {longest_s} s: {stderr:#?}"
+        );
+    }
     assert_domain_clean(&domain);
 }
 

@@ -215,12 +215,14 @@ impl Supervisor {
 struct Recorder {
     epoch_ns: i64,
     convergence_s: f64,
-    /// Samples of the steps not yet evaluated, by valid time (TAI ns), each with its header's
-    /// publication time (TAI ns).
-    truth: BTreeMap<i64, Published<Truth>>,
-    attitude: BTreeMap<i64, Published<(attitude_ukf::AttitudeEstimate, AcceptedUpdates)>>,
+    /// Samples of the steps not yet evaluated, by valid time (TAI ns).
+    truth: BTreeMap<i64, Truth>,
+    attitude: BTreeMap<i64, (attitude_ukf::AttitudeEstimate, AcceptedUpdates)>,
     /// Orbit outputs with the update by the fix used in the step that made them.
-    orbit_outputs: BTreeMap<i64, Published<(OrbitOutput, FixUpdate)>>,
+    orbit_outputs: BTreeMap<i64, (OrbitOutput, FixUpdate)>,
+    /// When the simulator published the sensor samples of each recent step (its truth
+    /// sample's header, TAI ns), by valid time; kept for [`LATENCY_HORIZON_NS`].
+    samples_published_ns: BTreeMap<i64, i64>,
     last_orbit: Option<OrbitOutput>,
     extrapolation_gravity: Geopotential,
     collector: Collector,
@@ -233,16 +235,18 @@ struct Recorder {
     attitude_publishers: Vec<u64>,
     attitude_first_t_ns: Option<i64>,
     health: BTreeMap<u8, Health>,
-    /// Wall-clock latency of each attitude estimate, us: its publication minus the
-    /// simulator's publication of the step's sensor samples (both header `t_published_ns`, the
-    /// wall clock in real time; zero in lockstep, where they are the step time).
+    /// Wall-clock latency of each attitude estimate received, us, whether or not its step is
+    /// evaluated: its publication minus the simulator's publication of the step's sensor
+    /// samples (both header `t_published_ns`, the wall clock in real time; zero in lockstep,
+    /// where they are the step time).
     attitude_latency_us: ErrorSeries,
     /// The same for each orbit estimate.
     orbit_latency_us: ErrorSeries,
 }
 
-/// A sample and its header's `t_published_ns`.
-type Published<T> = (i64, T);
+/// How long the publication times of a step's samples are kept for the latency of the
+/// estimates valid then, simulated ns (an estimate later than this is not counted).
+const LATENCY_HORIZON_NS: i64 = 60_000_000_000;
 
 /// A failure of the recorder: of the bus, or of the evaluation or its CSV file.
 #[derive(Debug)]
@@ -263,7 +267,17 @@ fn quaternion(wxyz: &[f64; 4]) -> UnitQuaternion<f64> {
 }
 
 impl Recorder {
+    /// The latency of an estimate valid at `t_ns` and published at `published_ns`, us, if the
+    /// publication of that step's samples is known.
+    fn latency_us(&self, t_ns: i64, published_ns: i64) -> Option<f64> {
+        let samples_ns = self.samples_published_ns.get(&t_ns)?;
+        Some((published_ns - samples_ns) as f64 * 1e-3)
+    }
+
     fn attitude(&mut self, t_ns: i64, published_ns: i64, producer: u64, est: &AttitudeEstimate) {
+        if let Some(latency) = self.latency_us(t_ns, published_ns) {
+            self.attitude_latency_us.push(latency);
+        }
         self.attitude_estimates += 1;
         self.attitude_first_t_ns.get_or_insert(t_ns);
         self.attitude_stale += u64::from(est.stale != 0);
@@ -281,11 +295,13 @@ impl Recorder {
             measurements_used: est.measurements_used,
             nis: est.nis,
         };
-        self.attitude
-            .insert(t_ns, (published_ns, (estimate, updates)));
+        self.attitude.insert(t_ns, (estimate, updates));
     }
 
     fn orbit(&mut self, t_ns: i64, published_ns: i64, est: &OrbitEstimate) {
+        if let Some(latency) = self.latency_us(t_ns, published_ns) {
+            self.orbit_latency_us.push(latency);
+        }
         self.orbit_estimates += 1;
         self.orbit_stale += u64::from(est.stale != 0);
         let output = OrbitOutput::from_arrays(t_ns, est.r_eci_m, est.v_eci_m_s, &est.covariance_rv);
@@ -294,8 +310,7 @@ impl Recorder {
             innovation_position_m: (est.fix_used != 0)
                 .then(|| Vector3::from(est.fix_innovation_position_m)),
         };
-        self.orbit_outputs
-            .insert(t_ns, (published_ns, (output, update)));
+        self.orbit_outputs.insert(t_ns, (output, update));
     }
 
     /// Evaluates step `step` (valid at `t_ns`) once every sample of it arrived: the truth,
@@ -307,25 +322,19 @@ impl Recorder {
         let later = self.orbit_outputs.split_off(&(t_ns + 1));
         let due = std::mem::replace(&mut self.orbit_outputs, later);
         let orbit_output = due.get(&t_ns).copied();
-        if let Some((_, (latest, _))) = due.values().next_back() {
+        if let Some((latest, _)) = due.values().next_back() {
             self.last_orbit = Some(*latest);
         }
         let truth = self.truth.remove(&t_ns);
         let attitude = self.attitude.remove(&t_ns);
         self.truth = self.truth.split_off(&t_ns);
         self.attitude = self.attitude.split_off(&t_ns);
-        let Some((samples_published_ns, truth)) = truth else {
+        self.samples_published_ns = self
+            .samples_published_ns
+            .split_off(&(t_ns - LATENCY_HORIZON_NS));
+        let Some(truth) = truth else {
             return Ok(());
         };
-        let latency_us = |published_ns: i64| (published_ns - samples_published_ns) as f64 * 1e-3;
-        if let Some((published_ns, _)) = &attitude {
-            self.attitude_latency_us.push(latency_us(*published_ns));
-        }
-        if let Some((published_ns, _)) = &orbit_output {
-            self.orbit_latency_us.push(latency_us(*published_ns));
-        }
-        let attitude = attitude.map(|(_, estimate)| estimate);
-        let orbit_output = orbit_output.map(|(_, output)| output);
         self.steps += 1;
         let t = Epoch::from_tai_ns(t_ns);
         let orbit_now = self
@@ -374,12 +383,8 @@ fn stats_json(s: ErrorStats) -> serde_json::Value {
 }
 
 fn latency_json(s: &ErrorSeries) -> serde_json::Value {
-    serde_json::json!({
-        "count": s.len(),
-        "p50": s.quantile(0.5),
-        "p99": s.quantile(0.99),
-        "max": s.quantile(1.0),
-    })
+    let [p50, p99, max] = s.quantiles([0.5, 0.99, 1.0]);
+    serde_json::json!({ "count": s.len(), "p50": p50, "p99": p99, "max": max })
 }
 
 fn health_json(h: &Health) -> serde_json::Value {
@@ -526,6 +531,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         attitude_publishers: Vec::new(),
         attitude_first_t_ns: None,
         health: BTreeMap::new(),
+        samples_published_ns: BTreeMap::new(),
         attitude_latency_us: ErrorSeries::with_capacity(steps),
         orbit_latency_us: ErrorSeries::with_capacity(steps),
     };
@@ -538,8 +544,9 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         |_, step| {
             truth_in.drain(|r| {
                 recorder
-                    .truth
-                    .insert(r.header.t_valid_ns, (r.header.t_published_ns, r.payload));
+                    .samples_published_ns
+                    .insert(r.header.t_valid_ns, r.header.t_published_ns);
+                recorder.truth.insert(r.header.t_valid_ns, r.payload);
             })?;
             attitude_in.drain(|r| {
                 recorder.attitude(
@@ -665,7 +672,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
 
 /// Removes the resources of dead nodes, retires the domain, and lists what is left.
 fn clean_domain(domain: &Domain) -> Result<Vec<String>, String> {
-    bus::Bus::open("aods-run-cleanup", domain, false)
+    bus::Bus::open("aods-run-cleanup", domain)
         .map(|b| b.cleanup_dead_nodes())
         .map_err(|e| e.to_string())?;
     let census = node_census(domain).map_err(|e| e.to_string())?;

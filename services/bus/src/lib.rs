@@ -4,8 +4,8 @@
 //!   prefix), created with bounded retry, dead nodes cleaned at start;
 //! - [`Publisher`], [`Subscriber`]: typed ports over the topics of `ipc-types`, stamping and
 //!   reading the [`ipc_types::SampleHeader`];
-//! - [`runloop::run`]: the WaitSet run loop with absolute-deadline ticks and clean exit on
-//!   SIGTERM / SIGINT;
+//! - [`runloop::run`]: the WaitSet run loop with absolute-deadline ticks, the real-time
+//!   silence watch of each input and clean exit on SIGTERM / SIGINT;
 //! - [`InputGuard`]: duplicate, time-backwards and non-finite checks on every input;
 //! - [`LockstepGate`]: the deterministic lockstep handshake;
 //! - [`ServiceArgs`]: the common command line; [`init_tracing`]; [`process`] helpers.

@@ -3,7 +3,7 @@
 use crate::BusError;
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -132,7 +132,6 @@ pub struct Bus {
     node: Node<ipc::Service>,
     domain: Domain,
     instance_id: u64,
-    realtime_deadlines: bool,
 }
 
 fn retry<T, E: core::fmt::Debug>(mut attempt: impl FnMut() -> Result<T, E>) -> Result<T, String> {
@@ -152,10 +151,8 @@ fn retry<T, E: core::fmt::Debug>(mut attempt: impl FnMut() -> Result<T, E>) -> R
 
 impl Bus {
     /// Creates the process's node `name` in `domain` (bounded retry) and removes the resources
-    /// of dead nodes of the domain (a SIGKILLed predecessor). `realtime_deadlines` applies the
-    /// topics' deadlines to the event services (real-time mode only: in lockstep, silence is
-    /// paced by the slowest stage, not by a clock).
-    pub fn open(name: &str, domain: &Domain, realtime_deadlines: bool) -> Result<Bus, BusError> {
+    /// of dead nodes of the domain (a SIGKILLed predecessor).
+    pub fn open(name: &str, domain: &Domain) -> Result<Bus, BusError> {
         let config = domain.config()?;
         let node_name =
             NodeName::new(name).map_err(|e| BusError::NodeCreation(format!("{name}: {e:?}")))?;
@@ -180,7 +177,6 @@ impl Bus {
             node,
             domain: domain.clone(),
             instance_id,
-            realtime_deadlines,
         })
     }
 
@@ -227,22 +223,17 @@ impl Bus {
             service: topic.event_name,
             detail: format!("{e:?}"),
         })?;
-        let deadline = Duration::from_nanos(topic.qos.deadline_ns);
+        // No iceoryx2 deadline on the service: the run loop watches each input's silence
+        // itself (`runloop::run`).
         retry(|| {
-            let builder = self
-                .node
+            self.node
                 .service_builder(&name)
                 .event()
                 .max_nodes(topic.qos.max_nodes)
                 .max_notifiers(topic.qos.max_publishers)
                 .max_listeners(topic.qos.max_subscribers)
-                .notifier_dead_event(NOTIFIER_DEAD_EVENT);
-            let builder = if self.realtime_deadlines && topic.qos.deadline_ns > 0 {
-                builder.deadline(deadline)
-            } else {
-                builder
-            };
-            builder.open_or_create()
+                .notifier_dead_event(NOTIFIER_DEAD_EVENT)
+                .open_or_create()
         })
         .map_err(|detail| BusError::ServiceOpen {
             service: topic.event_name,
@@ -310,7 +301,6 @@ impl Bus {
             notifier,
             instance_id: self.instance_id,
             sequence: 0,
-            missed_deadlines: 0,
         })
     }
 
@@ -360,7 +350,6 @@ pub struct Publisher<T: TopicPayload> {
     notifier: Notifier<ipc::Service>,
     instance_id: u64,
     sequence: u64,
-    missed_deadlines: u64,
 }
 
 impl<T: TopicPayload> Publisher<T> {
@@ -399,17 +388,13 @@ impl<T: TopicPayload> Publisher<T> {
                 service,
                 detail: format!("{e:?}"),
             })?;
-        match self.notifier.notify() {
-            Ok(_) => Ok(()),
-            Err(NotifierNotifyError::MissedDeadline) => {
-                self.missed_deadlines += 1;
-                Ok(())
-            }
-            Err(e) => Err(BusError::Send {
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| BusError::Send {
                 service: T::TOPIC.event_name,
                 detail: format!("{e:?}"),
-            }),
-        }
+            })
     }
 
     /// Connects subscribers that appeared since the last send and delivers their history
@@ -420,11 +405,6 @@ impl<T: TopicPayload> Publisher<T> {
             service: T::TOPIC.name,
             detail: format!("update_connections: {e:?}"),
         })
-    }
-
-    /// Times this publisher sent later than its topic's deadline (real-time mode).
-    pub fn missed_deadlines(&self) -> u64 {
-        self.missed_deadlines
     }
 }
 

@@ -116,8 +116,10 @@ impl LoopStats {
 /// every notification; with [`Wake::Tick`] on `tick_period`'s absolute grid; with
 /// [`Wake::MissedDeadline`] when an input with a deadline falls silent and [`Wake::Resumed`]
 /// when it speaks again. `deadline_speed` is the real-time mode's speed: a topic's deadline
-/// (simulated time, `Qos::deadline_ns`) is watched on the wall clock divided by it; `None`
-/// (lockstep) watches none. Errors from the handler end the loop and are returned.
+/// (simulated time, `Qos::deadline_ns`) is watched on the wall clock divided by it (at least
+/// [`MIN_WALL_DEADLINE`]); `None` (lockstep) watches none. Only a sample's notification
+/// counts as the input speaking, not its producer's death. Errors from the handler end the
+/// loop and are returned.
 ///
 /// The loop measures each silence itself, from the last notification it found for the input
 /// (reported by the WaitSet or found by the sweep below). iceoryx2's own WaitSet deadline is
@@ -154,11 +156,11 @@ pub fn run<E: From<BusError>>(
     let mut silences: Vec<Silence> = inputs
         .iter()
         .map(|input| {
-            let deadline = Duration::from_nanos(input.topic().qos.deadline_ns);
+            let deadline_s = Duration::from_nanos(input.topic().qos.deadline_ns).as_secs_f64();
             Silence::new(
                 deadline_speed
-                    .filter(|_| !deadline.is_zero())
-                    .map(|speed| deadline.div_f64(speed)),
+                    .filter(|_| deadline_s > 0.0)
+                    .map(|speed| wall_deadline(deadline_s, speed)),
             )
         })
         .collect();
@@ -205,10 +207,13 @@ pub fn run<E: From<BusError>>(
             let service = input.topic().name;
             let mut found = false;
             let mut died = false;
+            let mut heard = false;
             // Consume every pending notification (or the WaitSet wakes again at once).
             let consumed = input.listener().try_wait(|event| {
                 found = true;
-                died |= is_notifier_dead(event.id);
+                let dead = is_notifier_dead(event.id);
+                died |= dead;
+                heard |= !dead;
             });
             if let Err(e) = consumed {
                 tracing::warn!(service, error = ?e, "listener try_wait failed");
@@ -221,7 +226,8 @@ pub fn run<E: From<BusError>>(
             if died && handler(Wake::ProducerDied { service })? == Flow::Stop {
                 return Ok(LoopExit::Stopped);
             }
-            let wake = match silences[i].observe(found || reported[i], Instant::now()) {
+            // Only a sample's notification is heard: a producer's death is not its voice.
+            let wake = match silences[i].observe(heard, Instant::now()) {
                 Some(SilenceChange::Began) => Some(Wake::MissedDeadline { service }),
                 Some(SilenceChange::Ended { silent_for }) => Some(Wake::Resumed {
                     service,
@@ -244,6 +250,18 @@ pub fn run<E: From<BusError>>(
             return Ok(LoopExit::Stopped);
         }
     }
+}
+
+/// Shortest wall-clock deadline: a topic's deadline at a high speed would otherwise come
+/// within a few sweeps and report a loaded machine's scheduling as a hang.
+const MIN_WALL_DEADLINE: Duration = Duration::from_millis(500);
+
+/// The wall-clock deadline of a topic's `deadline_s` (simulated s) at `speed`: at least
+/// [`MIN_WALL_DEADLINE`], at most [`Duration::MAX`] (a speed so low that it overflows).
+fn wall_deadline(deadline_s: f64, speed: f64) -> Duration {
+    Duration::try_from_secs_f64(deadline_s / speed)
+        .unwrap_or(Duration::MAX)
+        .max(MIN_WALL_DEADLINE)
 }
 
 /// The silence watch of one input with a deadline: armed by its first notification, it
@@ -314,6 +332,15 @@ mod tests {
             grid.until_next(t0 + Duration::from_millis(55)),
             Duration::from_millis(5)
         );
+    }
+
+    #[test]
+    fn wall_deadline_scales_with_the_speed_within_bounds() {
+        assert_eq!(wall_deadline(2.0, 1.0), Duration::from_secs(2));
+        assert_eq!(wall_deadline(2.0, 0.5), Duration::from_secs(4));
+        assert_eq!(wall_deadline(30.0, 10.0), Duration::from_secs(3));
+        assert_eq!(wall_deadline(2.0, 50.0), MIN_WALL_DEADLINE, "40 ms floored");
+        assert_eq!(wall_deadline(2.0, 1e-300), Duration::MAX);
     }
 
     #[test]

@@ -54,9 +54,7 @@ impl StageShell {
     /// Opens the stage's node in the domain of `args` and its marker and health ports.
     pub fn open(stage: Stage, args: &ServiceArgs) -> Result<StageShell, BusError> {
         let domain = Domain::new(&args.domain)?;
-        let realtime = matches!(args.timing, Timing::Realtime { .. });
-        let node_name = stage.binary_name();
-        let bus = Bus::open(node_name, &domain, realtime)?;
+        let bus = Bus::open(stage.binary_name(), &domain)?;
         let markers_out = bus.publisher::<StepDone>()?;
         let health_out = bus.publisher::<Health>()?;
         Ok(StageShell {
@@ -194,6 +192,8 @@ impl StageShell {
             Timing::Realtime { speed } => Some(speed),
             Timing::Lockstep { .. } => None,
         };
+        // After the final step the inputs fall silent until SIGTERM: that is the run's end.
+        let mut final_step_done = false;
         let exit = runloop::run::<E>(
             &wake_sources,
             Some(HEALTH_PERIOD),
@@ -204,9 +204,10 @@ impl StageShell {
                 match wake {
                     Wake::Inputs => {}
                     Wake::Tick { .. } => self.publish_health(report, &loop_stats)?,
-                    Wake::MissedDeadline { service } => {
+                    Wake::MissedDeadline { service } if !final_step_done => {
                         tracing::warn!(service, "input silent past its deadline");
                     }
+                    Wake::MissedDeadline { .. } => {}
                     Wake::Resumed {
                         service,
                         silent_for,
@@ -236,6 +237,7 @@ impl StageShell {
                         if step.final_step != 0 {
                             // Final counters reach the recorder before the final marker does.
                             self.publish_health(report, &loop_stats)?;
+                            final_step_done = true;
                         }
                         self.publish_marker(phase.marks_as, step)?;
                         if report.finished {

@@ -12,8 +12,8 @@ fn unique_domain(tag: &str) -> Domain {
 fn samples_carry_the_header_wake_the_loop_and_leave_no_files() {
     let domain = unique_domain("rt");
     {
-        let producer = Bus::open("producer", &domain, false).expect("producer node");
-        let consumer = Bus::open("consumer", &domain, false).expect("consumer node");
+        let producer = Bus::open("producer", &domain).expect("producer node");
+        let consumer = Bus::open("consumer", &domain).expect("consumer node");
         let subscriber = consumer.subscriber::<MagVector>().expect("subscriber");
         let mut publisher = producer.publisher::<MagVector>().expect("publisher");
         let sent = MagVector {
@@ -70,8 +70,8 @@ fn samples_carry_the_header_wake_the_loop_and_leave_no_files() {
 fn domains_are_isolated() {
     let a = unique_domain("ia");
     let b = unique_domain("ib");
-    let bus_a = Bus::open("a", &a, false).expect("node a");
-    let bus_b = Bus::open("b", &b, false).expect("node b");
+    let bus_a = Bus::open("a", &a).expect("node a");
+    let bus_b = Bus::open("b", &b).expect("node b");
     let subscriber = bus_b.subscriber::<MagVector>().expect("subscriber");
     let mut publisher = bus_a.publisher::<MagVector>().expect("publisher");
     publisher.send(0, 0, &MagVector::default()).expect("send");

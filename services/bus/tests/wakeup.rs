@@ -38,7 +38,7 @@ fn producer_process() {
     };
     let (domain, index) = spec.split_once(',').expect("domain,index");
     let domain = Domain::new(domain).expect("valid domain");
-    let bus = Bus::open(&format!("producer{index}"), &domain, false).expect("node");
+    let bus = Bus::open(&format!("producer{index}"), &domain).expect("node");
     let index: u8 = index.parse().expect("index");
     let mut publisher = bus.publisher::<StepDone>().expect("publisher");
     let acks = bus.subscriber::<Health>().expect("subscriber");
@@ -91,7 +91,7 @@ fn a_consumer_never_sleeps_on_a_sent_sample() {
         return;
     }
     let domain = Domain::new(&format!("twk{}", std::process::id())).expect("valid domain");
-    let consumer = Bus::open("consumer", &domain, false).expect("consumer node");
+    let consumer = Bus::open("consumer", &domain).expect("consumer node");
     let subscriber = consumer.subscriber::<StepDone>().expect("subscriber");
     let mut acks = consumer.publisher::<Health>().expect("publisher");
     let exe = std::env::current_exe().expect("test binary");

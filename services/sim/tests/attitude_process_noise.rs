@@ -171,11 +171,11 @@ fn scenario_torque_noise_covers_the_known_torque_model_error() {
 fn a_slow_tumble_needs_more_torque_noise_than_the_nominal_tuning() {
     for tumble_deg_s in [0.1, 0.2] {
         let (needed, configured) = densities_at_tumble(Some(tumble_deg_s), &WINDOWS_S);
-        let worst = needed.iter().copied().fold(0.0, f64::max);
+        let at_1900_s = needed[WINDOWS_S.len() - 1];
         assert!(
-            worst > 3.0 * configured,
-            "{tumble_deg_s} deg/s: the model error needs at most {worst:e} N m/sqrt(Hz), within \
-             3 times the scenario's {configured:e}: update the README's known limits"
+            at_1900_s > 5.0 * configured,
+            "{tumble_deg_s} deg/s: the model error needs {at_1900_s:e} N m/sqrt(Hz) at 1900 s, \
+             within 5 times the scenario's {configured:e}: update the README's known limits"
         );
     }
 }

@@ -18,7 +18,7 @@ pub struct ErrorStats {
     pub max: Option<f64>,
 }
 
-/// A series of non-negative error magnitudes, collected after the convergence time.
+/// A series of non-negative magnitudes (errors after the convergence time; latencies).
 #[derive(Clone, Debug, Default)]
 pub struct ErrorSeries {
     samples: Vec<f64>,
@@ -56,10 +56,11 @@ impl ErrorSeries {
         }
     }
 
-    /// The `p` quantile (0 < p <= 1) of the samples so far, nearest-rank definition; `None`
-    /// without samples.
-    pub fn quantile(&self, p: f64) -> Option<f64> {
-        nearest_rank(&self.sorted(), p)
+    /// The quantiles `ps` (each in (0, 1]) of the samples so far, nearest-rank definition;
+    /// `None` without samples.
+    pub fn quantiles<const N: usize>(&self, ps: [f64; N]) -> [Option<f64>; N] {
+        let sorted = self.sorted();
+        ps.map(|p| nearest_rank(&sorted, p))
     }
 
     /// Number of samples so far.
@@ -134,11 +135,12 @@ mod tests {
         assert_eq!(stats.max, Some(100.0));
         assert_eq!(ErrorSeries::default().stats(), ErrorStats::default());
         // ceil(0.5 * 100) = 50th, ceil(0.99 * 100) = 99th, ceil(0.001 * 100) = 1st.
-        assert_eq!(series.quantile(0.5), Some(50.0));
-        assert_eq!(series.quantile(0.99), Some(99.0));
-        assert_eq!(series.quantile(0.001), Some(1.0));
+        assert_eq!(
+            series.quantiles([0.5, 0.99, 0.001, 1.0]),
+            [Some(50.0), Some(99.0), Some(1.0), Some(100.0)]
+        );
         assert_eq!(series.len(), 100);
-        assert_eq!(ErrorSeries::default().quantile(0.5), None);
+        assert_eq!(ErrorSeries::default().quantiles([0.5]), [None]);
     }
 
     #[test]

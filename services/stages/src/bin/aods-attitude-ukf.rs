@@ -32,9 +32,10 @@ use std::process::ExitCode;
 /// Without an accepted measurement for this long the estimate is flagged stale, ns (10 s: ten
 /// star-tracker periods).
 const STALE_AFTER_NS: i64 = 10_000_000_000;
-/// An orbit output older than this flags the estimate stale, ns (30 s: three of the orbit
-/// service's 10 s output intervals, so a dead or silent orbit service shows within 30 s).
-const ORBIT_STALE_AFTER_NS: i64 = 30_000_000_000;
+/// An orbit output older than this flags the estimate stale, ns: the orbit estimate's own
+/// deadline (three of the orbit service's 10 s output intervals), so a dead or silent orbit
+/// service shows within 30 s.
+const ORBIT_STALE_AFTER_NS: i64 = ipc_types::ORBIT_ESTIMATE_DEADLINE_NS as i64;
 
 /// The orbit output an estimate on the bus carries (valid at its header's time).
 fn orbit_output(t_valid_ns: i64, orbit: &OrbitEstimate) -> OrbitOutput {

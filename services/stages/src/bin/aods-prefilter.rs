@@ -1,7 +1,8 @@
 //! `aods-prefilter`: the bus shell of the measurement prefilter. Per lockstep step: drain the
 //! acquisition's sensor frames (input guard: duplicates, time backwards, NaN), run each through
 //! `Prefilter::process` (Max Current sun vector, magnetometer and star-tracker checks), publish
-//! the accepted vectors, report health. The configuration is `mission::prefilter_config`, the
+//! the accepted vectors (and a sun vector marked invalid when the Sun is refused), report
+//! health. The configuration is `mission::prefilter_config`, the
 //! in-process engine's.
 
 use bus::{InputGuard, Publisher, ServiceArgs, StageShell, StepReport, Subscriber};
