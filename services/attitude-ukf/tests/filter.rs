@@ -9,7 +9,7 @@ use attitude_ukf::{
     AttitudeConfig, AttitudeError, AttitudeEstimate, AttitudeUkf, InitSource, Measurements,
     UpdateOutcome,
 };
-use common::{SensorPeriods, SensorTruth, Truth, known_torque};
+use common::{SensorPeriods, SensorTruth, Truth, known_torque, slow_tumble_start};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use ukf::Repair;
 
@@ -26,14 +26,6 @@ const ALL_SENSORS: SensorPeriods = SensorPeriods {
 
 fn config() -> AttitudeConfig {
     AttitudeConfig::seam()
-}
-
-fn true_start() -> (UnitQuaternion<f64>, Vector3<f64>) {
-    (
-        UnitQuaternion::from_euler_angles(0.5, -0.3, 1.2),
-        // A slow tumble (0.1-0.2 deg/s per axis), unknown to the filter (it starts at zero).
-        Vector3::new(0.003, -0.002, 0.0035),
-    )
 }
 
 /// Per-step record of a run.
@@ -86,7 +78,7 @@ fn star_tracker_converges_from_30_deg_below_001_deg_within_5_minutes() {
     // The initial error is 30 deg: say so in the initial covariance (1 sigma 30 deg).
     cfg.initial_attitude_sigma_rad = 30f64.to_radians();
     let sensors = SensorTruth::matching(&cfg);
-    let (q0, w0) = true_start();
+    let (q0, w0) = slow_tumble_start();
     let mut truth = Truth::new(&cfg, sensors, q0, w0, 1);
     let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
     let wrong = UnitQuaternion::from_scaled_axis(
@@ -165,7 +157,7 @@ fn star_tracker_converges_from_30_deg_below_001_deg_within_5_minutes() {
 fn magnetometer_bias_is_estimated_within_10_percent_with_all_sensors() {
     let cfg = config();
     let sensors = SensorTruth::matching(&cfg);
-    let (q0, w0) = true_start();
+    let (q0, w0) = slow_tumble_start();
     let mut truth = Truth::new(&cfg, sensors, q0, w0, 2);
     let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
     let first = truth.measurements(0, &ALL_SENSORS);
@@ -211,7 +203,7 @@ fn quest_initialisation_recovers_from_180_deg_and_converges_without_star_tracker
     let q0 = UnitQuaternion::from_scaled_axis(
         Vector3::new(0.3, -0.8, 0.5).normalize() * std::f64::consts::PI,
     );
-    let (_, w0) = true_start();
+    let (_, w0) = slow_tumble_start();
     let mut truth = Truth::new(&cfg, sensors, q0, w0, 3);
     assert!((q0.angle_to(&UnitQuaternion::identity()).to_degrees() - 180.0).abs() < 1e-9);
     let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
@@ -273,7 +265,7 @@ fn process_noise_cross_term_has_the_sign_of_the_propagated_covariance() {
 #[test]
 fn no_sun_update_in_eclipse() {
     let cfg = config();
-    let (q0, w0) = true_start();
+    let (q0, w0) = slow_tumble_start();
     let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 4);
     let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
     filter
@@ -294,7 +286,7 @@ fn no_sun_update_in_eclipse() {
 #[test]
 fn bad_measurements_and_bad_times_are_rejected_with_the_state_unchanged() {
     let cfg = config();
-    let (q0, w0) = true_start();
+    let (q0, w0) = slow_tumble_start();
     let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 5);
     let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
     let refs = truth.refs();
@@ -495,7 +487,7 @@ fn mean_nees_over_25_seeded_runs_is_inside_the_95_percent_band() {
 #[test]
 fn a_second_tracker_with_its_own_covariance_weights_its_weak_roll_axis() {
     let cfg = config();
-    let (q0, w0) = true_start();
+    let (q0, w0) = slow_tumble_start();
     let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 6);
     let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
     filter
@@ -539,7 +531,7 @@ fn a_second_tracker_with_its_own_covariance_weights_its_weak_roll_axis() {
 #[test]
 fn initialisation_needs_a_star_tracker_or_a_vector_pair() {
     let cfg = config();
-    let (q0, w0) = true_start();
+    let (q0, w0) = slow_tumble_start();
     let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 8);
     let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
     let t = truth.epoch();
@@ -592,7 +584,7 @@ fn one_orbit_with_sun_and_magnetometer_through_eclipse_using_the_flight_referenc
     use attitude_ukf::reference::ReferenceModel;
     let cfg = config();
     let sensors = SensorTruth::matching(&cfg);
-    let (q0, w0) = true_start();
+    let (q0, w0) = slow_tumble_start();
     let mut truth = Truth::new(&cfg, sensors, q0, w0, 9);
     // Sun, eclipse and IGRF-14 (degree 13) at the true position for the truth, and the same
     // models for the filter (the orbit estimate is taken as exact here); equinox, beta ~ 0, so
@@ -682,7 +674,7 @@ fn with_correlation_eigenvalue_scaled(
 #[test]
 fn restored_indefinite_covariance_is_repaired_or_refused_and_the_filter_keeps_running() {
     let cfg = config();
-    let (q0, w0) = true_start();
+    let (q0, w0) = slow_tumble_start();
     let mut truth = Truth::new(&cfg, SensorTruth::matching(&cfg), q0, w0, 21);
     let mut filter = AttitudeUkf::new(&cfg).expect("valid config");
     filter

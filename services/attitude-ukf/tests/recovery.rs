@@ -12,7 +12,7 @@ use attitude_ukf::{
     AttitudeConfig, AttitudeError, AttitudeEstimate, AttitudeUkf, InitSource, Measurements,
     UpdateOutcome,
 };
-use common::{SensorPeriods, SensorTruth, Truth, known_torque};
+use common::{SensorPeriods, SensorTruth, Truth, known_torque, slow_tumble_start};
 use nalgebra::{SMatrix, UnitQuaternion, Vector3};
 
 /// Filter step, s.
@@ -25,14 +25,9 @@ const VECTORS_ONLY: SensorPeriods = SensorPeriods {
     sun: 1,
 };
 
-/// A slow tumble (0.1-0.2 deg/s per axis), unknown to the filter.
-fn true_rate() -> Vector3<f64> {
-    Vector3::new(0.003, -0.002, 0.0035)
-}
-
 fn truth(cfg: &AttitudeConfig, seed: u64) -> Truth {
-    let q0 = UnitQuaternion::from_euler_angles(0.5, -0.3, 1.2);
-    Truth::new(cfg, SensorTruth::matching(cfg), q0, true_rate(), seed)
+    let (q0, w0) = slow_tumble_start();
+    Truth::new(cfg, SensorTruth::matching(cfg), q0, w0, seed)
 }
 
 /// The true attitude rotated by `angle_deg` about the body diagonal, with zero rate and bias,

@@ -15,6 +15,15 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+/// The true start of the closed-loop tests: an arbitrary attitude (`q_body_from_eci`) and a
+/// slow tumble (0.1-0.2 deg/s per axis, rad/s), unknown to the filter.
+pub fn slow_tumble_start() -> (UnitQuaternion<f64>, Vector3<f64>) {
+    (
+        UnitQuaternion::from_euler_angles(0.5, -0.3, 1.2),
+        Vector3::new(0.003, -0.002, 0.0035),
+    )
+}
+
 /// Earth's GM, m^3/s^2 (EGM96 value, REFERENCE.md section 6).
 const GM_EARTH: f64 = 3.986004415e14;
 /// IGRF reference radius, m.
