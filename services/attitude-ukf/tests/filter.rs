@@ -46,12 +46,7 @@ fn run(
     let bias_true = SensorTruth::matching(filter.config()).mag_bias_nt;
     let mut out = Vec::with_capacity(steps as usize);
     for k in 1..=steps {
-        let torque = known_torque(truth.t_s);
-        truth.advance(DT_S);
-        let meas = truth.measurements(k, periods);
-        let report = filter
-            .step(truth.epoch(), &torque, &meas, &truth.refs())
-            .expect("step");
+        let report = truth.step_filter(filter, k, periods, DT_S, |_| {});
         let est = filter.estimate().expect("initialised");
         let star_tracker_nis = match report.star_tracker {
             Some(Ok(UpdateOutcome::Accepted { nis })) => Some(nis),

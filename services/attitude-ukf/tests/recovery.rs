@@ -12,7 +12,7 @@ use attitude_ukf::{
     AttitudeConfig, AttitudeError, AttitudeEstimate, AttitudeUkf, InitSource, Measurements,
     UpdateOutcome,
 };
-use common::{SensorPeriods, SensorTruth, Truth, known_torque, slow_tumble_start};
+use common::{SensorPeriods, SensorTruth, Truth, slow_tumble_start};
 use nalgebra::{SMatrix, UnitQuaternion, Vector3};
 
 /// Filter step, s.
@@ -71,12 +71,7 @@ fn fly(
     let mut errors = Vec::with_capacity(steps as usize);
     let mut reinitialisations = Vec::new();
     for k in 1..=steps {
-        let torque = known_torque(truth.t_s);
-        truth.advance(DT_S);
-        let meas = truth.measurements(k, periods);
-        let report = filter
-            .step(truth.epoch(), &torque, &meas, &truth.refs())
-            .expect("step");
+        let report = truth.step_filter(filter, k, periods, DT_S, |_| {});
         reinitialisations.extend(report.reinitialised);
         let est = filter.estimate().expect("initialised");
         errors.push(est.q_body_from_eci.angle_to(&truth.q).to_degrees());
@@ -227,13 +222,9 @@ fn a_faulty_magnetometer_never_replaces_a_tracker_attitude() {
     // The magnetometer fails: 5000 nT added on x, beyond its gate at every sample.
     let mut worst_deg: f64 = 0.0;
     for k in 1..=120 {
-        let torque = known_torque(truth.t_s);
-        truth.advance(DT_S);
-        let mut meas = truth.measurements(k, &all);
-        meas.mag_body_nt = meas.mag_body_nt.map(|m| m + Vector3::new(5000.0, 0.0, 0.0));
-        let report = filter
-            .step(truth.epoch(), &torque, &meas, &truth.refs())
-            .expect("step");
+        let report = truth.step_filter(&mut filter, k, &all, DT_S, |meas| {
+            meas.mag_body_nt = meas.mag_body_nt.map(|m| m + Vector3::new(5000.0, 0.0, 0.0));
+        });
         assert_eq!(report.reinitialised, None, "step {k}");
         let est = filter.estimate().expect("initialised");
         worst_deg = worst_deg.max(est.q_body_from_eci.angle_to(&truth.q).to_degrees());

@@ -9,7 +9,7 @@
 use astro::time::Epoch;
 use attitude_ukf::dynamics::{RigidBody, pack_body_state, unpack_body_state};
 use attitude_ukf::reference::ReferenceModel;
-use attitude_ukf::{AttitudeConfig, Measurements, ReferenceVectors};
+use attitude_ukf::{AttitudeConfig, AttitudeUkf, Measurements, ReferenceVectors, StepReport};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -192,6 +192,26 @@ impl Truth {
             refs.sun_eci_unit
         };
         (self.q * seen + noise).normalize()
+    }
+
+    /// One closed-loop step: advances the truth by `dt_s` under [`known_torque`], takes the
+    /// step-`k` measurements of `periods`, lets `edit` change them (a failed sensor), and
+    /// steps `filter` with them. Panics if the filter refuses the step.
+    pub fn step_filter(
+        &mut self,
+        filter: &mut AttitudeUkf,
+        k: u64,
+        periods: &SensorPeriods,
+        dt_s: f64,
+        edit: impl FnOnce(&mut Measurements),
+    ) -> StepReport {
+        let torque = known_torque(self.t_s);
+        self.advance(dt_s);
+        let mut meas = self.measurements(k, periods);
+        edit(&mut meas);
+        filter
+            .step(self.epoch(), &torque, &meas, &self.refs())
+            .expect("step")
     }
 
     /// The samples due at step `k` of a run with sensor periods given in steps (0 = never).
