@@ -4,7 +4,7 @@
 Two sub-commands:
 
   tables   Rewrites the generated coefficient blocks (between "// BEGIN GENERATED <name>" and
-           "// END GENERATED <name>") in services/astro/src/{frames,sun,moon}.rs:
+           "// END GENERATED <name>") in services/libs/astro/src/{frames,sun,moon}.rs:
            - nutation: IAU 2000B = the first 77 luni-solar rows of IAU 2000A, from skyfield's
              bundled nutation.npz (skyfield 1.55);
            - vsop87_earth: VSOP87D Earth L, B, R series (Bretagnon & Francou 1988) as shipped by
@@ -13,7 +13,7 @@ Two sub-commands:
            - moon_meeus47: Meeus (1998) Astronomical Algorithms tables 47.A and 47.B (truncated
              ELP-2000/82) as shipped by pymeeus 0.5.12 (Moon.PERIODIC_TERMS_LR/B_TABLE).
 
-  vectors  Writes services/astro/testdata/core_ephemeris_frames.csv: at 120 epochs spread over
+  vectors  Writes services/libs/astro/testdata/core_ephemeris_frames.csv: at 120 epochs spread over
            2000-2035, skyfield's TT and TDB - TT, its (DE421 from skyfield-data) geometric geocentric Sun and Moon
            positions in ICRF/GCRS axes, the ITRS rotation matrix (IAU 2006 precession, IAU 2000A
            nutation, GAST) without and with polar motion, the UT1-UTC and polar motion skyfield

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Reference propagations WITH DRAG, for services/astro/tests/propagation_drag.rs.
+"""Reference propagations WITH DRAG, for services/libs/astro/tests/propagation_drag.rs.
 
 satkit's own propagator has no US76 atmosphere, so this script is an independent propagator
 with models matched to astro::forces, assembled from packages we did not write:
@@ -10,7 +10,7 @@ with models matched to astro::forces, assembled from packages we did not write:
              mean molar mass as in the 1976 document (the same correction as
              scripts/gen_fields_vectors.py: ussa1976 0.3.4 uses M(N2) for O at 86-100 km,
              which puts its density up to 6.7 % above the 1976 tables at 300-700 km;
-             services/astro/src/atmosphere/us76.rs documents the same reading), tabulated
+             services/libs/astro/src/atmosphere/us76.rs documents the same reading), tabulated
              every 100 m from 150 to 1000 km and interpolated with a cubic spline in ln rho
              (spline error < 1e-9 relative at 100 m spacing); ussa1976's own integration
              grid is refined (see us76_document_density: its shipped grid is 6.4e-4 low at
@@ -29,7 +29,7 @@ which checks this propagator against satkit's own RKV9(8) (difference printed an
 
 Usage (offline, the same data setup as scripts/gen_propagation_vectors.py):
     SATKIT_OFFLINE=1 SATKIT_DATA=/tmp/satkit_data python3 scripts/gen_drag_propagation_vectors.py
-Writes services/astro/testdata/prop_drag_scipy.json (about 1 min).
+Writes services/libs/astro/testdata/prop_drag_scipy.json (about 1 min).
 """
 import inspect
 import json

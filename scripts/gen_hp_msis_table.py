@@ -10,7 +10,7 @@ is the quiet baseline; storms are excursions the model does not represent).
 
 Outputs (run from the repository root: `python3 scripts/gen_hp_msis_table.py`):
 
-1. services/astro/src/atmosphere/harris_priester/msis_table.rs: for each F10.7 level in
+1. services/libs/astro/src/atmosphere/harris_priester/msis_table.rs: for each F10.7 level in
    F107_LEVELS_SFU and each height of Montenbruck & Gill (2000) Table 3.8 (100-1000 km), the
    Harris-Priester night minimum rho_min and bulge maximum rho_max, taken as follows:
    - at geodetic latitude 0 on both 2026 equinox dates (2026-03-20 and 2026-09-23), on a grid of
@@ -21,10 +21,10 @@ Outputs (run from the repository root: `python3 scripts/gen_hp_msis_table.py`):
    - rho_min = exp(min over LST), rho_max = exp(max over LST).
    The file is passed through `rustfmt --edition 2024`.
 
-2. services/astro/testdata/atmos_msis_flux_midpoints.csv: the same rho_min/rho_max, made the same
+2. services/libs/astro/testdata/atmos_msis_flux_midpoints.csv: the same rho_min/rho_max, made the same
    way, at the F10.7 mid-points between the table levels (to test the interpolation in flux).
 
-3. services/astro/testdata/atmos_msis.csv: NRLMSISE-00 drag density at N_VALIDATION independent
+3. services/libs/astro/testdata/atmos_msis.csv: NRLMSISE-00 drag density at N_VALIDATION independent
    random points: day of year 1-365 of 2026 and UT uniform, latitude uniform on the sphere,
    longitude uniform, height uniform in 200-1000 km, F10.7 uniform in 65-300 sfu (f107 = f107a,
    Ap = 4 as above), with the mean local solar time MSIS uses (UT + lon/15) and the Sun's

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Generate services/astro/src/igrf/coeffs.rs from ppigrf's IGRF14.shc.
+"""Generate services/libs/astro/src/igrf/coeffs.rs from ppigrf's IGRF14.shc.
 
 Source: PyPI ppigrf 2.1.0 (MIT), file ppigrf/IGRF14.shc: IGRF-14 (Alken et al. 2025,
 https://doi.org/10.5281/zenodo.14012302), Schmidt semi-normalised Gauss coefficients in nT,
@@ -15,7 +15,7 @@ import pathlib
 
 import ppigrf
 
-OUT = pathlib.Path("services/astro/src/igrf/coeffs.rs")
+OUT = pathlib.Path("services/libs/astro/src/igrf/coeffs.rs")
 MAX_DEGREE = 13
 
 

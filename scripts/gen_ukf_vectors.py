@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Test vectors for the ukf engine (services/ukf/tests/filterpy.rs) from filterpy and scipy.
+"""Test vectors for the ukf engine (services/libs/ukf/tests/filterpy.rs) from filterpy and scipy.
 
-Writes services/ukf/testdata/filterpy_ukf.json:
+Writes services/libs/ukf/testdata/filterpy_ukf.json:
   * two nonlinear filtering problems run with filterpy.kalman.UnscentedKalmanFilter:
       - "bearing_range": L = 3, M = 2, MerweScaledSigmaPoints with two (alpha, beta, kappa) sets;
       - "growth_model": L = 1, M = 1, SimplexSigmaPoints (the univariate nonstationary growth model

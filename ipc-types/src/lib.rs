@@ -18,12 +18,26 @@
 #![allow(non_snake_case)] // unit suffixes such as `_nT` are part of the field names (CONTRACTS.md)
 #![allow(unsafe_code)] // only the `unsafe impl ZeroCopySend` that `#[derive(ZeroCopySend)]` emits
 
+#[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::ZeroCopySend;
+
+/// What a payload needs to cross iceoryx2: `ZeroCopySend` when the bus is built (feature
+/// `iceoryx2`, enabled by the `bus` crate); nothing otherwise, so that the pure libraries and
+/// the in-process engine use the contract's types without linking iceoryx2.
+#[cfg(feature = "iceoryx2")]
+pub trait Transport: ZeroCopySend {}
+#[cfg(feature = "iceoryx2")]
+impl<T: ZeroCopySend> Transport for T {}
+/// What a payload needs to cross iceoryx2: nothing in a build without the bus.
+#[cfg(not(feature = "iceoryx2"))]
+pub trait Transport {}
+#[cfg(not(feature = "iceoryx2"))]
+impl<T> Transport for T {}
 
 /// The user header every sample on every AODS service carries (DESIGN.md "Every sample carries
 /// a header"). Staleness, restarts and latency are read from it.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("aods::SampleHeaderV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::SampleHeaderV1"))]
 #[repr(C)]
 pub struct SampleHeader {
     /// Per-publisher sequence number, starting at 0 for a new producer instance and
@@ -51,8 +65,8 @@ pub const SUN_SENSOR_COUNT: usize = 9;
 pub const STAR_TRACKER_COUNT: usize = 2;
 
 /// Raw coarse-sun-sensor output: one photocurrent per sensor, as read by the ADC.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("aods::RawSunSensorsV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::RawSunSensorsV1"))]
 #[repr(C)]
 pub struct RawSunSensors {
     /// Photocurrent of each of the 9 sun sensors, A (index order = the sim's mounting table).
@@ -60,8 +74,8 @@ pub struct RawSunSensors {
 }
 
 /// Raw fluxgate magnetometer sample, in the magnetometer's (= body) axes.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("aods::RawMagnetometerV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::RawMagnetometerV1"))]
 #[repr(C)]
 pub struct RawMagnetometer {
     /// Measured magnetic flux density, body axes, nT (bias and noise included).
@@ -69,8 +83,8 @@ pub struct RawMagnetometer {
 }
 
 /// Raw output of one star tracker: its attitude solution expressed for the body.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("aods::RawStarTrackerV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::RawStarTrackerV1"))]
 #[repr(C)]
 pub struct RawStarTracker {
     /// Which tracker: 0 = frame-mounted, 1 = boom-mounted.
@@ -83,8 +97,8 @@ pub struct RawStarTracker {
 }
 
 /// Raw GPS receiver fix, as the receiver gives it (ECEF = ITRF).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("aods::RawGpsFixV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::RawGpsFixV1"))]
 #[repr(C)]
 pub struct RawGpsFix {
     /// 1 when the receiver is powered, locked and reports a fix; 0 otherwise.
@@ -98,8 +112,8 @@ pub struct RawGpsFix {
 }
 
 /// The GPS receiver's power-rail state as commanded to the hardware (acquisition -> sim).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("aods::GpsPowerRailV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::GpsPowerRailV1"))]
 #[repr(C)]
 pub struct GpsPowerRail {
     /// 1 = rail on, 0 = rail off.
@@ -113,8 +127,8 @@ pub struct GpsPowerRail {
 /// One acquisition cycle of the attitude sensors, range-checked and time-tagged by
 /// `aods-sensor-acquisition`. Sensors run at different rates: a `*_fresh` flag of 0 means the
 /// sensor produced nothing new in this cycle and its field must be ignored.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("aods::SensorFrameV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::SensorFrameV1"))]
 #[repr(C)]
 pub struct SensorFrame {
     /// 1 when `sun_currents_a` holds a new in-range reading.
@@ -132,8 +146,8 @@ pub struct SensorFrame {
 }
 
 /// A GPS fix accepted by acquisition (range-checked, time-tagged), for the orbit UKF.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("aods::GpsFixV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::GpsFixV1"))]
 #[repr(C)]
 pub struct GpsFix {
     /// Position, ECEF (ITRF), m.
@@ -145,8 +159,8 @@ pub struct GpsFix {
 }
 
 /// The orbit UKF's GPS power-duty scheduler's decision (orbit-ukf -> acquisition).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("aods::GpsPowerCommandV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::GpsPowerCommandV1"))]
 #[repr(C)]
 pub struct GpsPowerCommand {
     /// 1 = power the receiver, 0 = switch it off.
@@ -154,8 +168,8 @@ pub struct GpsPowerCommand {
 }
 
 /// Prefiltered body sun direction (Max Current over the 9 sensors, normalised).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("aods::SunVectorV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::SunVectorV1"))]
 #[repr(C)]
 pub struct SunVector {
     /// 1 when the vector may be used (sunlit, enough current, good geometry).
@@ -165,8 +179,8 @@ pub struct SunVector {
 }
 
 /// Prefiltered magnetometer vector.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("aods::MagVectorV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::MagVectorV1"))]
 #[repr(C)]
 pub struct MagVector {
     /// Magnetic flux density, body axes, nT (magnitude kept, not normalised).
@@ -174,8 +188,8 @@ pub struct MagVector {
 }
 
 /// Prefiltered star-tracker quaternion (sign-continuous, renormalised).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("aods::StarTrackerQuatV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::StarTrackerQuatV1"))]
 #[repr(C)]
 pub struct StarTrackerQuat {
     /// Which tracker: 0 = frame-mounted, 1 = boom-mounted.
@@ -190,8 +204,8 @@ pub const ORBIT_STATE_DIM: usize = 6;
 pub const ATTITUDE_STATE_DIM: usize = 9;
 
 /// The orbit UKF's estimate (GCRF).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("aods::OrbitEstimateV2")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::OrbitEstimateV2"))]
 #[repr(C)]
 pub struct OrbitEstimate {
     /// 1 when no GPS fix was used for longer than the configured staleness limit (the estimate
@@ -230,8 +244,8 @@ impl Default for OrbitEstimate {
 }
 
 /// The attitude UKF's estimate.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("aods::AttitudeEstimateV2")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::AttitudeEstimateV2"))]
 #[repr(C)]
 pub struct AttitudeEstimate {
     /// 1 when no measurement update happened for longer than the staleness limit (pure
@@ -268,8 +282,8 @@ impl Default for AttitudeEstimate {
 }
 
 /// The simulator's truth, for evaluation only: no flight service subscribes to it.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("aods::TruthV1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::TruthV1"))]
 #[repr(C)]
 pub struct Truth {
     /// Fraction of the solar disc visible (1 = full sun, 0 = umbra).
@@ -376,8 +390,8 @@ impl Stage {
 /// for that step. A stage processes step k once it holds step k's marker from each of its
 /// upstream stages; the simulator starts step k + 1 once every consumer has marked step k.
 /// In real-time mode the markers are still sent (they mark cycle boundaries) but nobody waits.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("aods::StepDoneV1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::StepDoneV1"))]
 #[repr(C)]
 pub struct StepDone {
     /// [`Stage::code`] of the sender.
@@ -391,8 +405,8 @@ pub struct StepDone {
 }
 
 /// Periodic health counters of one service (for the orchestrator and the tests).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("aods::HealthV2")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::HealthV2"))]
 #[repr(C)]
 pub struct Health {
     /// [`Stage::code`] of the sender.
@@ -417,6 +431,32 @@ pub struct Health {
 // ---------------------------------------------------------------------------------------------
 // Finite-value check (used by the receivers' input guards)
 // ---------------------------------------------------------------------------------------------
+
+/// One raw device reading with its hardware latch time (TAI ns since J2000.0): what a device
+/// backend of sensor acquisition delivers, and what the simulated world's sensors produce.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RawReading {
+    /// The 9 sun-sensor photocurrents.
+    Sun(i64, RawSunSensors),
+    /// The magnetometer.
+    Mag(i64, RawMagnetometer),
+    /// One star tracker.
+    StarTracker(i64, RawStarTracker),
+    /// The GPS receiver.
+    Gps(i64, RawGpsFix),
+}
+
+impl RawReading {
+    /// The latch time, TAI ns since J2000.0.
+    pub fn t_valid_ns(&self) -> i64 {
+        match self {
+            RawReading::Sun(t, _)
+            | RawReading::Mag(t, _)
+            | RawReading::StarTracker(t, _)
+            | RawReading::Gps(t, _) => *t,
+        }
+    }
+}
 
 /// Whether every floating-point field of a payload is finite (no NaN, no infinity): a
 /// receiver rejects a sample that fails this before any value reaches its state.
@@ -537,7 +577,7 @@ pub struct Topic {
 }
 
 /// Binds a payload type to its one topic, so typed ports cannot open the wrong service.
-pub trait TopicPayload: ZeroCopySend + AllFinite + Copy + core::fmt::Debug + 'static {
+pub trait TopicPayload: Transport + AllFinite + Copy + core::fmt::Debug + 'static {
     /// The topic this payload travels on.
     const TOPIC: Topic;
 }
@@ -638,6 +678,7 @@ topic!(Health, "health", qos(64, 12, 0));
 mod tests {
     use super::*;
 
+    #[cfg(feature = "iceoryx2")]
     fn type_name_of<T: ZeroCopySend>() -> &'static str {
         // SAFETY: `ZeroCopySend::type_name` has no precondition for the caller; it is `unsafe`
         // because implementors must keep the name unique for the layout.
@@ -666,6 +707,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(feature = "iceoryx2")]
     fn type_names_are_versioned_and_unique() {
         let names = [
             type_name_of::<SampleHeader>(),

@@ -3,7 +3,6 @@
 //! Each subcommand lives in its own module; this file only parses and dispatches.
 
 mod campaign;
-mod engine;
 mod model;
 mod run;
 mod sim_cmd;
@@ -47,8 +46,8 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("aods: {message}");
+        Err(error) => {
+            eprintln!("aods: {error:#}");
             ExitCode::FAILURE
         }
     }

@@ -147,23 +147,23 @@ enum ModelCommand {
 }
 
 /// Entry point; returns a one-line error message on failure.
-pub fn main(args: ModelArgs) -> Result<(), String> {
+pub fn main(args: ModelArgs) -> anyhow::Result<()> {
     let out = evaluate(&args.command)?;
     println!("{out}");
     Ok(())
 }
 
 /// A finite number from the argument `name`, within [min, max].
-fn number(text: &str, name: &str, min: f64, max: f64) -> Result<f64, String> {
+fn number(text: &str, name: &str, min: f64, max: f64) -> anyhow::Result<f64> {
     let v: f64 = text
         .trim()
         .parse()
-        .map_err(|_| format!("{name}: '{text}' is not a number"))?;
+        .map_err(|_| anyhow::anyhow!("{name}: '{text}' is not a number"))?;
     if !v.is_finite() {
-        return Err(format!("{name}: '{text}' is not a finite number"));
+        return Err(anyhow::anyhow!("{name}: '{text}' is not a finite number"));
     }
     if !(min..=max).contains(&v) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "{name}: {} is outside [{}, {}]",
             readable(v),
             readable(min),
@@ -174,26 +174,26 @@ fn number(text: &str, name: &str, min: f64, max: f64) -> Result<f64, String> {
 }
 
 /// A non-negative integer from the argument `name` (the model checks its range).
-fn count(text: &str, name: &str) -> Result<usize, String> {
+fn count(text: &str, name: &str) -> anyhow::Result<usize> {
     text.trim()
         .parse()
-        .map_err(|_| format!("{name}: '{text}' is not a non-negative integer"))
+        .map_err(|_| anyhow::anyhow!("{name}: '{text}' is not a non-negative integer"))
 }
 
 /// A 3-vector from three texts; each component finite and of magnitude <= `max_abs`.
-fn vector(texts: &[String], name: &str, max_abs: f64) -> Result<Vector3<f64>, String> {
+fn vector(texts: &[String], name: &str, max_abs: f64) -> anyhow::Result<Vector3<f64>> {
     match texts {
         [x, y, z] => Ok(Vector3::new(
             number(x, name, -max_abs, max_abs)?,
             number(y, name, -max_abs, max_abs)?,
             number(z, name, -max_abs, max_abs)?,
         )),
-        _ => Err(format!("{name}: needs three numbers")),
+        _ => Err(anyhow::anyhow!("{name}: needs three numbers")),
     }
 }
 
-fn epoch(text: &str) -> Result<Epoch, String> {
-    Epoch::from_utc_iso(text).map_err(|e| format!("--utc: {e}"))
+fn epoch(text: &str) -> anyhow::Result<Epoch> {
+    Epoch::from_utc_iso(text).map_err(|e| anyhow::anyhow!("--utc: {e}"))
 }
 
 fn json_vec(v: &Vector3<f64>) -> Value {
@@ -225,17 +225,17 @@ fn igrf_error(e: &astro::AstroError) -> String {
     }
 }
 
-fn low_or_high(text: &str) -> Result<bool, String> {
+fn low_or_high(text: &str) -> anyhow::Result<bool> {
     match text {
         "low" => Ok(false),
         "high" => Ok(true),
-        other => Err(format!(
+        other => Err(anyhow::anyhow!(
             "--precision: unknown ephemeris '{other}' (low|high)"
         )),
     }
 }
 
-fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
+fn evaluate(cmd: &ModelCommand) -> anyhow::Result<Value> {
     match cmd {
         ModelCommand::Igrf {
             utc,
@@ -249,7 +249,7 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
             let lon = number(lon_deg, "--lon-deg", -180.0, 360.0)?.to_radians();
             let alt_m = number(alt_km, "--alt-km", -1e3, 1e5)? * 1e3;
             let model =
-                Igrf::new(count(degree, "--degree")?).map_err(|e| format!("--degree: {e}"))?;
+                Igrf::new(count(degree, "--degree")?).map_err(|e| anyhow::anyhow!("--degree: {e}"))?;
             let b = model
                 .field_ned_geodetic(t, lat, lon, alt_m)
                 .map_err(|e| igrf_error(&e))?;
@@ -281,10 +281,10 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
             let r = vector(ecef_m, "--ecef-m", MAX_POSITION_M)?;
             let n = count(degree, "--degree")?;
             let m = count(order, "--order")?;
-            let model = Geopotential::egm96(n, m).map_err(|e| format!("--degree/--order: {e}"))?;
+            let model = Geopotential::egm96(n, m).map_err(|e| anyhow::anyhow!("--degree/--order: {e}"))?;
             let a = model
                 .try_accel_ecef(&r)
-                .map_err(|e| format!("--ecef-m: {e}"))?;
+                .map_err(|e| anyhow::anyhow!("--ecef-m: {e}"))?;
             Ok(json!({"accel_ecef_m_s2": json_vec(&a)}))
         }
         ModelCommand::Density {
@@ -299,7 +299,7 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
                     .as_deref()
                     .ok_or("--alt-km: required by --model us76")?;
                 let alt_m = number(alt, "--alt-km", f64::MIN, f64::MAX)? * 1e3;
-                let rho = atmosphere::us76_density(alt_m).map_err(|e| format!("--alt-km: {e}"))?;
+                let rho = atmosphere::us76_density(alt_m).map_err(|e| anyhow::anyhow!("--alt-km: {e}"))?;
                 Ok(json!({"density_kg_m3": rho}))
             }
             "harris-priester" => {
@@ -313,15 +313,15 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
                 let r = vector(texts, "--eci-m", MAX_POSITION_M)?;
                 let f107 = number(f107_sfu, "--f107-sfu", f64::MIN, f64::MAX)?;
                 let hp = atmosphere::HarrisPriester::new(f107)
-                    .map_err(|e| format!("--f107-sfu: {e}"))?;
+                    .map_err(|e| anyhow::anyhow!("--f107-sfu: {e}"))?;
                 let r_ecef = frames::gcrf_to_itrf(t, &EarthOrientation::default()) * r;
                 let (_, _, alt_m) = frames::ecef_to_geodetic(&r_ecef);
                 let rho = hp
                     .density(&r, &sun::position_high(t), alt_m)
-                    .map_err(|e| format!("--eci-m: {e}"))?;
+                    .map_err(|e| anyhow::anyhow!("--eci-m: {e}"))?;
                 Ok(json!({"density_kg_m3": rho}))
             }
-            other => Err(format!(
+            other => Err(anyhow::anyhow!(
                 "--model: unknown density model '{other}' (us76|harris-priester)"
             )),
         },
@@ -333,7 +333,7 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
             let r_ecef = frames::gcrf_to_itrf(t, &EarthOrientation::default()) * r;
             let (_, _, alt_m) = frames::ecef_to_geodetic(&r_ecef);
             if !(alt_m >= 0.0) {
-                return Err(format!(
+                return Err(anyhow::anyhow!(
                     "--eci-m: position inside the Earth (WGS-84 height {} m)",
                     readable(alt_m)
                 ));
@@ -343,7 +343,7 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
                 "conical" => eclipse::lit_fraction_conical(&r, &s),
                 "cylindrical" => eclipse::lit_fraction_cylindrical(&r, &s),
                 other => {
-                    return Err(format!(
+                    return Err(anyhow::anyhow!(
                         "--model: unknown shadow model '{other}' (conical|cylindrical)"
                     ));
                 }
@@ -395,7 +395,7 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
             let step = number(step_s, "--step-s", MIN_STEP_S, MAX_STEP_S)?;
             let steps = (duration / step).abs().ceil();
             if steps > MAX_FIXED_STEPS as f64 {
-                return Err(format!(
+                return Err(anyhow::anyhow!(
                     "--step-s: {} s over --duration-s {} s needs {} steps, more than {MAX_FIXED_STEPS}",
                     readable(step),
                     readable(duration),
@@ -406,13 +406,13 @@ fn evaluate(cmd: &ModelCommand) -> Result<Value, String> {
                 "rkf78" => Tableau::Rkf78,
                 "dp87" => Tableau::Dp87,
                 other => {
-                    return Err(format!(
+                    return Err(anyhow::anyhow!(
                         "--integrator: unknown integrator '{other}' (rkf78|dp87)"
                     ));
                 }
             };
-            let cfg = parse_force_list(forces).map_err(|e| format!("--forces: {e}"))?;
-            let model = ForceModel::new(&cfg).map_err(|e| format!("--forces: {e}"))?;
+            let cfg = parse_force_list(forces).map_err(|e| anyhow::anyhow!("--forces: {e}"))?;
+            let model = ForceModel::new(&cfg).map_err(|e| anyhow::anyhow!("--forces: {e}"))?;
             let x0 = SVector::<f64, 6>::new(r.x, r.y, r.z, v.x, v.y, v.z);
             let mut first_error = None;
             let mut rhs = |t_s: f64, x: &SVector<f64, 6>| {

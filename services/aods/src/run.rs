@@ -16,9 +16,9 @@
 //!    estimate's publication after the step's sensor samples, from the sample headers) on
 //!    stdout, as JSON with `--json`; progress on stderr.
 
-use crate::engine::Collector;
-use crate::engine::record::{CsvWriter, FixUpdate, StepRecord, TruthAt};
-use crate::engine::stats::{ErrorSeries, ErrorStats};
+use engine::Collector;
+use engine::record::{CsvWriter, FixUpdate, StepRecord, TruthAt};
+use engine::stats::{ErrorSeries, ErrorStats};
 use astro::gravity::Geopotential;
 use astro::time::Epoch;
 use bus::process::{node_census, send_terminate, sibling_binary};
@@ -105,7 +105,7 @@ struct Supervisor {
 }
 
 impl Supervisor {
-    fn spawn(binary: &PathBuf, args: &[String]) -> Result<Child, String> {
+    fn spawn(binary: &PathBuf, args: &[String]) -> anyhow::Result<Child> {
         let mut command = Command::new(binary);
         // Own process group: a Ctrl-C at the terminal reaches `aods run` only, which then
         // shuts the children down in order instead of racing their restarts.
@@ -119,7 +119,7 @@ impl Supervisor {
         }
         command
             .spawn()
-            .map_err(|e| format!("starting {}: {e}", binary.display()))
+            .map_err(|e| anyhow::anyhow!("starting {}: {e}", binary.display()))
     }
 
     /// Checks every child once; restarts the dead ones while the run is not stopping.
@@ -143,7 +143,7 @@ impl Supervisor {
             let respawned = if restarts <= MAX_RESTARTS {
                 Self::spawn(&service.binary, &self.args)
             } else {
-                Err(format!("more than {MAX_RESTARTS} restarts"))
+                Err(anyhow::anyhow!("more than {MAX_RESTARTS} restarts"))
             };
             match respawned {
                 Ok(child) => {
@@ -318,7 +318,7 @@ impl Recorder {
     /// output moved to the step, as the attitude service and `aods sim` do. Samples of earlier
     /// steps still queued (steps skipped while a stage was absent) are dropped, their orbit
     /// outputs still count as the latest.
-    fn step(&mut self, step: u64, t_ns: i64) -> Result<(), String> {
+    fn step(&mut self, step: u64, t_ns: i64) -> anyhow::Result<()> {
         let later = self.orbit_outputs.split_off(&(t_ns + 1));
         let due = std::mem::replace(&mut self.orbit_outputs, later);
         let orbit_output = due.get(&t_ns).copied();
@@ -349,7 +349,7 @@ impl Recorder {
                     })
             })
             .transpose()
-            .map_err(|e| format!("orbit output not extrapolated to {t_ns} ns: {e}"))?;
+            .map_err(|e| anyhow::anyhow!("orbit output not extrapolated to {t_ns} ns: {e}"))?;
         let truth_at = TruthAt {
             lit_fraction: truth.lit_fraction,
             gps_power_on: truth.gps_power_on != 0,
@@ -400,20 +400,20 @@ fn health_json(h: &Health) -> serde_json::Value {
 }
 
 /// Entry point; returns a one-line error message on failure.
-pub fn main(args: RunArgs) -> Result<(), String> {
+pub fn main(args: RunArgs) -> anyhow::Result<()> {
     // 1. Validate everything before anything starts.
-    let scenario = sim::Scenario::load(&args.scenario).map_err(|e| format!("--scenario: {e}"))?;
-    let epoch = scenario.epoch().map_err(|e| format!("--scenario: {e}"))?;
+    let scenario = sim::Scenario::load(&args.scenario).map_err(|e| anyhow::anyhow!("--scenario: {e}"))?;
+    let epoch = scenario.epoch().map_err(|e| anyhow::anyhow!("--scenario: {e}"))?;
     let duration_s = match args.duration_orbits {
-        Some(n) if n.is_finite() && n > 0.0 => n * crate::engine::orbital_period_s(&scenario),
-        Some(n) => return Err(format!("--duration-orbits: {n} must be a positive number")),
+        Some(n) if n.is_finite() && n > 0.0 => n * engine::orbital_period_s(&scenario),
+        Some(n) => return Err(anyhow::anyhow!("--duration-orbits: {n} must be a positive number")),
         None => scenario.duration_s,
     };
     if !(args.speed.is_finite() && args.speed > 0.0) {
-        return Err(format!("--speed: {} must be a positive number", args.speed));
+        return Err(anyhow::anyhow!("--speed: {} must be a positive number", args.speed));
     }
     if !(args.convergence_s.is_finite() && args.convergence_s >= 0.0) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--convergence-s: {} must be >= 0",
             args.convergence_s
         ));
@@ -423,12 +423,12 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         .domain
         .clone()
         .unwrap_or_else(|| format!("run{}", std::process::id()));
-    let domain = Domain::new(&domain_name).map_err(|e| e.to_string())?;
+    let domain = Domain::new(&domain_name)?;
     let binaries = SERVICES
         .iter()
         .map(|s| sibling_binary(s.binary_name()).map(|b| (*s, b)))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| e.to_string())?;
+        ?;
     let service_args = ServiceArgs {
         domain: domain_name.clone(),
         timing: if args.realtime {
@@ -444,17 +444,17 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         replay: None,
     };
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("--out {}: {e}", dir.display()))?;
     }
 
     // 2. The recorder's node first, then the children.
-    let shell = StageShell::open(Stage::Recorder, &service_args).map_err(|e| e.to_string())?;
-    let truth_in: Subscriber<Truth> = shell.bus().subscriber().map_err(|e| e.to_string())?;
+    let shell = StageShell::open(Stage::Recorder, &service_args)?;
+    let truth_in: Subscriber<Truth> = shell.bus().subscriber()?;
     let attitude_in: Subscriber<AttitudeEstimate> =
-        shell.bus().subscriber().map_err(|e| e.to_string())?;
+        shell.bus().subscriber()?;
     let orbit_in: Subscriber<OrbitEstimate> =
-        shell.bus().subscriber().map_err(|e| e.to_string())?;
-    let health_in: Subscriber<Health> = shell.bus().subscriber().map_err(|e| e.to_string())?;
+        shell.bus().subscriber()?;
+    let health_in: Subscriber<Health> = shell.bus().subscriber()?;
     let child_args = service_args.to_args();
     let mut services: Vec<Service> = Vec::new();
     for (stage, binary) in binaries {
@@ -593,7 +593,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         csv.finish()?;
     }
     if let Some(f) = failure {
-        return Err(format!("a service could not be kept running: {f}"));
+        return Err(anyhow::anyhow!("a service could not be kept running: {f}"));
     }
     if !completed {
         return Err("interrupted before the final step".to_string());
@@ -608,7 +608,7 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         "duration_s": duration_s,
         "step_s": mission::STEP_S,
         "convergence_s": args.convergence_s,
-        "sensors": crate::engine::SensorSet::ALL.label(),
+        "sensors": engine::SensorSet::ALL.label(),
         "timing": if args.realtime { format!("realtime x{}", args.speed) } else { "lockstep".to_string() },
         "attitude_error_deg": stats_json(collected.attitude.stats()),
         "attitude_error_sunlit_deg": stats_json(collected.attitude_sunlit.stats()),
@@ -651,38 +651,38 @@ pub fn main(args: RunArgs) -> Result<(), String> {
         }).collect::<BTreeMap<_, _>>(),
         "stubs": [],
     });
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    let text = serde_json::to_string_pretty(&summary)?;
     if let Some(dir) = &args.out {
         let path = dir.join("summary.json");
-        std::fs::write(&path, &text).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::fs::write(&path, &text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     }
     if args.json {
         println!(
             "{}",
-            serde_json::to_string(&summary).map_err(|e| e.to_string())?
+            serde_json::to_string(&summary)?
         );
     } else {
         println!("{text}");
     }
     if !leaks.is_empty() {
-        return Err(format!("files left in the domain: {leaks:?}"));
+        return Err(anyhow::anyhow!("files left in the domain: {leaks:?}"));
     }
     Ok(())
 }
 
 /// Removes the resources of dead nodes, retires the domain, and lists what is left.
-fn clean_domain(domain: &Domain) -> Result<Vec<String>, String> {
+fn clean_domain(domain: &Domain) -> anyhow::Result<Vec<String>> {
     bus::Bus::open("aods-run-cleanup", domain)
         .map(|b| b.cleanup_dead_nodes())
-        .map_err(|e| e.to_string())?;
-    let census = node_census(domain).map_err(|e| e.to_string())?;
+        ?;
+    let census = node_census(domain)?;
     if census != bus::process::NodeCensus::default() {
-        return Err(format!("nodes left in the domain: {census:?}"));
+        return Err(anyhow::anyhow!("nodes left in the domain: {census:?}"));
     }
-    domain.retire().map_err(|e| e.to_string())?;
+    domain.retire()?;
     Ok(domain
         .leftover_files()
-        .map_err(|e| e.to_string())?
+        ?
         .into_iter()
         .map(|p| p.display().to_string())
         .collect())

@@ -6,8 +6,8 @@
 
 use std::path::PathBuf;
 
-use crate::engine::record::CsvWriter;
-use crate::engine::{self, RunSpec, SensorSet, Summary};
+use engine::record::CsvWriter;
+use engine::{self, RunSpec, SensorSet, Summary};
 
 /// Arguments of `aods sim`.
 #[derive(Debug, clap::Args)]
@@ -48,22 +48,22 @@ pub struct SimArgs {
 ///
 /// # Errors
 /// A message naming the bad argument or scenario field.
-pub fn spec_from_args(args: &SimArgs) -> Result<RunSpec, String> {
+pub fn spec_from_args(args: &SimArgs) -> anyhow::Result<RunSpec> {
     let mut scenario =
-        sim::Scenario::load(&args.scenario).map_err(|e| format!("--scenario: {e}"))?;
+        sim::Scenario::load(&args.scenario).map_err(|e| anyhow::anyhow!("--scenario: {e}"))?;
     if let Some(rate) = args.tumble_deg_s {
         scenario = scenario
             .with_tumble_rate(rate)
-            .map_err(|e| format!("--tumble-deg-s: {e}"))?;
+            .map_err(|e| anyhow::anyhow!("--tumble-deg-s: {e}"))?;
     }
     let sensors = SensorSet::parse(&args.sensors)?;
     let duration_s = match args.duration_orbits {
         Some(n) if n.is_finite() && n > 0.0 => Some(n * engine::orbital_period_s(&scenario)),
-        Some(n) => return Err(format!("--duration-orbits: {n} must be a positive number")),
+        Some(n) => return Err(anyhow::anyhow!("--duration-orbits: {n} must be a positive number")),
         None => None,
     };
     if !(args.convergence_s.is_finite() && args.convergence_s >= 0.0) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--convergence-s: {} must be >= 0",
             args.convergence_s
         ));
@@ -103,11 +103,11 @@ fn print_human(summary: &Summary) {
 }
 
 /// Entry point; returns a one-line error message on failure.
-pub fn main(args: SimArgs) -> Result<(), String> {
+pub fn main(args: SimArgs) -> anyhow::Result<()> {
     let spec = spec_from_args(&args)?;
     let mut csv = match &args.out {
         Some(dir) => {
-            std::fs::create_dir_all(dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
+            std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("--out {}: {e}", dir.display()))?;
             Some(CsvWriter::create(&dir.join("timeseries.csv"))?)
         }
         None => None,
@@ -126,11 +126,11 @@ pub fn main(args: SimArgs) -> Result<(), String> {
         "\raods sim: done in {:.1} s",
         started.elapsed().as_secs_f64()
     );
-    let json = serde_json::to_string(&summary).map_err(|e| format!("summary JSON: {e}"))?;
+    let json = serde_json::to_string(&summary).map_err(|e| anyhow::anyhow!("summary JSON: {e}"))?;
     if let (Some(dir), Some(writer)) = (&args.out, csv) {
         writer.finish()?;
         std::fs::write(dir.join("summary.json"), format!("{json}\n"))
-            .map_err(|e| format!("--out {}: {e}", dir.display()))?;
+            .map_err(|e| anyhow::anyhow!("--out {}: {e}", dir.display()))?;
     }
     if args.json {
         println!("{json}");

@@ -1,0 +1,159 @@
+//! `aods-sim`: the world and hardware stand-in process. Publishes the raw sensor frames as the
+//! hardware would, the truth on the evaluation-only topic, obeys the GPS power rail, and drives
+//! the lockstep (or real-time) pacing of a run.
+//!
+//! Step k at `t_k = epoch + k * STEP_S` (the in-process engine's sequence): apply the GPS power
+//! rail as relayed for step k - 1, move `sim::World` to `t_k`, publish every sample that fell
+//! due (each stamped with its own sample time), then the truth at `t_k`, then the step marker.
+
+use bus::{InputGuard, Publisher, ServiceArgs, StageShell, Subscriber};
+use ipc_types::{
+    GpsPowerRail, RawGpsFix, RawMagnetometer, RawReading, RawStarTracker, RawSunSensors, Stage,
+    StepDone, Truth,
+};
+use mission::STEP_S;
+use sim::world::{SensorSample, World};
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// Why the simulator stopped (or refused to start).
+#[derive(Debug, thiserror::Error)]
+enum Error {
+    /// The bus plumbing failed.
+    #[error(transparent)]
+    Bus(#[from] bus::BusError),
+    /// The scenario was refused.
+    #[error(transparent)]
+    Mission(#[from] mission::MissionError),
+    /// The world (truth dynamics or a sensor model) failed.
+    #[error("world: {0}")]
+    World(#[from] sim::SimError),
+}
+
+/// How long the consumers may take to report ready at start-up (process start and node and
+/// port creation take tens of milliseconds each; a loaded CI machine is far slower).
+const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
+/// Flight stages the simulator waits for (ready at start; each step in lockstep).
+const FLIGHT_CONSUMERS: [Stage; 5] = [
+    Stage::Acquisition,
+    Stage::GpsPowerRelay,
+    Stage::Prefilter,
+    Stage::AttitudeUkf,
+    Stage::OrbitUkf,
+];
+/// In lockstep the evaluation recorder of `aods run` is waited for too, so no truth sample is
+/// overwritten before it is recorded; in real time (the bench, no recorder) it is not.
+const LOCKSTEP_CONSUMERS: [Stage; 6] = [
+    Stage::Acquisition,
+    Stage::GpsPowerRelay,
+    Stage::Prefilter,
+    Stage::AttitudeUkf,
+    Stage::OrbitUkf,
+    Stage::Recorder,
+];
+struct Ports {
+    sun: Publisher<RawSunSensors>,
+    mag: Publisher<RawMagnetometer>,
+    star_tracker: Publisher<RawStarTracker>,
+    gps: Publisher<RawGpsFix>,
+    truth: Publisher<Truth>,
+}
+
+/// Publishes one sample as the hardware delivers it, valid at its own sample time.
+fn publish_sample(
+    ports: &mut Ports,
+    sample: &SensorSample,
+    published_ns: i64,
+) -> Result<(), bus::BusError> {
+    match sample.raw_reading() {
+        RawReading::Sun(t_ns, raw) => ports.sun.send(t_ns, published_ns, &raw)?,
+        RawReading::Mag(t_ns, raw) => ports.mag.send(t_ns, published_ns, &raw)?,
+        RawReading::StarTracker(t_ns, raw) => ports.star_tracker.send(t_ns, published_ns, &raw)?,
+        RawReading::Gps(t_ns, raw) => ports.gps.send(t_ns, published_ns, &raw)?,
+    };
+    Ok(())
+}
+
+fn run() -> Result<(), Error> {
+    let args = ServiceArgs::from_env()?;
+    let mut scenario =
+        sim::Scenario::load_or_default(args.scenario.as_deref())?;
+    if let Some(seed) = args.seed {
+        scenario.seed = seed;
+    }
+    let epoch = scenario.epoch()?;
+    let duration_s = args.duration_s.unwrap_or(scenario.duration_s);
+    // Steps 0..=last_step: the last lands on or before the duration (as the in-process engine).
+    let last_step = (duration_s / STEP_S).floor() as u64;
+
+    let consumers: &[Stage] = match args.timing {
+        bus::Timing::Lockstep { .. } => &LOCKSTEP_CONSUMERS,
+        bus::Timing::Realtime { .. } => &FLIGHT_CONSUMERS,
+    };
+    let shell = StageShell::open(Stage::Sim, &args)?;
+    let bus = shell.bus();
+    let mut ports = Ports {
+        sun: bus.publisher()?,
+        mag: bus.publisher()?,
+        star_tracker: bus.publisher()?,
+        gps: bus.publisher()?,
+        truth: bus.publisher()?,
+    };
+    let power_rail: Subscriber<GpsPowerRail> = bus.subscriber()?;
+    let mut rail_guard = InputGuard::new();
+    let mut world = World::new(&scenario)?;
+    tracing::info!(
+        scenario = scenario.name,
+        duration_s,
+        steps = last_step + 1,
+        "simulator ready"
+    );
+
+    let exit = shell
+        .run_driver::<Error>(
+            consumers,
+            &[&power_rail],
+            STARTUP_TIMEOUT,
+            Duration::from_secs_f64(STEP_S),
+            |shell, step| {
+                if step > last_step {
+                    return Ok(None);
+                }
+                let mut rail = None;
+                power_rail.drain(|r| match rail_guard.check(&r.header, &r.payload) {
+                    Ok(()) => rail = Some(r.payload.power_on != 0),
+                    Err(reason) => tracing::warn!(?reason, "power rail command rejected"),
+                })?;
+                if let Some(on) = rail {
+                    world.set_gps_power(on);
+                }
+                let t = epoch.plus_seconds(step as f64 * STEP_S);
+                let samples = world.step(t)?;
+                // Stamped when the samples leave the hardware stand-in, after the world's own
+                // computation: the start of the latency that `aods run --realtime` reports.
+                let published = shell.published_ns(t.tai_ns());
+                for sample in &samples {
+                    publish_sample(&mut ports, sample, published)?;
+                }
+                let truth = world
+                    .truth_snapshot()
+                    ?;
+                ports
+                    .truth
+                    .send(t.tai_ns(), published, &truth.payload())?;
+                Ok(Some(StepDone {
+                    stage: Stage::Sim.code(),
+                    final_step: u8::from(step == last_step),
+                    step,
+                    t_ns: t.tai_ns(),
+                }))
+            },
+        )
+        ?;
+    tracing::info!(?exit, "simulator stopped");
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    bus::service_main("aods-sim", run)
+}
