@@ -8,7 +8,7 @@ Writes services/libs/ukf/testdata/filterpy_ukf.json:
         of Kitagawa 1996 / Gordon et al. 1993).
     After every predict the script REDRAWS filterpy's sigma points from the predicted (x, P)
     (`ukf.sigmas_f = ukf.points_fn.sigma_points(ukf.x, ukf.P)`) before update(): filterpy reuses the
-    propagated points otherwise, which is not the thesis algorithm (REFERENCE.md section 3 trap).
+    propagated points otherwise, which is not the thesis algorithm (docs/reference.md section 3 trap).
   * filterpy's SimplexSigmaPoints unit points (x = 0, P = I) for n = 1..6: filterpy follows
     Moireau and Chapelle, n + 1 points without a centre and all weights 1/(n + 1); this equals
     Julier's set with W0 = 0 (centre weight zero) only up to the sign of rows 2..n, so the UKF

@@ -2,20 +2,20 @@
 //! the one sample header they all carry, the service (topic) names and their quality of
 //! service. Nothing else in the workspace defines a payload or a service name.
 //!
-//! Rules (DESIGN.md "One contract crate", REFERENCE.md section 7):
+//! Rules (docs/design.md "One contract crate", docs/reference.md section 7):
 //! - every payload is `#[repr(C)]`, self-contained (no pointers), derives `ZeroCopySend` and has
 //!   a versioned `type_name` (`aods::<Name>V<n>`): iceoryx2 identifies a type by that name, so a
 //!   layout change must bump the version, which makes old and new processes refuse to connect
 //!   instead of misreading each other's memory;
 //! - fields are plain arrays and scalars with units in their names (SI unless the name says
 //!   `_nT`, `_deg`, ...); quaternions are scalar-first `[w, x, y, z]` arrays of
-//!   `q_body_from_eci` (`v_body = q * v_eci`, CONTRACTS.md);
+//!   `q_body_from_eci` (`v_body = q * v_eci`, docs/bus-contract.md);
 //! - time is TAI nanoseconds since J2000.0 (`astro::time::Epoch::tai_ns`), `i64`;
 //! - boolean flags are `u8` (0 or 1), so every bit pattern of a payload is a valid value.
 //!
 //! QoS is defined once, here, per topic ([`Topic`]): iceoryx2 treats QoS given when opening as a
 //! minimum, except `enable_safe_overflow`, which must match between all openers.
-#![allow(non_snake_case)] // unit suffixes such as `_nT` are part of the field names (CONTRACTS.md)
+#![allow(non_snake_case)] // unit suffixes such as `_nT` are part of the field names (docs/bus-contract.md)
 #![allow(unsafe_code)] // only the `unsafe impl ZeroCopySend` that `#[derive(ZeroCopySend)]` emits
 
 #[cfg(feature = "iceoryx2")]
@@ -34,7 +34,7 @@ pub trait Transport {}
 #[cfg(not(feature = "iceoryx2"))]
 impl<T> Transport for T {}
 
-/// The user header every sample on every AODS service carries (DESIGN.md "Every sample carries
+/// The user header every sample on every AODS service carries (docs/design.md "Every sample carries
 /// a header"). Staleness, restarts and latency are read from it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::SampleHeaderV1"))]
@@ -550,7 +550,7 @@ pub struct Qos {
     /// Samples queued per subscriber before the oldest is overwritten.
     pub subscriber_max_buffer_size: usize,
     /// Publishers allowed at once; at least 2 so a restarted producer can open the service
-    /// while its dead predecessor is still registered (REFERENCE.md section 7).
+    /// while its dead predecessor is still registered (docs/reference.md section 7).
     pub max_publishers: usize,
     /// Subscribers allowed at once.
     pub max_subscribers: usize,

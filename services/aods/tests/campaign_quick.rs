@@ -52,7 +52,7 @@ fn csv_value(file: &Path, case: &str, column: &str) -> f64 {
 #[test]
 fn quick_campaign_meets_the_requirement_lines() {
     let out = campaign("campaign_quick", &["--quick"]);
-    // Requirement (REFERENCE.md sec. 1): position known within 1 km, here at the thesis's
+    // Requirement (docs/reference.md sec. 1): position known within 1 km, here at the thesis's
     // 15-min GPS sampling with the flight filter (EGM96 18x18), largest error of the run
     // including convergence.
     let position_max_m = csv_value(

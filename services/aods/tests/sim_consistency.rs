@@ -1,7 +1,7 @@
 //! Statistical consistency of the engine's orbit filter against the richer truth (EGM96 40x40,
 //! Harris-Priester, accurate Sun and Moon, conical SRP; GPS error white plus Gauss-Markov):
 //! the mean NEES (6 dof) and the mean NIS of the GPS fixes over 25 seeded runs of the default
-//! scenario must lie in the two-sided 95 % chi-square band of REFERENCE.md section 8,
+//! scenario must lie in the two-sided 95 % chi-square band of docs/reference.md section 8,
 //! `[chi2_{25*6}(0.025) / 25, chi2_{25*6}(0.975) / 25] = [4.719, 7.432]`.
 //!
 //! Each run is two orbits with the statistics after the default 1800 s convergence time
@@ -97,7 +97,7 @@ fn orbit_nees_and_nis_over_25_seeded_runs_lie_in_the_95_percent_band() {
          [{low:.3}, {high:.3}]; position RMS over all runs {:.2} m",
         position_ms.sqrt()
     );
-    // REFERENCE.md section 8 gives the same band to three decimals.
+    // docs/reference.md section 8 gives the same band to three decimals.
     assert!((low - 4.719).abs() < 1e-3 && (high - 7.432).abs() < 1e-3);
     assert!(
         (low..=high).contains(&nees),

@@ -1,80 +1,254 @@
-//! The bus crate's one error enum.
+//! The bus crate's one error enum, and which of iceoryx2's errors can clear by themselves.
 
-use core::fmt;
+use iceoryx2::node::{NodeCreationFailure, NodeListFailure};
+use iceoryx2::port::LoanError;
+use iceoryx2::port::ReceiveError;
+use iceoryx2::port::SendError;
+use iceoryx2::port::listener::ListenerCreateError;
+use iceoryx2::port::notifier::{NotifierCreateError, NotifierNotifyError};
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::port::update_connections::ConnectionFailure;
+use iceoryx2::prelude::SemanticStringError;
+use iceoryx2::service::service_name::ServiceNameError;
+use iceoryx2::service::builder::event::{EventCreateError, EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 
 /// Everything that can go wrong in the bus plumbing. Each variant names the operation and the
-/// iceoryx2 service or argument concerned; `detail` carries iceoryx2's own error text.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// iceoryx2 service or argument concerned, and keeps iceoryx2's own error typed (as its
+/// `source`), so a caller can tell a full queue from a dead peer.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum BusError {
     /// A command-line argument or environment variable is invalid.
+    #[error("invalid argument {argument}: {reason}")]
     InvalidArgument {
         /// The flag or variable, e.g. `--speed` or `AODS_DOMAIN`.
         argument: String,
         /// Why it was refused.
         reason: String,
     },
-    /// The iceoryx2 configuration could not be built or loaded.
+    /// The iceoryx2 configuration could not be built or loaded, or the domain's files could
+    /// not be managed.
+    #[error("iceoryx2 configuration: {0}")]
     Config(String),
-    /// The iceoryx2 node could not be created within the retry budget.
-    NodeCreation(String),
-    /// A service could not be opened or created within the retry budget.
-    ServiceOpen {
+    /// A node name was refused by iceoryx2.
+    #[error("iceoryx2 node name {name:?}: {source:?}")]
+    NodeName {
+        /// The name.
+        name: String,
+        /// iceoryx2's error.
+        source: SemanticStringError,
+    },
+    /// A service name was refused by iceoryx2.
+    #[error("iceoryx2 service name {name:?}: {source:?}")]
+    ServiceName {
+        /// The name.
+        name: &'static str,
+        /// iceoryx2's error.
+        source: ServiceNameError,
+    },
+    /// The iceoryx2 node could not be created (after the retries, if the error was transient).
+    #[error("iceoryx2 node creation failed: {0:?}")]
+    NodeCreation(#[source] NodeCreationFailure),
+    /// The nodes of the domain could not be listed.
+    #[error("listing the domain's nodes failed: {0:?}")]
+    NodeList(#[source] NodeListFailure),
+    /// A publish-subscribe service could not be opened or created.
+    #[error("opening service {service} failed: {source:?}")]
+    DataService {
         /// iceoryx2 service name.
         service: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        source: PublishSubscribeOpenOrCreateError,
     },
-    /// A port (publisher, subscriber, notifier, listener) could not be created.
-    PortCreation {
+    /// An event service could not be opened or created.
+    #[error("opening event service {service} failed: {source:?}")]
+    EventService {
         /// iceoryx2 service name.
         service: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        source: EventOpenOrCreateError,
     },
-    /// Loaning or sending a sample failed.
+    /// A publisher could not be created.
+    #[error("creating a publisher on {service} failed: {source:?}")]
+    Publisher {
+        /// iceoryx2 service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: PublisherCreateError,
+    },
+    /// A subscriber could not be created.
+    #[error("creating a subscriber on {service} failed: {source:?}")]
+    Subscriber {
+        /// iceoryx2 service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: SubscriberCreateError,
+    },
+    /// A notifier could not be created.
+    #[error("creating a notifier on {service} failed: {source:?}")]
+    Notifier {
+        /// iceoryx2 service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: NotifierCreateError,
+    },
+    /// A listener could not be created.
+    #[error("creating a listener on {service} failed: {source:?}")]
+    Listener {
+        /// iceoryx2 service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: ListenerCreateError,
+    },
+    /// No sample could be loaned.
+    #[error("loaning a sample on {service} failed: {source:?}")]
+    Loan {
+        /// iceoryx2 service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: LoanError,
+    },
+    /// A sample could not be sent.
+    #[error("sending on {service} failed: {source:?}")]
     Send {
         /// iceoryx2 service name.
         service: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        source: SendError,
+    },
+    /// A notification could not be sent.
+    #[error("notifying on {service} failed: {source:?}")]
+    Notify {
+        /// iceoryx2 event service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: NotifierNotifyError,
+    },
+    /// A publisher could not update its connections.
+    #[error("updating the connections on {service} failed: {source:?}")]
+    UpdateConnections {
+        /// iceoryx2 service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: ConnectionFailure,
     },
     /// Receiving a sample failed.
+    #[error("receiving on {service} failed: {source:?}")]
     Receive {
         /// iceoryx2 service name.
         service: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        source: ReceiveError,
     },
-    /// The WaitSet could not be created, attached to, or waited on.
-    WaitSet(String),
+    /// The WaitSet could not be created.
+    #[error("creating the waitset failed: {0:?}")]
+    WaitSetCreate(#[source] WaitSetCreateError),
+    /// An input or an interval could not be attached to the WaitSet.
+    #[error("attaching {what} to the waitset failed: {source:?}")]
+    WaitSetAttach {
+        /// The service name, or `interval`.
+        what: &'static str,
+        /// iceoryx2's error.
+        source: WaitSetAttachmentError,
+    },
+    /// Waiting on the WaitSet failed.
+    #[error("waiting on the waitset failed: {0:?}")]
+    WaitSetRun(#[source] WaitSetRunError),
     /// Sending a signal to a process failed.
+    #[error("signal: {0}")]
     Signal(String),
 }
 
-impl fmt::Display for BusError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+/// Whether an iceoryx2 error can clear if the call is repeated shortly (a race with another
+/// process creating, opening or cleaning up the same resource), and so deserves a retry. Every
+/// other error (permissions, incompatible QoS or types, a full node table) is returned at once.
+pub(crate) trait Transient {
+    /// `true` if a retry can succeed.
+    fn is_transient(&self) -> bool;
+}
+
+impl Transient for NodeCreationFailure {
+    fn is_transient(&self) -> bool {
+        // Another process removed a resource the node needed while it was being created (the
+        // dead-node clean-up of a starting peer).
+        matches!(self, NodeCreationFailure::SystemCorrupted)
+    }
+}
+
+impl Transient for PublishSubscribeOpenOrCreateError {
+    fn is_transient(&self) -> bool {
+        use PublishSubscribeCreateError as C;
+        use PublishSubscribeOpenError as O;
         match self {
-            BusError::InvalidArgument { argument, reason } => {
-                write!(f, "invalid argument {argument}: {reason}")
-            }
-            BusError::Config(d) => write!(f, "iceoryx2 configuration: {d}"),
-            BusError::NodeCreation(d) => write!(f, "iceoryx2 node creation failed: {d}"),
-            BusError::ServiceOpen { service, detail } => {
-                write!(f, "opening service {service} failed: {detail}")
-            }
-            BusError::PortCreation { service, detail } => {
-                write!(f, "creating a port on {service} failed: {detail}")
-            }
-            BusError::Send { service, detail } => {
-                write!(f, "sending on {service} failed: {detail}")
-            }
-            BusError::Receive { service, detail } => {
-                write!(f, "receiving on {service} failed: {detail}")
-            }
-            BusError::WaitSet(d) => write!(f, "waitset: {d}"),
-            BusError::Signal(d) => write!(f, "signal: {d}"),
+            Self::SystemInFlux => true,
+            // Opened while its creator was still writing it, or while the last user's
+            // clean-up was removing it (iceoryx2: "should be recreatable" after a delay).
+            Self::PublishSubscribeOpenError(e) => matches!(
+                e,
+                O::Interrupt
+                    | O::DoesNotExist
+                    | O::IsMarkedForDestruction
+                    | O::HangsInCreation
+                    | O::ServiceInCorruptedState
+            ),
+            // Created concurrently by a peer: the next attempt opens it.
+            Self::PublishSubscribeCreateError(e) => matches!(
+                e,
+                C::Interrupt
+                    | C::AlreadyExists
+                    | C::IsBeingCreatedByAnotherInstance
+                    | C::HangsInCreation
+                    | C::ServiceInCorruptedState
+            ),
         }
     }
 }
 
-impl std::error::Error for BusError {}
+impl Transient for EventOpenOrCreateError {
+    fn is_transient(&self) -> bool {
+        use EventCreateError as C;
+        use EventOpenError as O;
+        match self {
+            Self::SystemInFlux => true,
+            Self::EventOpenError(e) => matches!(
+                e,
+                O::Interrupt
+                    | O::DoesNotExist
+                    | O::IsMarkedForDestruction
+                    | O::HangsInCreation
+                    | O::ServiceInCorruptedState
+            ),
+            Self::EventCreateError(e) => matches!(
+                e,
+                C::Interrupt
+                    | C::AlreadyExists
+                    | C::IsBeingCreatedByAnotherInstance
+                    | C::ServiceInCorruptedState
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_races_are_retried() {
+        use PublishSubscribeOpenOrCreateError as E;
+        assert!(E::SystemInFlux.is_transient());
+        assert!(E::PublishSubscribeCreateError(PublishSubscribeCreateError::AlreadyExists).is_transient());
+        assert!(E::PublishSubscribeOpenError(PublishSubscribeOpenError::IsMarkedForDestruction).is_transient());
+        // A wrong type or QoS, or missing permissions, never clears by waiting.
+        assert!(!E::PublishSubscribeOpenError(PublishSubscribeOpenError::IncompatibleTypes).is_transient());
+        assert!(!E::PublishSubscribeOpenError(PublishSubscribeOpenError::InsufficientPermissions).is_transient());
+        assert!(!E::PublishSubscribeOpenError(PublishSubscribeOpenError::ExceedsMaxNumberOfNodes).is_transient());
+        assert!(!NodeCreationFailure::InsufficientPermissions.is_transient());
+        assert!(NodeCreationFailure::SystemCorrupted.is_transient());
+        assert!(!EventOpenOrCreateError::EventOpenError(EventOpenError::IncompatibleAttributes).is_transient());
+    }
+}

@@ -1,5 +1,5 @@
 //! Input checks every receiving service applies to every sample before it touches any state
-//! (DESIGN.md "bad input is rejected and counted, never propagated into the state").
+//! (docs/design.md "bad input is rejected and counted, never propagated into the state").
 
 use ipc_types::{AllFinite, SampleHeader};
 

@@ -1,4 +1,4 @@
-//! `bus`: the only crate that touches iceoryx2 and process plumbing (DESIGN.md).
+//! `bus`: the only crate that touches iceoryx2 and process plumbing (docs/design.md).
 //!
 //! - [`Domain`], [`Bus`]: the process's node in an isolated iceoryx2 domain (its own file
 //!   prefix), created with bounded retry, dead nodes cleaned at start;
@@ -10,7 +10,7 @@
 //! - [`LockstepGate`]: the deterministic lockstep handshake;
 //! - [`ServiceArgs`]: the common command line; [`init_tracing`]; [`process`] helpers.
 //!
-//! Reference: iceoryx2 0.10 notes, REFERENCE.md section 7.
+//! Reference: iceoryx2 0.10 notes, docs/reference.md section 7.
 
 mod args;
 mod error;

@@ -1,6 +1,7 @@
 //! The iceoryx2 node of one process, its domain, and the typed ports.
 
 use crate::BusError;
+use crate::error::Transient;
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -15,7 +16,7 @@ use std::path::{Path as StdPath, PathBuf};
 use std::time::Duration;
 
 /// Attempts for node creation and for every service open-or-create: `open_or_create` can race
-/// with a concurrent clean-up of a dead node's resources (REFERENCE.md section 7).
+/// with a concurrent clean-up of a dead node's resources (docs/reference.md section 7).
 const OPEN_ATTEMPTS: u32 = 10;
 /// Pause between two attempts.
 const OPEN_RETRY_PAUSE: Duration = Duration::from_millis(20);
@@ -134,19 +135,24 @@ pub struct Bus {
     instance_id: u64,
 }
 
-fn retry<T, E: core::fmt::Debug>(mut attempt: impl FnMut() -> Result<T, E>) -> Result<T, String> {
-    let mut last = String::new();
-    for n in 0..OPEN_ATTEMPTS {
+/// Calls `attempt` until it succeeds, its error is not transient ([`Transient`]: a race with a
+/// peer that a short wait resolves), or [`OPEN_ATTEMPTS`] attempts failed; returns the last
+/// error, typed.
+fn retry<T, E: Transient + core::fmt::Debug>(
+    mut attempt: impl FnMut() -> Result<T, E>,
+) -> Result<T, E> {
+    let mut n = 1;
+    loop {
         match attempt() {
             Ok(v) => return Ok(v),
-            Err(e) => {
-                last = format!("{e:?}");
-                tracing::debug!(attempt = n, error = %last, "retrying");
+            Err(e) if e.is_transient() && n < OPEN_ATTEMPTS => {
+                tracing::debug!(attempt = n, error = ?e, "transient, retrying");
                 std::thread::sleep(OPEN_RETRY_PAUSE);
+                n += 1;
             }
+            Err(e) => return Err(e),
         }
     }
-    Err(format!("{last} (after {OPEN_ATTEMPTS} attempts)"))
 }
 
 impl Bus {
@@ -155,7 +161,10 @@ impl Bus {
     pub fn open(name: &str, domain: &Domain) -> Result<Bus, BusError> {
         let config = domain.config()?;
         let node_name =
-            NodeName::new(name).map_err(|e| BusError::NodeCreation(format!("{name}: {e:?}")))?;
+            NodeName::new(name).map_err(|source| BusError::NodeName {
+                name: name.to_string(),
+                source,
+            })?;
         let node = retry(|| {
             NodeBuilder::new()
                 .name(&node_name)
@@ -219,9 +228,9 @@ impl Bus {
         &self,
         topic: &Topic,
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, BusError> {
-        let name = ServiceName::new(topic.event_name).map_err(|e| BusError::ServiceOpen {
-            service: topic.event_name,
-            detail: format!("{e:?}"),
+        let name = ServiceName::new(topic.event_name).map_err(|source| BusError::ServiceName {
+            name: topic.event_name,
+            source,
         })?;
         // No iceoryx2 deadline on the service: the run loop watches each input's silence
         // itself (`runloop::run`).
@@ -235,9 +244,9 @@ impl Bus {
                 .notifier_dead_event(NOTIFIER_DEAD_EVENT)
                 .open_or_create()
         })
-        .map_err(|detail| BusError::ServiceOpen {
+        .map_err(|source| BusError::EventService {
             service: topic.event_name,
-            detail,
+            source,
         })
     }
 
@@ -252,9 +261,9 @@ impl Bus {
         BusError,
     > {
         let topic = T::TOPIC;
-        let name = ServiceName::new(topic.name).map_err(|e| BusError::ServiceOpen {
-            service: topic.name,
-            detail: format!("{e:?}"),
+        let name = ServiceName::new(topic.name).map_err(|source| BusError::ServiceName {
+            name: topic.name,
+            source,
         })?;
         retry(|| {
             self.node
@@ -269,30 +278,32 @@ impl Bus {
                 .max_nodes(topic.qos.max_nodes)
                 .open_or_create()
         })
-        .map_err(|detail| BusError::ServiceOpen {
+        .map_err(|source| BusError::DataService {
             service: topic.name,
-            detail,
+            source,
         })
     }
 
     /// A publisher of `T` on its topic (the topic's event service is notified on each send).
     pub fn publisher<T: TopicPayload>(&self) -> Result<Publisher<T>, BusError> {
         let topic = T::TOPIC;
-        let port_error = |detail: String| BusError::PortCreation {
-            service: topic.name,
-            detail,
-        };
         let data = self.data_service::<T>()?;
         let port = data
             .publisher_builder()
             .create()
-            .map_err(|e| port_error(format!("{e:?}")))?;
+            .map_err(|source| BusError::Publisher {
+                service: topic.name,
+                source,
+            })?;
         let notifier = self
             .event_service(&topic)?
             .notifier_builder()
             .default_event_id(DATA_EVENT)
             .create()
-            .map_err(|e| port_error(format!("{e:?}")))?;
+            .map_err(|source| BusError::Notifier {
+                service: topic.event_name,
+                source,
+            })?;
         if let Err(e) = port.update_connections() {
             tracing::warn!(service = topic.name, error = ?e, "update_connections failed");
         }
@@ -307,21 +318,23 @@ impl Bus {
     /// A subscriber of `T` on its topic, with the listener that wakes the event loop.
     pub fn subscriber<T: TopicPayload>(&self) -> Result<Subscriber<T>, BusError> {
         let topic = T::TOPIC;
-        let port_error = |detail: String| BusError::PortCreation {
-            service: topic.name,
-            detail,
-        };
         let data = self.data_service::<T>()?;
         let port = data
             .subscriber_builder()
             .buffer_size(topic.qos.subscriber_max_buffer_size)
             .create()
-            .map_err(|e| port_error(format!("{e:?}")))?;
+            .map_err(|source| BusError::Subscriber {
+                service: topic.name,
+                source,
+            })?;
         let listener = self
             .event_service(&topic)?
             .listener_builder()
             .create()
-            .map_err(|e| port_error(format!("{e:?}")))?;
+            .map_err(|source| BusError::Listener {
+                service: topic.event_name,
+                source,
+            })?;
         Ok(Subscriber {
             port,
             listener,
@@ -376,24 +389,21 @@ impl<T: TopicPayload> Publisher<T> {
     /// for fault injection (a duplicate sequence number, time going backwards).
     pub fn send_with_header(&mut self, header: SampleHeader, payload: &T) -> Result<(), BusError> {
         let service = T::TOPIC.name;
-        let mut sample = self.port.loan_uninit().map_err(|e| BusError::Send {
-            service,
-            detail: format!("{e:?}"),
-        })?;
+        let mut sample = self
+            .port
+            .loan_uninit()
+            .map_err(|source| BusError::Loan { service, source })?;
         *sample.user_header_mut() = header;
         sample
             .write_payload(*payload)
             .send()
-            .map_err(|e| BusError::Send {
-                service,
-                detail: format!("{e:?}"),
-            })?;
+            .map_err(|source| BusError::Send { service, source })?;
         self.notifier
             .notify()
             .map(|_| ())
-            .map_err(|e| BusError::Send {
+            .map_err(|source| BusError::Notify {
                 service: T::TOPIC.event_name,
-                detail: format!("{e:?}"),
+                source,
             })
     }
 
@@ -401,10 +411,12 @@ impl<T: TopicPayload> Publisher<T> {
     /// (iceoryx2 connects lazily, at a send): called periodically so a restarted consumer
     /// gets the history of a publisher that is waiting, not sending.
     pub fn update_connections(&self) -> Result<(), BusError> {
-        self.port.update_connections().map_err(|e| BusError::Send {
-            service: T::TOPIC.name,
-            detail: format!("update_connections: {e:?}"),
-        })
+        self.port
+            .update_connections()
+            .map_err(|source| BusError::UpdateConnections {
+                service: T::TOPIC.name,
+                source,
+            })
     }
 }
 
@@ -434,9 +446,9 @@ impl<T: TopicPayload> Subscriber<T> {
                 payload: *sample.payload(),
             })),
             Ok(None) => Ok(None),
-            Err(e) => Err(BusError::Receive {
+            Err(source) => Err(BusError::Receive {
                 service: T::TOPIC.name,
-                detail: format!("{e:?}"),
+                source,
             }),
         }
     }

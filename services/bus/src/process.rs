@@ -84,6 +84,6 @@ pub fn node_census(domain: &Domain) -> Result<NodeCensus, BusError> {
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| BusError::Config(format!("listing nodes: {e:?}")))?;
+    .map_err(BusError::NodeList)?;
     Ok(census)
 }

@@ -145,12 +145,15 @@ pub fn run<E: From<BusError>>(
 ) -> Result<LoopExit, E> {
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
-        .map_err(|e| BusError::WaitSet(format!("{e:?}")))?;
+        .map_err(BusError::WaitSetCreate)?;
     let mut guards = Vec::with_capacity(inputs.len());
     for input in inputs {
         let guard = waitset
             .attach_notification(input.listener())
-            .map_err(|e| BusError::WaitSet(format!("attach {}: {e:?}", input.topic().name)))?;
+            .map_err(|source| BusError::WaitSetAttach {
+                what: input.topic().name,
+                source,
+            })?;
         guards.push(guard);
     }
     let mut silences: Vec<Silence> = inputs
@@ -170,7 +173,10 @@ pub fn run<E: From<BusError>>(
         Some(
             waitset
                 .attach_interval(Duration::from_secs(3600))
-                .map_err(|e| BusError::WaitSet(format!("attach interval: {e:?}")))?,
+                .map_err(|source| BusError::WaitSetAttach {
+                    what: "interval",
+                    source,
+                })?,
         )
     } else {
         None
@@ -195,7 +201,7 @@ pub fn run<E: From<BusError>>(
                 },
                 timeout,
             )
-            .map_err(|e| BusError::WaitSet(format!("{e:?}")))?;
+            .map_err(BusError::WaitSetRun)?;
         // `Interrupt` is any EINTR of the wait, not only SIGINT: a process stopped (SIGSTOP,
         // a debugger) and resumed gets one (signal(7), "interruption of system calls ... by
         // stop signals"). A SIGINT or SIGTERM makes the next wait return `TerminationRequest`.

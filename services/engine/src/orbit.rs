@@ -3,11 +3,11 @@
 //! scheduler, configured from the scenario's `[filter.orbit]` and `[gps_policy]`.
 //!
 //! The filter starts from the first fix (covariance: the fix's own, inflated by
-//! [`FIRST_FIX_INFLATION`]), takes every later fix that is at least the scenario's
+//! [`mission::orbit::FIRST_FIX_INFLATION`]), takes every later fix that is at least the scenario's
 //! `filter.orbit.min_fix_spacing_s` after the last one it took (prediction to its time tag and
 //! update), and outputs its estimate at each fix it takes and otherwise every
-//! [`OUTPUT_INTERVAL_S`]; consumers between outputs extrapolate it with
-//! [`OrbitOutput::extrapolate`] (the attitude filter's reference vectors, the evaluation). This
+//! [`mission::orbit::OUTPUT_INTERVAL_S`]; consumers between outputs extrapolate it with
+//! [`mission::OrbitOutput::extrapolate`] (the attitude filter's reference vectors, the evaluation). This
 //! bounds the cost to one 13-point propagation per output.
 //!
 //! # Why fixes are skipped

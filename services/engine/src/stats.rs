@@ -68,6 +68,11 @@ impl ErrorSeries {
         self.samples.len()
     }
 
+    /// No samples yet.
+    pub fn is_empty(&self) -> bool {
+        self.samples.is_empty()
+    }
+
     fn sorted(&self) -> Vec<f64> {
         let mut sorted = self.samples.clone();
         sorted.sort_by(f64::total_cmp);

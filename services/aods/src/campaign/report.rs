@@ -12,10 +12,11 @@ use std::path::Path;
 use super::plots::{Curve, Figure, Line};
 use super::trace::{FixResidual, SETTLING_LINES_DEG, Trace, TracePoint};
 use super::{Kind, Outcome};
+use anyhow::Context as _;
 use engine::RunCounters;
 use engine::stats::ErrorStats;
 
-/// Requirement line of the thesis (REFERENCE.md section 1): position known within 1 km.
+/// Requirement line of the thesis (docs/reference.md section 1): position known within 1 km.
 const POSITION_REQUIREMENT_M: f64 = 1000.0;
 /// The tighter orbit line of the scheduler study, m.
 const POSITION_TIGHT_M: f64 = 100.0;
@@ -198,11 +199,11 @@ fn yes_no(ok: bool) -> &'static str {
 }
 
 fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
-    std::fs::write(path, text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    std::fs::write(path, text).with_context(|| path.display().to_string())
 }
 
 /// The two-sided 95 % band of a mean of `runs` independent chi-square(`dof`) samples
-/// (REFERENCE.md section 8), as text.
+/// (docs/reference.md section 8), as text.
 fn band(dof: usize, runs: usize) -> Option<(f64, f64)> {
     ukf::nees_band(dof, runs, 0.95).ok()
 }
@@ -903,7 +904,7 @@ fn consistency_section(runs: &[Run<'_>], studies: &[&'static str], report: &mut 
          vector whose error lies across it while its model noise is 3-D); the table gives the \
          mean over the \
          runs and the two-sided 95 % band of a mean of N independent chi-square samples, \
-         N = runs (REFERENCE.md section 8). The samples of a run are correlated in time, so \
+         N = runs (docs/reference.md section 8). The samples of a run are correlated in time, so \
          N = runs is the honest sample count and the band is wide; a mean far outside it is \
          an inconsistent filter all the same. `inside` judges the value against its band.\n\n\
          | study | case | runs | attitude NEES | NIS sun / mag / st1 / st2 | band (2) | \

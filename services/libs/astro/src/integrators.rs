@@ -634,7 +634,7 @@ mod tests {
 
     /// Quadrature order: for f = f(t) a step integrates t^k exactly for k <= 7 (8th order:
     /// sum b_i c_i^k = 1/(k+1)); the 7th-order weights for k <= 6. RKF78's error estimate is
-    /// identically zero for quadrature (REFERENCE.md 5), DP87's is not.
+    /// identically zero for quadrature (docs/reference.md 5), DP87's is not.
     #[test]
     fn quadrature_conditions_hold() {
         for tab in [Tableau::Rkf78, Tableau::Dp87] {

@@ -48,7 +48,7 @@ pub struct AttitudeConfig {
     /// Magnetometer noise per axis, nT, including the reference-field model error.
     pub mag_sigma_nt: f64,
     /// Star-tracker noise about body x, y, z, rad (roll about the boresight is typically
-    /// 5-10 times worse, REFERENCE.md section 4).
+    /// 5-10 times worse, docs/reference.md section 4).
     pub star_tracker_sigma_rad: [f64; 3],
     /// Probability of the chi-square NIS gate (e.g. 0.9999): innovations beyond its quantile
     /// for the measurement's dimension are rejected.
@@ -104,7 +104,7 @@ pub struct AttitudeConfig {
 
 impl AttitudeConfig {
     /// SEAM-like defaults: 3U inertia (0.03, 0.03, 0.01 kg m^2 order, booms ignored), sensor
-    /// numbers from REFERENCE.md section 4 (coarse sun sensors 1 deg, magnetometer 100 nT
+    /// numbers from docs/reference.md section 4 (coarse sun sensors 1 deg, magnetometer 100 nT
     /// noise + model error, star tracker 10/10/60 arcsec), a 99.99 % gate.
     pub fn seam() -> Self {
         let arcsec = std::f64::consts::PI / (180.0 * 3600.0);

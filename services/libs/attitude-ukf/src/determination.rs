@@ -1,7 +1,7 @@
 //! Static attitude determination from two vector observations: TRIAD and QUEST.
 //!
 //! Both return `q_body_from_eci` such that `b_i ~ q * r_i` for body observations `b_i` and
-//! reference (ECI) directions `r_i`; they seed the filter (REFERENCE.md section 4: initialise
+//! reference (ECI) directions `r_i`; they seed the filter (docs/reference.md section 4: initialise
 //! from TRIAD or QUEST rather than from an arbitrary quaternion). Both are evaluated once, at
 //! initialisation, and allocate nothing.
 
@@ -205,7 +205,7 @@ fn adjugate(m: &Matrix3<f64>) -> Matrix3<f64> {
 
 /// Attitude error covariance (rad^2, body axes) of a vector-observation solution: the inverse
 /// Fisher information `(sum_i sigma_i^-2 (I - b_i b_i^T))^-1` (Shuster and Oh 1981;
-/// REFERENCE.md section 4). `None` if the observations are parallel (singular information).
+/// docs/reference.md section 4). `None` if the observations are parallel (singular information).
 pub fn vector_observation_covariance(
     observations: &[VectorObservation; 2],
 ) -> Option<Matrix3<f64>> {

@@ -1,7 +1,7 @@
 //! Rigid-body attitude dynamics: Euler's equations and quaternion kinematics.
 //!
 //! Euler's equations in body axes, `I dw/dt = -w x (I w) + L` (Markley and Crassidis 2014,
-//! eq. 3.81; the thesis eqs. 3.4/3.8 print the wrong sign, erratum 3 of REFERENCE.md, the
+//! eq. 3.81; the thesis eqs. 3.4/3.8 print the wrong sign, erratum 3 of docs/reference.md, the
 //! component form 3.5-3.7 is right), with a full (not necessarily principal) inertia tensor
 //! and a known body torque `L` held constant over a propagation interval (zero-order hold).
 //! Kinematics as in [`crate::quaternion::quaternion_rate`]. The propagated state is

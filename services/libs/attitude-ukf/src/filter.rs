@@ -1,4 +1,4 @@
-//! The 9-state attitude UKF (thesis chapter 3.1 with the errata of REFERENCE.md section 2),
+//! The 9-state attitude UKF (thesis chapter 3.1 with the errata of docs/reference.md section 2),
 //! in the USQUE form of Crassidis and Markley, "Unscented Filtering for Spacecraft Attitude
 //! Estimation", JGCD 26(4), 2003.
 //!

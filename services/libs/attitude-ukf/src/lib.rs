@@ -1,5 +1,5 @@
 //! The 9-state attitude unscented Kalman filter of the AODS (thesis chapter 3.1, with the
-//! errata of REFERENCE.md section 2), USQUE style (Crassidis and Markley 2003): see
+//! errata of docs/reference.md section 2), USQUE style (Crassidis and Markley 2003): see
 //! [`filter`] for the state, the process-noise model and the update scheme.
 //!
 //! Pure: no bus, no clock, no heap allocation per step.

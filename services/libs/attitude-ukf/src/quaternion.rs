@@ -5,7 +5,7 @@
 //! is the attitude matrix A of Markley and Crassidis, *Fundamentals of Spacecraft Attitude
 //! Determination and Control* (2014), chapter 2, and `dA/dt = -[w x] A` (ibid. chapter 3)
 //! with `w` the body rate with respect to ECI in body axes, rad/s. On the bus and in CSV files
-//! quaternions are scalar-first `[w, x, y, z]` (this also settles erratum 1 of REFERENCE.md).
+//! quaternions are scalar-first `[w, x, y, z]` (this also settles erratum 1 of docs/reference.md).
 //!
 //! The attitude error is multiplicative and taken on the left, in body axes:
 //! `q_true = dq (x) q_ref`, i.e. `A_true = A(dq) A_ref`. The filter carries `dq` as generalised
@@ -63,7 +63,7 @@ pub fn quaternion_from_grp(dp: &Vector3<f64>) -> UnitQuaternion<f64> {
 /// The star-tracker residual: the GRP 3-vector of `q_meas (x) q_pred^-1`, i.e.
 /// `4 tan(theta/4) e` for the rotation `theta e` between them, in radians to first order.
 ///
-/// REFERENCE.md section 4 names twice the vector part, `2 sin(theta/2) e`; both equal
+/// docs/reference.md section 4 names twice the vector part, `2 sin(theta/2) e`; both equal
 /// `theta e` to first order (so R is in rad^2, erratum 5), but the GRP is the filter's own
 /// attitude coordinate, so the star-tracker measurement is *linear* in the error state:
 /// `h(x) = dp`. With `2 sin(theta/2)` the map bends across the simplex spread (points sit

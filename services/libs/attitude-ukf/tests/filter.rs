@@ -1,15 +1,15 @@
-//! Closed-loop checks of the attitude UKF against the simple truth of `common` (issue 3,
-//! attitude bullets): star-tracker convergence from 30 deg, magnetometer bias with all sensors,
-//! QUEST initialisation from 180 deg, NIS consistency, eclipse handling, and robustness
-//! (including a restored state with an indefinite covariance).
+//! Closed-loop checks of the attitude UKF against the simple truth of
+//! `test_support::attitude` (issue 3, attitude bullets): star-tracker convergence from 30 deg,
+//! magnetometer bias with all sensors, QUEST initialisation from 180 deg, NIS consistency,
+//! eclipse handling, and robustness (including a restored state with an indefinite
+//! covariance).
 
-mod common;
 
 use attitude_ukf::{
     AttitudeConfig, AttitudeError, AttitudeEstimate, AttitudeUkf, InitSource, Measurements,
     UpdateOutcome,
 };
-use common::{SensorPeriods, SensorTruth, Truth, known_torque, slow_tumble_start};
+use test_support::attitude::{SensorPeriods, SensorTruth, Truth, known_torque, slow_tumble_start};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use ukf::Repair;
 
@@ -123,7 +123,7 @@ fn star_tracker_converges_from_30_deg_below_001_deg_within_5_minutes() {
     // Requirement (issue 3): below 0.01 deg within 5 minutes. The RMS over the last minute is
     // the statistic (a single sample is one draw of noise); the expected steady state for
     // 10/10/60 arcsec at 1 Hz and 1e-8 N m/sqrt(Hz) torque noise is ~20 arcsec RMS
-    // (REFERENCE.md section 4 formula, dominated by the 60 arcsec roll axis).
+    // (docs/reference.md section 4 formula, dominated by the 60 arcsec roll axis).
     assert!(
         last_minute < 0.01,
         "RMS over the last minute {last_minute} deg"
@@ -467,7 +467,7 @@ fn mean_nees_over_25_seeded_runs_is_inside_the_95_percent_band() {
         "mean NEES over {RUNS} runs after 300 s: 9-state {mean:.3} (95 % band [{lo:.3}, {hi:.3}]), \
          attitude {mean_attitude:.3} (band [{lo3:.3}, {hi3:.3}])"
     );
-    // A consistent filter's mean NEES lies in the chi-square band (REFERENCE.md section 8;
+    // A consistent filter's mean NEES lies in the chi-square band (docs/reference.md section 8;
     // Bar-Shalom et al. 2001, 5.4.2): the covariance neither over- nor under-states the error.
     assert!(
         mean > lo && mean < hi,
@@ -643,7 +643,7 @@ fn one_orbit_with_sun_and_magnetometer_through_eclipse_using_the_flight_referenc
     );
     assert_eq!(c.sun.skipped_eclipse, expected_skips);
     assert_eq!(c.sun.accepted + c.sun.gated + c.sun.skipped_eclipse, STEPS);
-    // The thesis requirement is 10 deg (1 deg stretch, REFERENCE.md section 1); without the
+    // The thesis requirement is 10 deg (1 deg stretch, docs/reference.md section 1); without the
     // star tracker the thesis did not meet it. With this benign truth (dynamics matched,
     // torque noise 1e-8 N m/sqrt(Hz)) the stretch line holds all orbit, eclipse included.
     assert!(worst < 1.0, "worst error {worst} deg");

@@ -1,5 +1,5 @@
 //! The 6-state orbit UKF (thesis section 3.2): state `[r, v]` in GCRF (m, m/s), 13 scaled
-//! symmetric sigma points with alpha = 1, beta = 2, kappa = 0 (REFERENCE.md erratum 7: all
+//! symmetric sigma points with alpha = 1, beta = 2, kappa = 0 (docs/reference.md erratum 7: all
 //! weights non-negative, Wc0 = 2, Wi = 1/12), Cowell propagation with the astro force model and
 //! fixed-step RK7(8) landing exactly on the measurement times, and GPS navigation fixes
 //! (ECEF position and velocity with a GPS time tag) converted to GCRF with the IAU 2006/2000B
@@ -66,7 +66,7 @@ type StackedPoints = SVector<f64, 78>;
 /// bounds the work of one prediction, so a mistyped tiny step cannot hang the service.
 pub const MIN_STEP_S: f64 = 1.0;
 /// Largest accepted integration step `max_step_s` (s): twice the upper end of the 30-60 s that
-/// REFERENCE.md section 5 recommends for RK7(8) in a LEO filter.
+/// docs/reference.md section 5 recommends for RK7(8) in a LEO filter.
 pub const MAX_STEP_S: f64 = 120.0;
 /// Largest number of integration steps one prediction may take,
 /// `max_time_jump_s / max_step_s`: 21 600 (6 h at 1 s), about 3.7 s of work at the 172 us a
@@ -79,9 +79,9 @@ pub const MAX_STEPS_PER_PREDICTION: f64 = 21_600.0;
 pub struct OrbitUkfConfig {
     /// The filter's force model (thesis: EGM96 18x18, Sun, Moon, US76 drag, SRP).
     pub forces: ForceModelConfig,
-    /// Integrator tableau (RK7(8), REFERENCE.md section 5).
+    /// Integrator tableau (RK7(8), docs/reference.md section 5).
     pub tableau: Tableau,
-    /// Largest fixed integration step (s); REFERENCE.md section 5: 30-60 s. Within
+    /// Largest fixed integration step (s); docs/reference.md section 5: 30-60 s. Within
     /// [`MIN_STEP_S`] ..= [`MAX_STEP_S`].
     pub max_step_s: f64,
     /// Process-noise PSD `q` of the white acceleration noise, per axis (m^2/s^3).
@@ -102,7 +102,7 @@ pub struct OrbitUkfConfig {
 }
 
 impl OrbitUkfConfig {
-    /// The SEAM configuration (thesis section 3.2 with REFERENCE.md sections 1 and 5):
+    /// The SEAM configuration (thesis section 3.2 with docs/reference.md sections 1 and 5):
     /// EGM96 18x18, low-precision Sun and Moon, US76 drag (Cd 2.2) and SRP (Cr 1.3, cylindrical
     /// shadow) on a 4 kg 3U of 0.039 m^2 mean cross-section; RKF7(8) at 60 s; process-noise
     /// PSD 2e-9 m^2/s^3 (calibrated for consistency, see the module docs: an unmodelled

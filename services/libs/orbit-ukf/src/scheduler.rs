@@ -26,7 +26,7 @@ use astro::time::Epoch;
 pub struct ReceiverConfig {
     /// Electrical power when on (W); OEM615 datasheet: about 1 W.
     pub power_w: f64,
-    /// Time to first fix after power-on (s); REFERENCE.md section 5: hot about 35 s.
+    /// Time to first fix after power-on (s); docs/reference.md section 5: hot about 35 s.
     pub ttff_s: f64,
     /// Interval between fixes once locked (s), typically 1 s.
     pub fix_interval_s: f64,

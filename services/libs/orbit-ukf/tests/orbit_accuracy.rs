@@ -1,12 +1,11 @@
 //! A day of orbit determination against a richer truth, with the GPS receiver powered by the
 //! scheduler under policy (a) (a window every 15 min) and policy (b) (covariance-driven).
-//! Thesis requirement: position known to < 1 km (REFERENCE.md section 1).
+//! Thesis requirement: position known to < 1 km (docs/reference.md section 1).
 
-mod common;
 
 use astro::forces::ForceModel;
 use astro::time::Epoch;
-use common::*;
+use test_support::orbit::*;
 use orbit_ukf::{
     GpsScheduler, OrbitUkf, OrbitUkfConfig, PowerCommand, PowerPolicy, ReceiverConfig,
     SchedulerConfig, position_sigma_3d_m,

@@ -1,7 +1,7 @@
 //! Statistical consistency (Bar-Shalom et al. 2001, section 5.4.2): over 50 seeded Monte Carlo
 //! runs whose truth obeys the filter's own model (same force model plus white acceleration
 //! noise of the filter's PSD, GPS noise of the filter's R), the mean NEES must lie in the 95 %
-//! chi-square band of REFERENCE.md section 8 (n = 6, N = 50: [5.078, 6.997]), and the mean NIS
+//! chi-square band of docs/reference.md section 8 (n = 6, N = 50: [5.078, 6.997]), and the mean NIS
 //! of all accepted fixes in its own 95 % band (the innovation sequence of a consistent filter
 //! is white, so K fixes give chi2(6K)/K).
 //!
@@ -10,11 +10,10 @@
 //! window every 15 min (35 s TTFF + 10 fixes at 1 Hz); the NEES is taken at t0 + 2 h, after
 //! 15 min of pure prediction, where the covariance is largest.
 
-mod common;
 
 use astro::forces::{EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel};
 use astro::time::Epoch;
-use common::*;
+use test_support::orbit::*;
 use nalgebra::{SMatrix, SVector};
 use orbit_ukf::{OrbitError, OrbitUkf, process_noise};
 use rand::SeedableRng;

@@ -1,5 +1,5 @@
 //! Statistical consistency against a truth the filter does NOT model (Bar-Shalom et al. 2001,
-//! section 5.4.2): the truth is `common::truth_forces` (EGM96 40x40, high-precision Sun and
+//! section 5.4.2): the truth is `test_support::orbit::truth_forces` (EGM96 40x40, high-precision Sun and
 //! Moon, Harris-Priester drag at F10.7 = 150 sfu with Cd 2.5 and 0.045 m^2, SRP with Cr 1.5 and
 //! a conical shadow) while the filter runs `OrbitUkfConfig::seam` unchanged (EGM96 18x18,
 //! low-precision Sun and Moon, US76 drag with Cd 2.2 and 0.039 m^2, SRP Cr 1.3 cylindrical), so
@@ -11,13 +11,12 @@
 //! bias), an initial error drawn from `P0`, and its own GPS noise. The receiver follows the
 //! thesis cadence of policy (a): a window every 15 min, 35 s TTFF then 50 fixes at 1 Hz. The
 //! NEES is taken once per run at t0 + 4 h, 815 s after the last fix, where the covariance is
-//! largest; the mean over runs must lie in the two-sided 95 % chi-square band of REFERENCE.md
+//! largest; the mean over runs must lie in the two-sided 95 % chi-square band of docs/reference.md
 //! section 8 (n = 6 dof, `RUNS` runs).
 
-mod common;
 
 use astro::forces::ForceModel;
-use common::*;
+use test_support::orbit::*;
 use nalgebra::{SMatrix, SVector};
 use orbit_ukf::{OrbitError, OrbitUkf, OrbitUkfConfig};
 use rand::{Rng, SeedableRng};

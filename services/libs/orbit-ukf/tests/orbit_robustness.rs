@@ -3,10 +3,9 @@
 //! indefinite covariance, the integration-step bounds, the frame conversion of a noise-free fix, and the state at requested
 //! times before and after the epoch.
 
-mod common;
 
 use astro::forces::ForceModel;
-use common::*;
+use test_support::orbit::*;
 use nalgebra::{SMatrix, SVector, Vector3};
 use orbit_ukf::{
     GpsMeasurement, MAX_STEP_S, MAX_STEPS_PER_PREDICTION, MIN_STEP_S, OrbitError, OrbitUkf,
@@ -221,7 +220,7 @@ fn estimate_at_any_time_before_and_after_the_epoch() {
     );
     assert_eq!(snapshot(&f), before);
     // Backward 10 min then forward again returns to the epoch state (RK7(8) at 60 s: below a
-    // millimetre per orbit, REFERENCE.md section 5; 1 cm allows for the round trip).
+    // millimetre per orbit, docs/reference.md section 5; 1 cm allows for the round trip).
     let earlier = f.epoch().plus_seconds(-600.0);
     let (x_earlier, p_earlier) = f.estimate_at(earlier).expect("backward");
     assert!(position_sigma_3d_m(&p_earlier) > position_sigma_3d_m(f.covariance()));

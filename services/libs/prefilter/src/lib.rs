@@ -9,7 +9,7 @@
 //!   result is normalised. A validity decision names why a vector is withheld: eclipse, too little
 //!   current, degenerate geometry.
 //! - **Magnetometer**: checked (finite, inside the instrument range, not vanishing) and split into
-//!   a unit vector and the magnitude in nT, so that a bias can be estimated in nT (REFERENCE.md
+//!   a unit vector and the magnitude in nT, so that a bias can be estimated in nT (docs/reference.md
 //!   erratum 4) and the unit vector compared with the filter's model.
 //! - **Star-tracker quaternion**: checked (finite, unit norm within a tolerance), normalised and
 //!   put in the canonical hemisphere (scalar part >= 0).

@@ -1,11 +1,11 @@
 //! Rigid-body attitude dynamics and the disturbance torques of the truth model.
 //!
-//! Conventions (CONTRACTS.md): `q_body_from_eci` maps GCRF vectors into body axes, its rotation
+//! Conventions (docs/bus-contract.md): `q_body_from_eci` maps GCRF vectors into body axes, its rotation
 //! matrix is the attitude matrix A, and dA/dt = -[w x] A with w the body rate w.r.t. GCRF in
 //! body axes. With Hamilton products this gives q' = -1/2 (0, w) (x) q (Markley and Crassidis
 //! 2014, "Fundamentals of Spacecraft Attitude Determination and Control", eq. 3.20 written for
 //! the Hamilton, scalar-first convention). Euler's equations: I w' = L - w x (I w) (the
-//! thesis's component form; REFERENCE.md erratum 3).
+//! thesis's component form; docs/reference.md erratum 3).
 //!
 //! Disturbance torques, all in body axes (Wertz 1978, "Spacecraft Attitude Determination and
 //! Control", sec. 17.2; Markley and Crassidis 2014, sec. 3.3.6):

@@ -15,7 +15,7 @@ fn seam_like_inertia() -> Matrix3<f64> {
     )
 }
 
-/// dA/dt = -[w x] A (CONTRACTS.md): the derivative of the rotation matrix of
+/// dA/dt = -[w x] A (docs/bus-contract.md): the derivative of the rotation matrix of
 /// `quaternion_rate`, by central differences of the exact rotation over +/- h, matches it.
 /// h = 1e-3 s with |w| = 0.1 rad/s: the central-difference error is about |w|^3 h^2 / 6 = 2e-10.
 #[test]

@@ -161,7 +161,7 @@ pub fn chi2_quantile(dof: usize, p: f64) -> Result<f64, UkfError> {
 
 /// Two-sided acceptance band of the mean NEES (or mean NIS) over `runs` independent runs of a
 /// `dim`-dimensional consistent estimator: `[chi2_{runs dim}((1 - c)/2), chi2_{runs dim}((1 + c)/2)] / runs`
-/// (Bar-Shalom et al. 2001, section 5.4.2; REFERENCE.md section 8). Errors as
+/// (Bar-Shalom et al. 2001, section 5.4.2; docs/reference.md section 8). Errors as
 /// [`chi2_quantile`], plus `runs == 0` or `confidence` outside (0, 1).
 pub fn nees_band(dim: usize, runs: usize, confidence: f64) -> Result<(f64, f64), UkfError> {
     if runs == 0 || !(confidence > 0.0 && confidence < 1.0) {

@@ -155,7 +155,7 @@ impl<const L: usize, const P: usize> Ukf<L, P> {
     }
 
     /// Measurement update with `z = h(x) + v`, `v ~ N(0, r)`. The points are redrawn from the
-    /// current (predicted) `(x, P)` before `h` is applied to each of them (REFERENCE.md
+    /// current (predicted) `(x, P)` before `h` is applied to each of them (docs/reference.md
     /// section 3: only then does the UKF equal the Kalman filter on a linear model).
     /// Errors as [`Ukf::update_with_points`].
     pub fn update<const M: usize>(

@@ -2,7 +2,7 @@
 //! measurement size `M` and the sigma-point count `P`.
 //!
 //! Thesis chapter 2.3 (Haykin 2001 weights, additive noise, points redrawn after the
-//! prediction) with the errata of REFERENCE.md section 2 (sums over all `P` points, not to
+//! prediction) with the errata of docs/reference.md section 2 (sums over all `P` points, not to
 //! `2L`; alpha = 1, beta = 2, kappa = 0 keeps symmetric weights non-negative).
 //!
 //! # Public API

@@ -11,7 +11,7 @@ use nalgebra::{SMatrix, SVector};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SigmaKind {
     /// Julier's spherical simplex, `L + 2` points (Julier 2003, "The spherical simplex
-    /// unscented transformation"; REFERENCE.md section 3). `w0` is the centre weight.
+    /// unscented transformation"; docs/reference.md section 3). `w0` is the centre weight.
     SphericalSimplex {
         /// Centre weight, `0 <= w0 < 1` (dimensionless).
         w0: f64,
@@ -40,7 +40,7 @@ pub struct SigmaPoints<const L: usize, const P: usize> {
 }
 
 impl<const L: usize, const P: usize> SigmaPoints<L, P> {
-    /// Julier's spherical simplex set (REFERENCE.md section 3): `W1 = (1 - w0)/(L + 1)` for
+    /// Julier's spherical simplex set (docs/reference.md section 3): `W1 = (1 - w0)/(L + 1)` for
     /// every non-centre point; row `j` (1-based) holds `-1/sqrt(j (j+1) W1)` in the first `j`
     /// non-centre columns and `j/sqrt(j (j+1) W1)` in column `j + 1`. Mean and covariance
     /// weights are equal. Errors: `w0` outside `[0, 1)` or non-finite.
@@ -77,7 +77,7 @@ impl<const L: usize, const P: usize> SigmaPoints<L, P> {
         })
     }
 
-    /// The scaled symmetric set (REFERENCE.md section 3; thesis eqs. 2.2-2.5):
+    /// The scaled symmetric set (docs/reference.md section 3; thesis eqs. 2.2-2.5):
     /// `lambda = alpha^2 (L + kappa) - L`, `Wm0 = lambda/(L + lambda)`,
     /// `Wc0 = Wm0 + 1 - alpha^2 + beta`, `Wi = 1/(2 (L + lambda))`,
     /// `Z_i = +sqrt(L + lambda) e_i`, `Z_{L+i} = -sqrt(L + lambda) e_i`.

@@ -1,4 +1,4 @@
-//! Chi-square CDF/quantile against published values (REFERENCE.md section 8) and scipy
+//! Chi-square CDF/quantile against published values (docs/reference.md section 8) and scipy
 //! (services/libs/ukf/testdata/filterpy_ukf.json, made by scripts/gen_ukf_vectors.py with scipy 1.17.1).
 
 use ukf::{Gate, UkfError, chi2_cdf, chi2_quantile, nees_band};
@@ -52,7 +52,7 @@ fn quantiles_match_scipy_for_dof_1_to_12() {
 
 #[test]
 fn nees_bands_match_reference_and_scipy() {
-    // REFERENCE.md section 8, 3 decimals (tolerance 5e-4).
+    // docs/reference.md section 8, 3 decimals (tolerance 5e-4).
     for (dim, runs, low, high) in [
         (3, 25, 2.118, 4.034),
         (3, 50, 2.360, 3.716),

@@ -1,6 +1,6 @@
 //! On a linear-Gaussian model the UKF must reproduce the Kalman filter exactly (up to
 //! rounding), with both point sets: the unscented transform of a linear map is exact for any
-//! valid point set, provided the points are redrawn after the prediction (REFERENCE.md
+//! valid point set, provided the points are redrawn after the prediction (docs/reference.md
 //! section 3). The Kalman filter is written out here independently (Bar-Shalom et al. 2001,
 //! eqs. 5.2.3-5 to 5.2.3-17).
 
@@ -101,7 +101,7 @@ fn ukf_equals_kalman_filter_on_linear_model_with_both_point_sets() {
 
 #[test]
 fn stale_points_do_not_reproduce_the_kalman_filter() {
-    // The REFERENCE.md section 3 trap: updating with the propagated points instead of points
+    // The docs/reference.md section 3 trap: updating with the propagated points instead of points
     // redrawn from the predicted (x, P) leaves Q out of P_zz and P_xz, so the update differs
     // from the Kalman filter. This guards the redraw in `Ukf::update`: with the stale points
     // the updated covariance is off by far more than the 1e-9 of the test above.

@@ -1,5 +1,5 @@
 //! Sigma-point sets: defining moments for L = 1..=12, the golden simplex matrix of
-//! REFERENCE.md section 3, weights, and parameter validation.
+//! docs/reference.md section 3, weights, and parameter validation.
 
 use nalgebra::{SMatrix, SVector};
 use ukf::{SigmaKind, SigmaPoints, UkfError};
@@ -54,7 +54,7 @@ fn both_sets_have_zero_mean_and_identity_covariance_for_l_1_to_12() {
 
 #[test]
 fn simplex_golden_matrix_l3_w0_quarter() {
-    // REFERENCE.md section 3, printed to 4 decimals: tolerance 5e-5 is half the last digit.
+    // docs/reference.md section 3, printed to 4 decimals: tolerance 5e-5 is half the last digit.
     let golden = [
         [0.0, -1.6330, 1.6330, 0.0, 0.0],
         [0.0, -0.9428, -0.9428, 1.8856, 0.0],

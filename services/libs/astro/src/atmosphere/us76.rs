@@ -421,7 +421,7 @@ fn add_hydrogen(rho: &mut [f64; NODES], background: &[f64; H_NODES]) {
 mod tests {
     use super::*;
 
-    /// US76 tables (NOAA-S/T 76-1562, table I), as quoted in REFERENCE.md section 6, plus
+    /// US76 tables (NOAA-S/T 76-1562, table I), as quoted in docs/reference.md section 6, plus
     /// the sea-level density 1.2250 kg/m^3. Requirement: within 1 %.
     #[test]
     fn reproduces_published_table() {

@@ -10,7 +10,7 @@
 //! `Nbar_nm = sqrt((2 - delta_m0)(2n + 1)(n - m)!/(n + m)!)`; the V/W recursion is then the
 //! standard forward column recursion of the fully normalised Legendre functions (Holmes &
 //! Featherstone 2002, J. Geodesy 76, sec. 2), stable in f64 far beyond degree 70, unlike
-//! the unnormalised form (REFERENCE.md erratum 8; Kuga & Carrara 2013). Cartesian, so there
+//! the unnormalised form (docs/reference.md erratum 8; Kuga & Carrara 2013). Cartesian, so there
 //! is no singularity at the poles.
 //!
 //! All factors are precomputed at construction. A call walks the degrees once, keeping a ring

@@ -1,6 +1,6 @@
 //! GPS receiver (NovAtel OEM615-like): ECEF navigation fixes at whole multiples of the fix
 //! period in GPS time while powered and locked; silent while off and during the
-//! time-to-first-fix after each power-on (REFERENCE.md sec. 5: TTFF about 35-50 s).
+//! time-to-first-fix after each power-on (docs/reference.md sec. 5: TTFF about 35-50 s).
 //!
 //! Error per ECEF axis = white N(0, sigma_w^2) + first-order Gauss-Markov (stationary sigma,
 //! correlation time tau; [`crate::rng::GaussMarkov`]), for position and velocity separately.

@@ -1,6 +1,6 @@
-//! Shared test scaffolding: the SEAM orbit, a truth propagator with its own (richer) force
-//! model, a seeded GPS receiver, and the filter configuration under test.
-#![allow(dead_code)] // each test binary uses a different subset
+//! The scaffolding of the orbit-filter tests (`orbit-ukf`'s `tests/`): the SEAM orbit, a truth
+//! propagator with its own (richer) force model, a seeded GPS receiver, and the filter
+//! configuration under test.
 
 use astro::forces::{
     AtmosphereModel, Drag, EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel,
@@ -49,12 +49,13 @@ pub fn keplerian_to_state(a: f64, e: f64, i: f64, raan: f64, argp: f64, m: f64) 
     OrbitState::new(r.x, r.y, r.z, v.x, v.y, v.z)
 }
 
-/// SEAM: 600 km sun-synchronous, i = 97.79 deg (REFERENCE.md section 1).
+/// SEAM: 600 km sun-synchronous, i = 97.79 deg (docs/reference.md section 1).
 pub fn seam_initial_state() -> OrbitState {
     keplerian_to_state(6_978_137.0, 0.001, 97.79f64.to_radians(), 1.2, 0.3, 0.1)
 }
 
 /// A deterministic truth trajectory with its own force model and fixed 20 s RK8 steps.
+#[derive(Debug)]
 pub struct Truth {
     pub forces: ForceModel,
     pub epoch: Epoch,
@@ -90,6 +91,7 @@ impl Truth {
 }
 
 /// A GPS receiver: truth GCRF state -> ITRF with the full frame chain, white Gaussian noise.
+#[derive(Debug)]
 pub struct Receiver {
     rng: ChaCha20Rng,
     position: Normal<f64>,

@@ -1,10 +1,10 @@
-//! A simple truth for the attitude-filter tests (until the simulator crate exists): the true
-//! attitude propagated with the same RK7(8) rigid-body model under a known torque plus a
-//! random disturbance torque, a circular orbit, an axial dipole field, a Sun direction fixed in
-//! ECI over the few minutes of a run, and noisy sensors drawn from a seeded ChaCha RNG.
+//! The closed-loop truth of the attitude-filter tests and bench (`attitude-ukf`'s `tests/` and
+//! `benches/step.rs`), independent of the simulator crate: the true attitude propagated with
+//! the same RK7(8) rigid-body model under a known torque plus a random disturbance torque, a
+//! circular orbit, an axial dipole field, a Sun direction fixed in ECI over the few minutes of
+//! a run, and noisy sensors drawn from a seeded ChaCha RNG.
 //! Optionally ([`Truth::use_environment`]) the Sun, eclipse and IGRF field come from the flight
 //! reference model instead, and in eclipse the sun sensor sees the Earth's albedo (nadir).
-#![allow(dead_code)] // each test binary uses a different part of this helper
 
 use astro::time::Epoch;
 use attitude_ukf::dynamics::{RigidBody, pack_body_state, unpack_body_state};
@@ -24,7 +24,7 @@ pub fn slow_tumble_start() -> (UnitQuaternion<f64>, Vector3<f64>) {
     )
 }
 
-/// Earth's GM, m^3/s^2 (EGM96 value, REFERENCE.md section 6).
+/// Earth's GM, m^3/s^2 (EGM96 value, docs/reference.md section 6).
 const GM_EARTH: f64 = 3.986004415e14;
 /// IGRF reference radius, m.
 const R_REF_M: f64 = 6_371_200.0;
