@@ -1,6 +1,8 @@
-//! Issue 5: with the same seed, scenario and duration, `aods run` in lockstep (five processes
-//! over iceoryx2) and `aods sim` (one process) produce the same estimate series, step by step
-//! and bit for bit.
+//! With the same seed, scenario and duration, `aods run` in lockstep (five processes over
+//! iceoryx2) and `aods sim` (one process) produce the same estimate series, step by step and
+//! bit for bit, because both run the same stage code (`acquisition::Acquisition`,
+//! `mission::{PrefilterStage, OrbitStage, AttitudeStage}`) on the same payloads, converted by
+//! the one `mission::wire`.
 //!
 //! Both write `timeseries.csv` with `--out` through the same writer, which prints every f64 in
 //! Rust's shortest round-trip form, so equal text is equal bits. Compared: every row (one per

@@ -3,9 +3,11 @@
 //! Each subcommand lives in its own module; this file only parses and dispatches.
 
 mod campaign;
+mod flags;
 mod model;
 mod run;
 mod sim_cmd;
+mod summary;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -47,10 +49,28 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("aods: {error:#}");
+            eprintln!("aods: {}", one_line(&error));
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes on one line, as `{error:#}` prints them (`context: cause: ...`),
+/// except that a cause is left out when the text before it already ends with it: several of the
+/// libraries' errors print their source in their own message and also return it as
+/// `source()`, which `{error:#}` would print twice (`sim: X: X`).
+fn one_line(error: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in error.chain() {
+        let text = cause.to_string();
+        if line.is_empty() {
+            line = text;
+        } else if !line.ends_with(&text) {
+            line.push_str(": ");
+            line.push_str(&text);
+        }
+    }
+    line
 }
 
 /// Help and version go to stdout as usual; a bad command line becomes the one-line
@@ -76,4 +96,30 @@ fn usage_error(error: &clap::Error) -> ExitCode {
         .collect();
     eprintln!("aods: {}", message.join(" ").trim_start_matches("error: "));
     ExitCode::FAILURE
+}
+
+#[cfg(test)]
+mod tests {
+    use super::one_line;
+    use anyhow::Context as _;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("inner")]
+    struct Inner;
+
+    /// An error that prints its source and also returns it, as `#[error("...: {0}")]` with
+    /// `#[from]` does.
+    #[derive(Debug, thiserror::Error)]
+    #[error("outer: {0}")]
+    struct Outer(#[from] Inner);
+
+    #[test]
+    fn errors_print_on_one_line_without_repeating_a_cause() {
+        let plain: anyhow::Result<()> = Err(Inner).context("--flag");
+        assert_eq!(one_line(&plain.expect_err("error")), "--flag: inner");
+        let repeating: anyhow::Result<()> = Err(Outer(Inner)).context("--flag");
+        let error = repeating.expect_err("error");
+        assert_eq!(format!("{error:#}"), "--flag: outer: inner: inner");
+        assert_eq!(one_line(&error), "--flag: outer: inner");
+    }
 }

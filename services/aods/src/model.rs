@@ -5,6 +5,7 @@
 //! as text and checked here (finite, in range) so that every bad input fails with one line that
 //! names the argument; `main.rs` prints it as `aods: <message>` and exits 1.
 
+use anyhow::{Context as _, anyhow, bail};
 use astro::error::readable;
 use astro::forces::{ForceModel, parse_force_list};
 use astro::frames::{self, EarthOrientation};
@@ -70,9 +71,9 @@ enum ModelCommand {
         /// Maximum degree (0..70; 0 = point mass).
         #[arg(long, default_value = "18")]
         degree: String,
-        /// Maximum order (0..degree).
-        #[arg(long, default_value = "18")]
-        order: String,
+        /// Maximum order (0..degree; default: the degree).
+        #[arg(long)]
+        order: Option<String>,
     },
     /// Atmospheric density: {"density_kg_m3"}.
     Density {
@@ -158,17 +159,17 @@ fn number(text: &str, name: &str, min: f64, max: f64) -> anyhow::Result<f64> {
     let v: f64 = text
         .trim()
         .parse()
-        .map_err(|_| anyhow::anyhow!("{name}: '{text}' is not a number"))?;
+        .map_err(|_| anyhow!("{name}: '{text}' is not a number"))?;
     if !v.is_finite() {
-        return Err(anyhow::anyhow!("{name}: '{text}' is not a finite number"));
+        bail!("{name}: '{text}' is not a finite number");
     }
     if !(min..=max).contains(&v) {
-        return Err(anyhow::anyhow!(
+        bail!(
             "{name}: {} is outside [{}, {}]",
             readable(v),
             readable(min),
             readable(max)
-        ));
+        );
     }
     Ok(v)
 }
@@ -177,7 +178,7 @@ fn number(text: &str, name: &str, min: f64, max: f64) -> anyhow::Result<f64> {
 fn count(text: &str, name: &str) -> anyhow::Result<usize> {
     text.trim()
         .parse()
-        .map_err(|_| anyhow::anyhow!("{name}: '{text}' is not a non-negative integer"))
+        .map_err(|_| anyhow!("{name}: '{text}' is not a non-negative integer"))
 }
 
 /// A 3-vector from three texts; each component finite and of magnitude <= `max_abs`.
@@ -188,12 +189,12 @@ fn vector(texts: &[String], name: &str, max_abs: f64) -> anyhow::Result<Vector3<
             number(y, name, -max_abs, max_abs)?,
             number(z, name, -max_abs, max_abs)?,
         )),
-        _ => Err(anyhow::anyhow!("{name}: needs three numbers")),
+        _ => Err(anyhow!("{name}: needs three numbers")),
     }
 }
 
 fn epoch(text: &str) -> anyhow::Result<Epoch> {
-    Epoch::from_utc_iso(text).map_err(|e| anyhow::anyhow!("--utc: {e}"))
+    Epoch::from_utc_iso(text).context("--utc")
 }
 
 fn json_vec(v: &Vector3<f64>) -> Value {
@@ -213,23 +214,20 @@ const MIN_STEP_S: f64 = 1e-3;
 const MAX_STEP_S: f64 = 600.0;
 
 /// Names the argument behind an IGRF refusal: its height or its date range.
-fn igrf_error(e: &astro::AstroError) -> String {
-    match e {
-        astro::AstroError::OutOfRange { what, .. } if what.contains("height") => {
-            format!("--alt-km: {e}")
-        }
-        astro::AstroError::OutOfRange { what, .. } if what.contains("date") => {
-            format!("--utc: {e}")
-        }
-        _ => format!("igrf: {e}"),
-    }
+fn igrf_error(e: astro::AstroError) -> anyhow::Error {
+    let argument = match &e {
+        astro::AstroError::OutOfRange { what, .. } if what.contains("height") => "--alt-km",
+        astro::AstroError::OutOfRange { what, .. } if what.contains("date") => "--utc",
+        _ => "igrf",
+    };
+    anyhow::Error::new(e).context(argument)
 }
 
 fn low_or_high(text: &str) -> anyhow::Result<bool> {
     match text {
         "low" => Ok(false),
         "high" => Ok(true),
-        other => Err(anyhow::anyhow!(
+        other => Err(anyhow!(
             "--precision: unknown ephemeris '{other}' (low|high)"
         )),
     }
@@ -248,11 +246,10 @@ fn evaluate(cmd: &ModelCommand) -> anyhow::Result<Value> {
             let lat = number(lat_deg, "--lat-deg", -90.0, 90.0)?.to_radians();
             let lon = number(lon_deg, "--lon-deg", -180.0, 360.0)?.to_radians();
             let alt_m = number(alt_km, "--alt-km", -1e3, 1e5)? * 1e3;
-            let model =
-                Igrf::new(count(degree, "--degree")?).map_err(|e| anyhow::anyhow!("--degree: {e}"))?;
+            let model = Igrf::new(count(degree, "--degree")?).context("--degree")?;
             let b = model
                 .field_ned_geodetic(t, lat, lon, alt_m)
-                .map_err(|e| igrf_error(&e))?;
+                .map_err(igrf_error)?;
             Ok(json!({"north_nT": b.x, "east_nT": b.y, "down_nT": b.z}))
         }
         ModelCommand::Sun { utc, precision } => {
@@ -280,11 +277,12 @@ fn evaluate(cmd: &ModelCommand) -> anyhow::Result<Value> {
         } => {
             let r = vector(ecef_m, "--ecef-m", MAX_POSITION_M)?;
             let n = count(degree, "--degree")?;
-            let m = count(order, "--order")?;
-            let model = Geopotential::egm96(n, m).map_err(|e| anyhow::anyhow!("--degree/--order: {e}"))?;
-            let a = model
-                .try_accel_ecef(&r)
-                .map_err(|e| anyhow::anyhow!("--ecef-m: {e}"))?;
+            let m = match order {
+                Some(order) => count(order, "--order")?,
+                None => n,
+            };
+            let model = Geopotential::egm96(n, m).context("--degree/--order")?;
+            let a = model.try_accel_ecef(&r).context("--ecef-m")?;
             Ok(json!({"accel_ecef_m_s2": json_vec(&a)}))
         }
         ModelCommand::Density {
@@ -297,31 +295,30 @@ fn evaluate(cmd: &ModelCommand) -> anyhow::Result<Value> {
             "us76" => {
                 let alt = alt_km
                     .as_deref()
-                    .ok_or("--alt-km: required by --model us76")?;
+                    .context("--alt-km: required by --model us76")?;
                 let alt_m = number(alt, "--alt-km", f64::MIN, f64::MAX)? * 1e3;
-                let rho = atmosphere::us76_density(alt_m).map_err(|e| anyhow::anyhow!("--alt-km: {e}"))?;
+                let rho = atmosphere::us76_density(alt_m).context("--alt-km")?;
                 Ok(json!({"density_kg_m3": rho}))
             }
             "harris-priester" => {
                 let t = epoch(
                     utc.as_deref()
-                        .ok_or("--utc: required by --model harris-priester")?,
+                        .context("--utc: required by --model harris-priester")?,
                 )?;
                 let texts = eci_m
                     .as_deref()
-                    .ok_or("--eci-m: required by --model harris-priester")?;
+                    .context("--eci-m: required by --model harris-priester")?;
                 let r = vector(texts, "--eci-m", MAX_POSITION_M)?;
                 let f107 = number(f107_sfu, "--f107-sfu", f64::MIN, f64::MAX)?;
-                let hp = atmosphere::HarrisPriester::new(f107)
-                    .map_err(|e| anyhow::anyhow!("--f107-sfu: {e}"))?;
+                let hp = atmosphere::HarrisPriester::new(f107).context("--f107-sfu")?;
                 let r_ecef = frames::gcrf_to_itrf(t, &EarthOrientation::default()) * r;
                 let (_, _, alt_m) = frames::ecef_to_geodetic(&r_ecef);
                 let rho = hp
                     .density(&r, &sun::position_high(t), alt_m)
-                    .map_err(|e| anyhow::anyhow!("--eci-m: {e}"))?;
+                    .context("--eci-m")?;
                 Ok(json!({"density_kg_m3": rho}))
             }
-            other => Err(anyhow::anyhow!(
+            other => Err(anyhow!(
                 "--model: unknown density model '{other}' (us76|harris-priester)"
             )),
         },
@@ -333,19 +330,17 @@ fn evaluate(cmd: &ModelCommand) -> anyhow::Result<Value> {
             let r_ecef = frames::gcrf_to_itrf(t, &EarthOrientation::default()) * r;
             let (_, _, alt_m) = frames::ecef_to_geodetic(&r_ecef);
             if !(alt_m >= 0.0) {
-                return Err(anyhow::anyhow!(
+                bail!(
                     "--eci-m: position inside the Earth (WGS-84 height {} m)",
                     readable(alt_m)
-                ));
+                );
             }
             let s = sun::position_high(t);
             let lit = match model.as_str() {
                 "conical" => eclipse::lit_fraction_conical(&r, &s),
                 "cylindrical" => eclipse::lit_fraction_cylindrical(&r, &s),
                 other => {
-                    return Err(anyhow::anyhow!(
-                        "--model: unknown shadow model '{other}' (conical|cylindrical)"
-                    ));
+                    bail!("--model: unknown shadow model '{other}' (conical|cylindrical)");
                 }
             };
             Ok(json!({"lit_fraction": lit}))
@@ -371,7 +366,7 @@ fn evaluate(cmd: &ModelCommand) -> anyhow::Result<Value> {
                     let r = vector(ecef, "--ecef-m", MAX_POSITION_M)?;
                     Ok(json!({"eci_m": json_vec(&(frames::itrf_to_gcrf(t, &eop) * r))}))
                 }
-                _ => Err("--eci-m/--ecef-m: give exactly one of them".to_string()),
+                _ => bail!("--eci-m/--ecef-m: give exactly one of them"),
             }
         }
         ModelCommand::Propagate {
@@ -395,24 +390,22 @@ fn evaluate(cmd: &ModelCommand) -> anyhow::Result<Value> {
             let step = number(step_s, "--step-s", MIN_STEP_S, MAX_STEP_S)?;
             let steps = (duration / step).abs().ceil();
             if steps > MAX_FIXED_STEPS as f64 {
-                return Err(anyhow::anyhow!(
+                bail!(
                     "--step-s: {} s over --duration-s {} s needs {} steps, more than {MAX_FIXED_STEPS}",
                     readable(step),
                     readable(duration),
                     readable(steps)
-                ));
+                );
             }
             let tab = match integrator.as_str() {
                 "rkf78" => Tableau::Rkf78,
                 "dp87" => Tableau::Dp87,
                 other => {
-                    return Err(anyhow::anyhow!(
-                        "--integrator: unknown integrator '{other}' (rkf78|dp87)"
-                    ));
+                    bail!("--integrator: unknown integrator '{other}' (rkf78|dp87)");
                 }
             };
-            let cfg = parse_force_list(forces).map_err(|e| anyhow::anyhow!("--forces: {e}"))?;
-            let model = ForceModel::new(&cfg).map_err(|e| anyhow::anyhow!("--forces: {e}"))?;
+            let cfg = parse_force_list(forces).context("--forces")?;
+            let model = ForceModel::new(&cfg).context("--forces")?;
             let x0 = SVector::<f64, 6>::new(r.x, r.y, r.z, v.x, v.y, v.z);
             let mut first_error = None;
             let mut rhs = |t_s: f64, x: &SVector<f64, 6>| {
@@ -430,8 +423,8 @@ fn evaluate(cmd: &ModelCommand) -> anyhow::Result<Value> {
             };
             let result = propagate_fixed(tab, &mut rhs, 0.0, &x0, duration, step);
             let x = result.map_err(|e| match first_error.take() {
-                Some(cause) => format!("propagate: {cause}"),
-                None => format!("propagate: {e}"),
+                Some(cause) => anyhow!(cause).context("propagate"),
+                None => anyhow!(e).context("propagate"),
             })?;
             Ok(json!({
                 "eci_m": [x[0], x[1], x[2]],

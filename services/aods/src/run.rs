@@ -1,39 +1,50 @@
 //! `aods run`: the five services as separate processes over iceoryx2.
 //!
-//! 1. Loads and validates the scenario: an invalid one is refused (message naming the field)
-//!    before anything starts.
-//! 2. Opens its own node in a fresh domain (`run<pid>` unless `--domain`), as the lockstep
-//!    recorder stage (truth and estimates, evaluation only), then spawns `aods-sim`,
+//! 1. [`Plan::validate`]: loads and validates the scenario and the flags; an invalid one is
+//!    refused (message naming the flag or the field) before anything starts.
+//! 2. [`launch`]: opens its own node in a fresh domain (`run<pid>` unless `--domain`), as the
+//!    lockstep recorder stage (truth and estimates, evaluation only), then spawns `aods-sim`,
 //!    `aods-sensor-acquisition`, `aods-prefilter`, `aods-orbit-ukf` and `aods-attitude-ukf`
 //!    from the directory of this executable.
-//! 3. Supervises them: a child that dies is restarted (at most [`MAX_RESTARTS`] times in all),
-//!    as systemd's `Restart=on-failure` does on the OBC; the others keep running and pick up the
-//!    new instance.
-//! 4. After the final step: SIGTERM to every child, reap (SIGKILL after
+//! 3. [`record`]: evaluates every step as it completes while the [`Supervisor`] restarts a
+//!    child that dies (at most [`MAX_RESTARTS`] times in all), as systemd's
+//!    `Restart=on-failure` does on the OBC; the others keep running and pick up the new
+//!    instance. After the final step: SIGTERM to every child, reap (SIGKILL after
 //!    [`SHUTDOWN_GRACE`]), clean the domain, and check that no node and no file of the domain
 //!    is left in `/dev/shm` or iceoryx2's directory.
-//! 5. Prints the summary (the `aods sim` keys; in real time also `latency_us`, each
+//! 4. [`summarise`]: the summary (the `aods sim` keys; in real time also `latency_us`, each
 //!    estimate's publication after the step's sensor samples, from the sample headers) on
-//!    stdout, as JSON with `--json`; progress on stderr.
+//!    stdout, one JSON object with `--json` and otherwise a short human summary; progress on
+//!    stderr.
+//!
+//! The recorder reads every payload through the conversions of `mission::wire` and
+//! [`TruthAt::from_payload`], and evaluates with the engine's [`StepRecord::evaluate`] and
+//! [`Collector`], so a lockstep run gives the numbers of `aods sim` bit for bit.
 
-use engine::Collector;
-use engine::record::{CsvWriter, FixUpdate, StepRecord, TruthAt};
-use engine::stats::{ErrorSeries, ErrorStats};
+use anyhow::{Context as _, bail};
 use astro::gravity::Geopotential;
 use astro::time::Epoch;
 use bus::process::{node_census, send_terminate, sibling_binary};
-use bus::{Domain, ServiceArgs, StageShell, StepReport, Subscriber, Timing};
+use bus::{BusError, Domain, ServiceArgs, StageShell, StepReport, Subscriber, Timing};
+use engine::Collector;
+use engine::record::{CsvWriter, FixUpdate, StepRecord, TruthAt};
+use engine::stats::{ErrorSeries, ErrorStats};
 use ipc_types::{AttitudeEstimate, Health, OrbitEstimate, Stage, Truth};
 use mission::orbit::OrbitOutput;
 use mission::telemetry::AcceptedUpdates;
-use nalgebra::{SMatrix, UnitQuaternion, Vector3};
+use mission::wire::{self, OrbitReport};
+use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+
+use crate::flags::{self, RunFlags};
+use crate::summary::HumanSummary;
 
 /// Restarts of crashed children allowed per run before the run is abandoned.
 pub const MAX_RESTARTS: u64 = 5;
@@ -50,40 +61,237 @@ const SERVICES: [Stage; 5] = [
     Stage::AttitudeUkf,
     Stage::Sim,
 ];
+/// How long the publication times of a step's samples are kept for the latency of the
+/// estimates valid then, simulated ns (an estimate later than this is not counted).
+const LATENCY_HORIZON_NS: i64 = 60_000_000_000;
 
 /// Arguments of `aods run`.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// Compiled-in scenario name or a scenario TOML file.
-    #[arg(long, default_value = mission::DEFAULT_SCENARIO)]
-    pub scenario: String,
-    /// Run length in orbital periods (default: the scenario's duration).
-    #[arg(long)]
-    pub duration_orbits: Option<f64>,
-    /// Noise seed (default: the scenario's seed).
-    #[arg(long)]
-    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub run: RunFlags,
     /// Real-time pacing instead of the deterministic lockstep.
     #[arg(long)]
     pub realtime: bool,
     /// Speed-up of real time (simulated seconds per wall-clock second).
-    #[arg(long, requires = "realtime", default_value_t = 1.0)]
+    #[arg(
+        long,
+        requires = "realtime",
+        default_value_t = 1.0,
+        value_parser = flags::positive_number,
+        allow_negative_numbers = true
+    )]
     pub speed: f64,
-    /// Statistics start this long after the epoch, s (filter convergence).
-    #[arg(long, default_value_t = 1800.0)]
-    pub convergence_s: f64,
-    /// Directory for summary.json (created if missing).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Print the summary as one JSON object.
-    #[arg(long)]
-    pub json: bool,
     /// iceoryx2 domain of the run (default: `run<pid>`, unique per run).
     #[arg(long)]
     pub domain: Option<String>,
     /// Lockstep: wall time after which a silent stage is declared absent, ms.
     #[arg(long, default_value_t = 2000)]
     pub stage_timeout_ms: u64,
+}
+
+/// Entry point; returns a one-line error message on failure.
+pub fn main(args: RunArgs) -> anyhow::Result<()> {
+    let plan = Plan::validate(args)?;
+    let recorder = Recorder::new(&plan)?;
+    let launched = launch(&plan)?;
+    let recorded = record(&plan, launched, recorder)?;
+    summarise(&plan, &recorded)
+}
+
+// ---------------------------------------------------------------------------------------------
+// 1. Validate
+
+/// A run whose every argument was checked: nothing has started yet.
+#[derive(Debug)]
+struct Plan {
+    args: RunArgs,
+    scenario_name: String,
+    /// The scenario's epoch, TAI ns.
+    epoch_ns: i64,
+    seed: u64,
+    duration_s: f64,
+    domain: Domain,
+    /// The arguments of every child.
+    service_args: ServiceArgs,
+    binaries: Vec<(Stage, PathBuf)>,
+}
+
+impl Plan {
+    fn validate(args: RunArgs) -> anyhow::Result<Plan> {
+        let scenario = sim::Scenario::load(&args.run.scenario).context("--scenario")?;
+        let epoch = scenario.epoch().context("--scenario")?;
+        let duration_s = args
+            .run
+            .duration_s(&scenario)
+            .unwrap_or(scenario.duration_s);
+        let seed = args.run.seed.unwrap_or(scenario.seed);
+        let domain_name = args
+            .domain
+            .clone()
+            .unwrap_or_else(|| format!("run{}", std::process::id()));
+        let domain = Domain::new(&domain_name)?;
+        let binaries = SERVICES
+            .iter()
+            .map(|stage| Ok((*stage, sibling_binary(stage.binary_name())?)))
+            .collect::<Result<Vec<_>, BusError>>()?;
+        let timing = if args.realtime {
+            Timing::Realtime { speed: args.speed }
+        } else {
+            Timing::Lockstep {
+                stage_timeout: Duration::from_millis(args.stage_timeout_ms),
+            }
+        };
+        let service_args = ServiceArgs {
+            domain: domain_name,
+            timing,
+            scenario: Some(PathBuf::from(&args.run.scenario)),
+            seed: Some(seed),
+            duration_s: Some(duration_s),
+            replay: None,
+        };
+        if let Some(dir) = &args.run.out {
+            std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
+        }
+        Ok(Plan {
+            scenario_name: scenario.name,
+            epoch_ns: epoch.tai_ns(),
+            seed,
+            duration_s,
+            domain,
+            service_args,
+            binaries,
+            args,
+        })
+    }
+
+    /// Steps of the run: the last lands on or before the duration.
+    fn steps(&self) -> usize {
+        (self.duration_s / mission::STEP_S).floor() as usize + 1
+    }
+
+    fn timing_label(&self) -> String {
+        if self.args.realtime {
+            format!("realtime x{}", self.args.speed)
+        } else {
+            "lockstep".to_owned()
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2. Spawn
+
+/// The recorder's subscriptions.
+#[derive(Debug)]
+struct Inputs {
+    truth: Subscriber<Truth>,
+    attitude: Subscriber<AttitudeEstimate>,
+    orbit: Subscriber<OrbitEstimate>,
+    health: Subscriber<Health>,
+}
+
+impl Inputs {
+    fn subscribe(shell: &StageShell) -> Result<Inputs, BusError> {
+        let bus = shell.bus();
+        Ok(Inputs {
+            truth: bus.subscriber()?,
+            attitude: bus.subscriber()?,
+            orbit: bus.subscriber()?,
+            health: bus.subscriber()?,
+        })
+    }
+
+    /// Hands everything received since the last call to `recorder`.
+    fn drain_into(&self, recorder: &mut Recorder) -> Result<(), BusError> {
+        self.truth
+            .drain(|r| recorder.truth(r.header.t_valid_ns, r.header.t_published_ns, r.payload))?;
+        self.attitude.drain(|r| {
+            let h = r.header;
+            recorder.attitude(
+                h.t_valid_ns,
+                h.t_published_ns,
+                h.producer_instance_id,
+                &r.payload,
+            );
+        })?;
+        self.orbit.drain(|r| {
+            recorder.orbit(r.header.t_valid_ns, r.header.t_published_ns, &r.payload);
+        })?;
+        self.health.drain(|r| {
+            recorder.health.insert(r.payload.stage, r.payload);
+        })?;
+        Ok(())
+    }
+}
+
+/// A started run: the recorder's node and the supervised children.
+#[derive(Debug)]
+struct Launched {
+    shell: StageShell,
+    inputs: Inputs,
+    supervisor: Arc<Supervisor>,
+    watcher: JoinHandle<()>,
+    /// The children's pids at the start, by binary name.
+    pids: BTreeMap<String, u32>,
+}
+
+/// Opens the recorder's node first (so that it misses no sample), then starts the children
+/// and their supervisor.
+fn launch(plan: &Plan) -> anyhow::Result<Launched> {
+    let shell = StageShell::open(Stage::Recorder, &plan.service_args)?;
+    let inputs = Inputs::subscribe(&shell)?;
+    let child_args = plan.service_args.to_args();
+    let services = start_services(&plan.binaries, &child_args)?;
+    let supervisor = Arc::new(Supervisor::new(services, child_args));
+    let watcher = Supervisor::watch(&supervisor);
+    let pids = supervisor.pids();
+    eprintln!(
+        "aods run: domain {}, {} s, {} ({})",
+        plan.domain.name(),
+        plan.duration_s,
+        if plan.args.realtime {
+            "real time"
+        } else {
+            "lockstep"
+        },
+        plan.scenario_name
+    );
+    Ok(Launched {
+        shell,
+        inputs,
+        supervisor,
+        watcher,
+        pids,
+    })
+}
+
+/// Starts every child in order; if one cannot be started, kills those already started.
+fn start_services(binaries: &[(Stage, PathBuf)], args: &[String]) -> anyhow::Result<Vec<Service>> {
+    let mut services: Vec<Service> = Vec::new();
+    for (stage, binary) in binaries {
+        let child = match Supervisor::spawn(binary, args) {
+            Ok(child) => child,
+            Err(e) => {
+                for started in &mut services {
+                    let _ = started.child.kill();
+                    let _ = started.child.wait();
+                }
+                return Err(e);
+            }
+        };
+        eprintln!(
+            "aods run: started {} pid {}",
+            stage.binary_name(),
+            child.id()
+        );
+        services.push(Service {
+            stage: *stage,
+            binary: binary.clone(),
+            child,
+        });
+    }
+    Ok(services)
 }
 
 /// One child process and how it is restarted.
@@ -94,17 +302,38 @@ struct Service {
     child: Child,
 }
 
-/// The supervised children, shared between the recorder (main thread) and the supervisor.
+/// The supervised children, shared between the recorder (main thread) and the watcher.
 #[derive(Debug)]
 struct Supervisor {
     services: Mutex<Vec<Service>>,
     stopping: AtomicBool,
     restarts: AtomicU64,
-    failed: Mutex<Option<String>>,
+    /// Why a child could not be restarted (the run is then shut down).
+    failed: Mutex<Option<anyhow::Error>>,
+    /// The children's command-line arguments.
     args: Vec<String>,
 }
 
+/// What the supervisor reports after the shutdown.
+#[derive(Debug)]
+struct Stopped {
+    /// Children that had to be SIGKILLed.
+    killed: Vec<String>,
+    restarts: u64,
+    failure: Option<anyhow::Error>,
+}
+
 impl Supervisor {
+    fn new(services: Vec<Service>, args: Vec<String>) -> Self {
+        Self {
+            services: Mutex::new(services),
+            stopping: AtomicBool::new(false),
+            restarts: AtomicU64::new(0),
+            failed: Mutex::new(None),
+            args,
+        }
+    }
+
     fn spawn(binary: &PathBuf, args: &[String]) -> anyhow::Result<Child> {
         let mut command = Command::new(binary);
         // Own process group: a Ctrl-C at the terminal reaches `aods run` only, which then
@@ -119,7 +348,19 @@ impl Supervisor {
         }
         command
             .spawn()
-            .map_err(|e| anyhow::anyhow!("starting {}: {e}", binary.display()))
+            .with_context(|| format!("starting {}", binary.display()))
+    }
+
+    /// The watcher thread: checks the children every [`SUPERVISION_PERIOD`] until the
+    /// shutdown.
+    fn watch(supervisor: &Arc<Supervisor>) -> JoinHandle<()> {
+        let supervisor = Arc::clone(supervisor);
+        std::thread::spawn(move || {
+            while !supervisor.stopping.load(Ordering::SeqCst) {
+                supervisor.supervise();
+                std::thread::sleep(SUPERVISION_PERIOD);
+            }
+        })
     }
 
     /// Checks every child once; restarts the dead ones while the run is not stopping.
@@ -134,36 +375,40 @@ impl Supervisor {
             if self.stopping.load(Ordering::SeqCst) {
                 continue;
             }
-            let restarts = self.restarts.fetch_add(1, Ordering::SeqCst) + 1;
-            eprintln!(
-                "aods run: {} (pid {}) exited ({status}); restarting ({restarts}/{MAX_RESTARTS})",
-                service.stage.binary_name(),
-                service.child.id()
-            );
-            let respawned = if restarts <= MAX_RESTARTS {
-                Self::spawn(&service.binary, &self.args)
-            } else {
-                Err(anyhow::anyhow!("more than {MAX_RESTARTS} restarts"))
-            };
-            match respawned {
-                Ok(child) => {
-                    eprintln!(
-                        "aods run: restarted {} pid {}",
-                        service.stage.binary_name(),
-                        child.id()
-                    );
-                    service.child = child;
+            if let Err(e) = self.restart(service, &status) {
+                if let Ok(mut failed) = self.failed.lock() {
+                    failed.get_or_insert(e);
                 }
-                Err(e) => {
-                    if let Ok(mut failed) = self.failed.lock() {
-                        failed.get_or_insert(e);
-                    }
-                    // Wake the recorder's run loop, which then shuts the run down.
-                    let _ = send_terminate(std::process::id());
-                    return;
-                }
+                // Wake the recorder's run loop, which then shuts the run down.
+                let _ = send_terminate(std::process::id());
+                return;
             }
         }
+    }
+
+    /// Starts a new instance of `service`, which exited with `status`.
+    fn restart(
+        &self,
+        service: &mut Service,
+        status: &std::process::ExitStatus,
+    ) -> anyhow::Result<()> {
+        let restarts = self.restarts.fetch_add(1, Ordering::SeqCst) + 1;
+        eprintln!(
+            "aods run: {} (pid {}) exited ({status}); restarting ({restarts}/{MAX_RESTARTS})",
+            service.stage.binary_name(),
+            service.child.id()
+        );
+        if restarts > MAX_RESTARTS {
+            bail!("more than {MAX_RESTARTS} restarts");
+        }
+        let child = Self::spawn(&service.binary, &self.args)?;
+        eprintln!(
+            "aods run: restarted {} pid {}",
+            service.stage.binary_name(),
+            child.id()
+        );
+        service.child = child;
+        Ok(())
     }
 
     fn pids(&self) -> BTreeMap<String, u32> {
@@ -175,6 +420,17 @@ impl Supervisor {
                     .collect()
             })
             .unwrap_or_default()
+    }
+
+    /// Stops the watcher, shuts every child down and reports.
+    fn stop(&self, watcher: JoinHandle<()>) -> Stopped {
+        let killed = self.shut_down();
+        let _ = watcher.join();
+        Stopped {
+            killed,
+            restarts: self.restarts.load(Ordering::SeqCst),
+            failure: self.failed.lock().ok().and_then(|mut f| f.take()),
+        }
     }
 
     /// SIGTERM to every child, wait, SIGKILL what is left, reap all. Returns the children
@@ -209,6 +465,117 @@ impl Supervisor {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// 3. Record
+
+/// What the recording gave, after the shutdown.
+#[derive(Debug)]
+struct Recorded {
+    recorder: Recorder,
+    wall_s: f64,
+    pids: BTreeMap<String, u32>,
+    restarts: u64,
+    killed: Vec<String>,
+    leftover_files: Vec<String>,
+}
+
+/// Records until the final step, then shuts the run down and cleans its domain (also when
+/// the recording failed).
+fn record(plan: &Plan, launched: Launched, mut recorder: Recorder) -> anyhow::Result<Recorded> {
+    let Launched {
+        shell,
+        inputs,
+        supervisor,
+        watcher,
+        pids,
+    } = launched;
+    let started = Instant::now();
+    let completed = record_steps(plan, shell, &inputs, &mut recorder);
+    eprintln!();
+    let wall_s = started.elapsed().as_secs_f64();
+    let stopped = supervisor.stop(watcher);
+    drop(inputs);
+    let leftovers = clean_domain(&plan.domain);
+    let completed = completed?;
+    recorder.finish_csv()?;
+    if let Some(failure) = stopped.failure {
+        return Err(failure.context("a service could not be kept running"));
+    }
+    if !completed {
+        bail!("interrupted before the final step");
+    }
+    Ok(Recorded {
+        recorder,
+        wall_s,
+        pids,
+        restarts: stopped.restarts,
+        killed: stopped.killed,
+        leftover_files: leftovers?,
+    })
+}
+
+/// Runs the recorder's lockstep loop; returns whether the final step was recorded (and not
+/// a signal ending the run first).
+fn record_steps(
+    plan: &Plan,
+    shell: StageShell,
+    inputs: &Inputs,
+    recorder: &mut Recorder,
+) -> anyhow::Result<bool> {
+    let mut progress = Progress::new(plan.epoch_ns, plan.duration_s);
+    let mut completed = false;
+    shell.run_consumer::<anyhow::Error>(
+        &[Stage::Sim, Stage::AttitudeUkf, Stage::OrbitUkf],
+        &[
+            &inputs.truth,
+            &inputs.attitude,
+            &inputs.orbit,
+            &inputs.health,
+        ],
+        |_, step| {
+            inputs.drain_into(recorder)?;
+            recorder.step(step.step, step.t_ns)?;
+            completed = step.final_step != 0;
+            progress.show(step.t_ns, completed);
+            Ok(StepReport {
+                finished: completed,
+                ..StepReport::default()
+            })
+        },
+    )?;
+    Ok(completed)
+}
+
+/// Progress on stderr, once a wall-clock second and at the final step.
+#[derive(Debug)]
+struct Progress {
+    epoch_ns: i64,
+    duration_s: f64,
+    last: Instant,
+}
+
+impl Progress {
+    fn new(epoch_ns: i64, duration_s: f64) -> Self {
+        Self {
+            epoch_ns,
+            duration_s,
+            last: Instant::now(),
+        }
+    }
+
+    fn show(&mut self, t_ns: i64, final_step: bool) {
+        if self.last.elapsed() > Duration::from_secs(1) || final_step {
+            self.last = Instant::now();
+            let done_s = (t_ns - self.epoch_ns) as f64 * 1e-9;
+            eprint!(
+                "\raods run: {:5.1} % ({done_s:.0} / {:.0} s)",
+                100.0 * done_s / self.duration_s,
+                self.duration_s
+            );
+        }
+    }
+}
+
 /// Evaluation of the estimates against the truth, step by step, with the engine's own
 /// evaluation ([`StepRecord::evaluate`]) and statistics ([`Collector`]).
 #[derive(Debug)]
@@ -218,8 +585,8 @@ struct Recorder {
     /// Samples of the steps not yet evaluated, by valid time (TAI ns).
     truth: BTreeMap<i64, Truth>,
     attitude: BTreeMap<i64, (attitude_ukf::AttitudeEstimate, AcceptedUpdates)>,
-    /// Orbit outputs with the update by the fix used in the step that made them.
-    orbit_outputs: BTreeMap<i64, (OrbitOutput, FixUpdate)>,
+    /// Orbit estimates, with what each reports of the fix used in the step that made it.
+    orbit: BTreeMap<i64, OrbitReport>,
     /// When the simulator published the sensor samples of each recent step (its truth
     /// sample's header, TAI ns), by valid time; kept for [`LATENCY_HORIZON_NS`].
     samples_published_ns: BTreeMap<i64, i64>,
@@ -244,29 +611,46 @@ struct Recorder {
     orbit_latency_us: ErrorSeries,
 }
 
-/// How long the publication times of a step's samples are kept for the latency of the
-/// estimates valid then, simulated ns (an estimate later than this is not counted).
-const LATENCY_HORIZON_NS: i64 = 60_000_000_000;
-
-/// A failure of the recorder: of the bus, or of the evaluation or its CSV file.
+/// The samples of one step, taken out of the recorder.
 #[derive(Debug)]
-struct RecordFailure(String);
-
-impl From<bus::BusError> for RecordFailure {
-    fn from(e: bus::BusError) -> Self {
-        RecordFailure(e.to_string())
-    }
-}
-
-/// A unit quaternion as it crossed the bus, taken as it is (not normalised again), so that the
-/// errors are computed from the very numbers `aods sim` uses.
-fn quaternion(wxyz: &[f64; 4]) -> UnitQuaternion<f64> {
-    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
-        wxyz[0], wxyz[1], wxyz[2], wxyz[3],
-    ))
+struct Due {
+    truth: Option<Truth>,
+    attitude: Option<(attitude_ukf::AttitudeEstimate, AcceptedUpdates)>,
+    orbit: Option<OrbitReport>,
 }
 
 impl Recorder {
+    /// An empty recorder for `plan`, writing `timeseries.csv` with `--out`.
+    fn new(plan: &Plan) -> anyhow::Result<Self> {
+        let steps = plan.steps();
+        let csv = match &plan.args.run.out {
+            Some(dir) => Some(CsvWriter::create(&dir.join("timeseries.csv"))?),
+            None => None,
+        };
+        Ok(Self {
+            epoch_ns: plan.epoch_ns,
+            convergence_s: plan.args.run.convergence_s,
+            truth: BTreeMap::new(),
+            attitude: BTreeMap::new(),
+            orbit: BTreeMap::new(),
+            samples_published_ns: BTreeMap::new(),
+            last_orbit: None,
+            extrapolation_gravity: Geopotential::j2_only(),
+            collector: Collector::new(steps),
+            csv,
+            steps: 0,
+            attitude_estimates: 0,
+            attitude_stale: 0,
+            orbit_estimates: 0,
+            orbit_stale: 0,
+            attitude_publishers: Vec::new(),
+            attitude_first_t_ns: None,
+            health: BTreeMap::new(),
+            attitude_latency_us: ErrorSeries::with_capacity(steps),
+            orbit_latency_us: ErrorSeries::with_capacity(steps),
+        })
+    }
+
     /// The latency of an estimate valid at `t_ns` and published at `published_ns`, us, if the
     /// publication of that step's samples is known.
     fn latency_us(&self, t_ns: i64, published_ns: i64) -> Option<f64> {
@@ -274,56 +658,49 @@ impl Recorder {
         Some((published_ns - samples_ns) as f64 * 1e-3)
     }
 
-    fn attitude(&mut self, t_ns: i64, published_ns: i64, producer: u64, est: &AttitudeEstimate) {
+    fn truth(&mut self, t_ns: i64, published_ns: i64, truth: Truth) {
+        self.samples_published_ns.insert(t_ns, published_ns);
+        self.truth.insert(t_ns, truth);
+    }
+
+    fn attitude(
+        &mut self,
+        t_ns: i64,
+        published_ns: i64,
+        producer: u64,
+        payload: &AttitudeEstimate,
+    ) {
         if let Some(latency) = self.latency_us(t_ns, published_ns) {
             self.attitude_latency_us.push(latency);
         }
         self.attitude_estimates += 1;
         self.attitude_first_t_ns.get_or_insert(t_ns);
-        self.attitude_stale += u64::from(est.stale != 0);
+        self.attitude_stale += u64::from(payload.stale != 0);
         if !self.attitude_publishers.contains(&producer) {
             self.attitude_publishers.push(producer);
         }
-        let estimate = attitude_ukf::AttitudeEstimate {
-            t: Epoch::from_tai_ns(t_ns),
-            q_body_from_eci: quaternion(&est.q_body_from_eci_wxyz),
-            omega_body_rad_s: Vector3::from(est.omega_body_rad_s),
-            mag_bias_nt: Vector3::from(est.mag_bias_body_nT),
-            covariance: SMatrix::from_row_slice(&est.covariance),
-        };
-        let updates = AcceptedUpdates {
-            measurements_used: est.measurements_used,
-            nis: est.nis,
-        };
-        self.attitude.insert(t_ns, (estimate, updates));
+        self.attitude
+            .insert(t_ns, wire::attitude_report(t_ns, payload));
     }
 
-    fn orbit(&mut self, t_ns: i64, published_ns: i64, est: &OrbitEstimate) {
+    fn orbit(&mut self, t_ns: i64, published_ns: i64, payload: &OrbitEstimate) {
         if let Some(latency) = self.latency_us(t_ns, published_ns) {
             self.orbit_latency_us.push(latency);
         }
+        let report = wire::orbit_report(t_ns, payload);
         self.orbit_estimates += 1;
-        self.orbit_stale += u64::from(est.stale != 0);
-        let output = OrbitOutput::from_arrays(t_ns, est.r_eci_m, est.v_eci_m_s, &est.covariance_rv);
-        let update = FixUpdate {
-            nis: (est.fix_used != 0).then_some(est.fix_nis),
-            innovation_position_m: (est.fix_used != 0)
-                .then(|| Vector3::from(est.fix_innovation_position_m)),
-        };
-        self.orbit_outputs.insert(t_ns, (output, update));
+        self.orbit_stale += u64::from(!report.fresh);
+        self.orbit.insert(t_ns, report);
     }
 
-    /// Evaluates step `step` (valid at `t_ns`) once every sample of it arrived: the truth,
-    /// the attitude estimate and the orbit output valid then (if any), and the latest orbit
-    /// output moved to the step, as the attitude service and `aods sim` do. Samples of earlier
-    /// steps still queued (steps skipped while a stage was absent) are dropped, their orbit
-    /// outputs still count as the latest.
-    fn step(&mut self, step: u64, t_ns: i64) -> anyhow::Result<()> {
-        let later = self.orbit_outputs.split_off(&(t_ns + 1));
-        let due = std::mem::replace(&mut self.orbit_outputs, later);
-        let orbit_output = due.get(&t_ns).copied();
-        if let Some((latest, _)) = due.values().next_back() {
-            self.last_orbit = Some(*latest);
+    /// Takes the samples valid at `t_ns` out, and drops those of earlier steps still queued
+    /// (steps skipped while a stage was absent); their orbit estimates still count as the
+    /// latest.
+    fn take_due(&mut self, t_ns: i64) -> Due {
+        let later = self.orbit.split_off(&(t_ns + 1));
+        let due = std::mem::replace(&mut self.orbit, later);
+        if let Some(latest) = due.values().next_back() {
+            self.last_orbit = Some(latest.output);
         }
         let truth = self.truth.remove(&t_ns);
         let attitude = self.attitude.remove(&t_ns);
@@ -332,43 +709,59 @@ impl Recorder {
         self.samples_published_ns = self
             .samples_published_ns
             .split_off(&(t_ns - LATENCY_HORIZON_NS));
-        let Some(truth) = truth else {
+        Due {
+            truth,
+            attitude,
+            orbit: due.get(&t_ns).copied(),
+        }
+    }
+
+    /// The latest orbit output moved to `t_ns`, with that output's covariance, as the
+    /// attitude stage moves it.
+    fn orbit_now(&self, t_ns: i64) -> anyhow::Result<Option<OrbitOutput>> {
+        let Some(latest) = self.last_orbit else {
+            return Ok(None);
+        };
+        let t = Epoch::from_tai_ns(t_ns);
+        let (r_eci_m, v_eci_m_s) = latest
+            .extrapolate(t, &self.extrapolation_gravity)
+            .with_context(|| format!("orbit output not extrapolated to {t_ns} ns"))?;
+        Ok(Some(OrbitOutput {
+            t,
+            r_eci_m,
+            v_eci_m_s,
+            covariance: latest.covariance,
+        }))
+    }
+
+    /// Evaluates step `step` (valid at `t_ns`) once every sample of it arrived: the truth,
+    /// the attitude estimate and the orbit estimate valid then (if any), and the latest orbit
+    /// output moved to the step, as the attitude service and `aods sim` do. A step whose
+    /// truth did not arrive is not evaluated.
+    fn step(&mut self, step: u64, t_ns: i64) -> anyhow::Result<()> {
+        let due = self.take_due(t_ns);
+        let Some(truth) = due.truth else {
             return Ok(());
         };
         self.steps += 1;
-        let t = Epoch::from_tai_ns(t_ns);
-        let orbit_now = self
-            .last_orbit
-            .map(|o| {
-                o.extrapolate(t, &self.extrapolation_gravity)
-                    .map(|(r_eci_m, v_eci_m_s)| OrbitOutput {
-                        t,
-                        r_eci_m,
-                        v_eci_m_s,
-                        covariance: o.covariance,
-                    })
-            })
-            .transpose()
-            .map_err(|e| anyhow::anyhow!("orbit output not extrapolated to {t_ns} ns: {e}"))?;
-        let truth_at = TruthAt {
-            lit_fraction: truth.lit_fraction,
-            gps_power_on: truth.gps_power_on != 0,
-            q_body_from_eci: quaternion(&truth.q_body_from_eci_wxyz),
-            omega_body_rad_s: Vector3::from(truth.omega_body_rad_s),
-            mag_bias_nt: Vector3::from(truth.mag_bias_body_nT),
-            r_eci_m: Vector3::from(truth.r_eci_m),
-            v_eci_m_s: Vector3::from(truth.v_eci_m_s),
-        };
+        let orbit_now = self.orbit_now(t_ns)?;
+        let (attitude, updates) = due
+            .attitude
+            .map_or((None, AcceptedUpdates::default()), |(estimate, updates)| {
+                (Some(estimate), updates)
+            });
         // As the engine: the step's time from its index, not from the nanoseconds.
         let t_s = step as f64 * mission::STEP_S;
         let record = StepRecord::evaluate(
             t_s,
-            &truth_at,
-            attitude.as_ref().map(|(estimate, _)| estimate),
-            &attitude.map_or_else(AcceptedUpdates::default, |(_, updates)| updates),
+            &TruthAt::from_payload(&truth),
+            attitude.as_ref(),
+            &updates,
             orbit_now.as_ref(),
-            orbit_output.as_ref().map(|(output, _)| output),
-            &orbit_output.map_or_else(FixUpdate::default, |(_, update)| update),
+            due.orbit.as_ref().map(|report| &report.output),
+            &due.orbit
+                .as_ref()
+                .map_or_else(FixUpdate::default, FixUpdate::of_report),
         );
         self.collector.add(&record, t_s >= self.convergence_s);
         if let Some(csv) = self.csv.as_mut() {
@@ -376,240 +769,127 @@ impl Recorder {
         }
         Ok(())
     }
-}
 
-fn stats_json(s: ErrorStats) -> serde_json::Value {
-    serde_json::json!({ "count": s.count, "rms": s.rms, "p95": s.p95, "max": s.max })
-}
-
-fn latency_json(s: &ErrorSeries) -> serde_json::Value {
-    let [p50, p99, max] = s.quantiles([0.5, 0.99, 1.0]);
-    serde_json::json!({ "count": s.len(), "p50": p50, "p99": p99, "max": max })
-}
-
-fn health_json(h: &Health) -> serde_json::Value {
-    serde_json::json!({
-        "accepted": h.accepted,
-        "rejected_non_finite": h.rejected_non_finite,
-        "rejected_duplicate": h.rejected_duplicate,
-        "rejected_time_backwards": h.rejected_time_backwards,
-        "upstream_restarts": h.upstream_restarts,
-        "stale_steps": h.stale_steps,
-        "swept_notifications": h.swept_notifications,
-    })
-}
-
-/// Entry point; returns a one-line error message on failure.
-pub fn main(args: RunArgs) -> anyhow::Result<()> {
-    // 1. Validate everything before anything starts.
-    let scenario = sim::Scenario::load(&args.scenario).map_err(|e| anyhow::anyhow!("--scenario: {e}"))?;
-    let epoch = scenario.epoch().map_err(|e| anyhow::anyhow!("--scenario: {e}"))?;
-    let duration_s = match args.duration_orbits {
-        Some(n) if n.is_finite() && n > 0.0 => n * engine::orbital_period_s(&scenario),
-        Some(n) => return Err(anyhow::anyhow!("--duration-orbits: {n} must be a positive number")),
-        None => scenario.duration_s,
-    };
-    if !(args.speed.is_finite() && args.speed > 0.0) {
-        return Err(anyhow::anyhow!("--speed: {} must be a positive number", args.speed));
+    fn finish_csv(&mut self) -> anyhow::Result<()> {
+        if let Some(csv) = self.csv.take() {
+            csv.finish()?;
+        }
+        Ok(())
     }
-    if !(args.convergence_s.is_finite() && args.convergence_s >= 0.0) {
-        return Err(anyhow::anyhow!(
-            "--convergence-s: {} must be >= 0",
-            args.convergence_s
-        ));
-    }
-    let seed = args.seed.unwrap_or(scenario.seed);
-    let domain_name = args
-        .domain
-        .clone()
-        .unwrap_or_else(|| format!("run{}", std::process::id()));
-    let domain = Domain::new(&domain_name)?;
-    let binaries = SERVICES
-        .iter()
-        .map(|s| sibling_binary(s.binary_name()).map(|b| (*s, b)))
-        .collect::<Result<Vec<_>, _>>()
-        ?;
-    let service_args = ServiceArgs {
-        domain: domain_name.clone(),
-        timing: if args.realtime {
-            Timing::Realtime { speed: args.speed }
+
+    /// Fraction of the evaluated steps with the GPS receiver powered.
+    fn gps_duty(&self) -> f64 {
+        if self.steps > 0 {
+            self.collector.gps_on_steps as f64 / self.steps as f64
         } else {
-            Timing::Lockstep {
-                stage_timeout: Duration::from_millis(args.stage_timeout_ms),
-            }
-        },
-        scenario: Some(PathBuf::from(&args.scenario)),
-        seed: Some(seed),
-        duration_s: Some(duration_s),
-        replay: None,
-    };
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("--out {}: {e}", dir.display()))?;
+            0.0
+        }
     }
 
-    // 2. The recorder's node first, then the children.
-    let shell = StageShell::open(Stage::Recorder, &service_args)?;
-    let truth_in: Subscriber<Truth> = shell.bus().subscriber()?;
-    let attitude_in: Subscriber<AttitudeEstimate> =
-        shell.bus().subscriber()?;
-    let orbit_in: Subscriber<OrbitEstimate> =
-        shell.bus().subscriber()?;
-    let health_in: Subscriber<Health> = shell.bus().subscriber()?;
-    let child_args = service_args.to_args();
-    let mut services: Vec<Service> = Vec::new();
-    for (stage, binary) in binaries {
-        let child = match Supervisor::spawn(&binary, &child_args) {
-            Ok(child) => child,
-            Err(e) => {
-                for started in &mut services {
-                    let _ = started.child.kill();
-                    let _ = started.child.wait();
-                }
-                return Err(e);
-            }
-        };
-        eprintln!(
-            "aods run: started {} pid {}",
-            stage.binary_name(),
-            child.id()
-        );
-        services.push(Service {
-            stage,
-            binary,
-            child,
-        });
+    fn attitude_initialised_s(&self) -> Option<f64> {
+        self.attitude_first_t_ns
+            .map(|t| (t - self.epoch_ns) as f64 * 1e-9)
     }
-    let supervisor = Arc::new(Supervisor {
-        services: Mutex::new(services),
-        stopping: AtomicBool::new(false),
-        restarts: AtomicU64::new(0),
-        failed: Mutex::new(None),
-        args: child_args,
-    });
-    let watcher = {
-        let supervisor = Arc::clone(&supervisor);
-        std::thread::spawn(move || {
-            while !supervisor.stopping.load(Ordering::SeqCst) {
-                supervisor.supervise();
-                std::thread::sleep(SUPERVISION_PERIOD);
-            }
-        })
-    };
-    let pids = supervisor.pids();
-    eprintln!(
-        "aods run: domain {domain_name}, {} s, {} ({})",
-        duration_s,
-        if args.realtime {
-            "real time"
-        } else {
-            "lockstep"
-        },
-        scenario.name
-    );
+}
 
-    // 3. Record until the final step.
-    let steps = (duration_s / mission::STEP_S).floor() as usize + 1;
-    let csv = match &args.out {
-        Some(dir) => Some(CsvWriter::create(&dir.join("timeseries.csv"))?),
-        None => None,
-    };
-    let mut recorder = Recorder {
-        epoch_ns: epoch.tai_ns(),
-        convergence_s: args.convergence_s,
-        truth: BTreeMap::new(),
-        attitude: BTreeMap::new(),
-        orbit_outputs: BTreeMap::new(),
-        last_orbit: None,
-        extrapolation_gravity: Geopotential::j2_only(),
-        collector: Collector::new(steps),
-        csv,
-        steps: 0,
-        attitude_estimates: 0,
-        attitude_stale: 0,
-        orbit_estimates: 0,
-        orbit_stale: 0,
-        attitude_publishers: Vec::new(),
-        attitude_first_t_ns: None,
-        health: BTreeMap::new(),
-        samples_published_ns: BTreeMap::new(),
-        attitude_latency_us: ErrorSeries::with_capacity(steps),
-        orbit_latency_us: ErrorSeries::with_capacity(steps),
-    };
-    let started = Instant::now();
-    let mut last_progress = Instant::now();
-    let mut completed = false;
-    let result = shell.run_consumer::<RecordFailure>(
-        &[Stage::Sim, Stage::AttitudeUkf, Stage::OrbitUkf],
-        &[&truth_in, &attitude_in, &orbit_in, &health_in],
-        |_, step| {
-            truth_in.drain(|r| {
-                recorder
-                    .samples_published_ns
-                    .insert(r.header.t_valid_ns, r.header.t_published_ns);
-                recorder.truth.insert(r.header.t_valid_ns, r.payload);
-            })?;
-            attitude_in.drain(|r| {
-                recorder.attitude(
-                    r.header.t_valid_ns,
-                    r.header.t_published_ns,
-                    r.header.producer_instance_id,
-                    &r.payload,
-                );
-            })?;
-            orbit_in.drain(|r| {
-                recorder.orbit(r.header.t_valid_ns, r.header.t_published_ns, &r.payload);
-            })?;
-            health_in.drain(|r| {
-                recorder.health.insert(r.payload.stage, r.payload);
-            })?;
-            recorder.step(step.step, step.t_ns).map_err(RecordFailure)?;
-            if last_progress.elapsed() > Duration::from_secs(1) || step.final_step != 0 {
-                last_progress = Instant::now();
-                let done_s = (step.t_ns - recorder.epoch_ns) as f64 * 1e-9;
-                eprint!(
-                    "\raods run: {:5.1} % ({done_s:.0} / {duration_s:.0} s)",
-                    100.0 * done_s / duration_s
-                );
-            }
-            completed = step.final_step != 0;
-            Ok(StepReport {
-                finished: completed,
-                ..StepReport::default()
-            })
-        },
-    );
-    eprintln!();
-    let wall_s = started.elapsed().as_secs_f64();
+/// Removes the resources of dead nodes, retires the domain, and lists what is left.
+fn clean_domain(domain: &Domain) -> anyhow::Result<Vec<String>> {
+    bus::Bus::open("aods-run-cleanup", domain)?.cleanup_dead_nodes();
+    let census = node_census(domain)?;
+    if census != bus::process::NodeCensus::default() {
+        bail!("nodes left in the domain: {census:?}");
+    }
+    domain.retire()?;
+    Ok(domain
+        .leftover_files()?
+        .into_iter()
+        .map(|p| p.display().to_string())
+        .collect())
+}
 
-    // 4. Shut down, reap, clean up, check for leaks.
-    let killed = supervisor.shut_down();
-    let _ = watcher.join();
-    let restarts = supervisor.restarts.load(Ordering::SeqCst);
-    let failure = supervisor.failed.lock().ok().and_then(|f| f.clone());
-    drop((truth_in, attitude_in, orbit_in, health_in));
-    let leftovers = clean_domain(&domain);
-    result.map_err(|e| e.0)?;
-    if let Some(csv) = recorder.csv.take() {
-        csv.finish()?;
-    }
-    if let Some(f) = failure {
-        return Err(anyhow::anyhow!("a service could not be kept running: {f}"));
-    }
-    if !completed {
-        return Err("interrupted before the final step".to_string());
-    }
-    let leaks = leftovers?;
+// ---------------------------------------------------------------------------------------------
+// 4. Summarise
 
-    // 5. Summary.
+/// Writes `summary.json` with `--out`, prints the summary, and fails if files of the domain
+/// were left behind.
+fn summarise(plan: &Plan, recorded: &Recorded) -> anyhow::Result<()> {
+    let summary = summary_json(plan, recorded);
+    if let Some(dir) = &plan.args.run.out {
+        let path = dir.join("summary.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| path.display().to_string())?;
+    }
+    if plan.args.run.json {
+        println!("{}", serde_json::to_string(&summary)?);
+    } else {
+        print!("{}", human_summary(plan, recorded));
+    }
+    if !recorded.leftover_files.is_empty() {
+        bail!("files left in the domain: {:?}", recorded.leftover_files);
+    }
+    Ok(())
+}
+
+/// The short summary without `--json`.
+fn human_summary(plan: &Plan, recorded: &Recorded) -> HumanSummary {
+    let recorder = &recorded.recorder;
     let collected = &recorder.collector;
-    let summary = serde_json::json!({
-        "scenario": scenario.name,
-        "seed": seed,
-        "duration_s": duration_s,
+    let processes: Vec<String> = recorded
+        .pids
+        .iter()
+        .map(|(name, pid)| format!("{name} {pid}"))
+        .collect();
+    let mut extra = vec![
+        (
+            "processes",
+            format!("{}: {}", processes.len(), processes.join(", ")),
+        ),
+        (
+            "restarts",
+            format!("{} (at most {MAX_RESTARTS})", recorded.restarts),
+        ),
+    ];
+    if !recorded.killed.is_empty() {
+        extra.push(("killed at shutdown", recorded.killed.join(", ")));
+    }
+    HumanSummary {
+        command: "aods run",
+        scenario: plan.scenario_name.clone(),
+        seed: plan.seed,
+        duration_s: plan.duration_s,
+        convergence_s: plan.args.run.convergence_s,
+        mode: plan.timing_label(),
+        attitude_error_deg: collected.attitude.stats(),
+        position_error_m: collected.position.stats(),
+        gps_duty: recorder.gps_duty(),
+        attitude_nees: collected.attitude_nees,
+        orbit_nees: collected.orbit_nees,
+        steps: recorder.steps,
+        wall_s: recorded.wall_s,
+        extra,
+    }
+}
+
+/// The JSON summary: the keys of `aods sim --json`, and those of the processes and the bus.
+fn summary_json(plan: &Plan, recorded: &Recorded) -> Value {
+    let mut summary = statistics_json(plan, &recorded.recorder);
+    if let (Value::Object(keys), Value::Object(more)) = (&mut summary, bus_json(plan, recorded)) {
+        keys.extend(more);
+    }
+    summary
+}
+
+/// The keys `aods sim --json` has.
+fn statistics_json(plan: &Plan, recorder: &Recorder) -> Value {
+    let collected = &recorder.collector;
+    json!({
+        "scenario": plan.scenario_name,
+        "seed": plan.seed,
+        "duration_s": plan.duration_s,
         "step_s": mission::STEP_S,
-        "convergence_s": args.convergence_s,
+        "convergence_s": plan.args.run.convergence_s,
         "sensors": engine::SensorSet::ALL.label(),
-        "timing": if args.realtime { format!("realtime x{}", args.speed) } else { "lockstep".to_string() },
+        "attitude_initialised_s": recorder.attitude_initialised_s(),
         "attitude_error_deg": stats_json(collected.attitude.stats()),
         "attitude_error_sunlit_deg": stats_json(collected.attitude_sunlit.stats()),
         "attitude_error_eclipse_deg": stats_json(collected.attitude_eclipse.stats()),
@@ -627,63 +907,61 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         "sun_vector_error_deg": null,
         "gps_scheduler_duty": null,
         "counters": null,
-        "gps_duty": if recorder.steps > 0 { collected.gps_on_steps as f64 / recorder.steps as f64 } else { 0.0 },
+        "gps_duty": recorder.gps_duty(),
         "steps": recorder.steps,
-        "wall_s": wall_s,
+    })
+}
+
+/// The keys of the processes, the bus and the timing.
+fn bus_json(plan: &Plan, recorded: &Recorded) -> Value {
+    let recorder = &recorded.recorder;
+    let health: BTreeMap<String, Value> = recorder
+        .health
+        .iter()
+        .filter_map(|(code, h)| {
+            Stage::from_code(*code).map(|s| (s.binary_name().to_string(), health_json(h)))
+        })
+        .collect();
+    json!({
+        "timing": plan.timing_label(),
+        "wall_s": recorded.wall_s,
         // Real time only: in lockstep every stamp is the step's simulated time.
-        "latency_us": args.realtime.then(|| serde_json::json!({
+        "latency_us": plan.args.realtime.then(|| json!({
             "attitude": latency_json(&recorder.attitude_latency_us),
             "orbit": latency_json(&recorder.orbit_latency_us),
         })),
-        "domain": domain_name,
-        "processes": pids,
-        "restarts": restarts,
-        "killed_at_shutdown": killed,
-        "leftover_files": leaks,
-        "attitude_initialised_s": recorder.attitude_first_t_ns.map(|t| (t - recorder.epoch_ns) as f64 * 1e-9),
+        "domain": plan.domain.name(),
+        "processes": recorded.pids,
+        "restarts": recorded.restarts,
+        "killed_at_shutdown": recorded.killed,
+        "leftover_files": recorded.leftover_files,
         "attitude_estimates": recorder.attitude_estimates,
         "attitude_estimates_stale": recorder.attitude_stale,
         "attitude_producer_instances": recorder.attitude_publishers.len(),
         "orbit_estimates": recorder.orbit_estimates,
         "orbit_estimates_stale": recorder.orbit_stale,
-        "health": recorder.health.iter().filter_map(|(code, h)| {
-            Stage::from_code(*code).map(|s| (s.binary_name().to_string(), health_json(h)))
-        }).collect::<BTreeMap<_, _>>(),
+        "health": health,
         "stubs": [],
-    });
-    let text = serde_json::to_string_pretty(&summary)?;
-    if let Some(dir) = &args.out {
-        let path = dir.join("summary.json");
-        std::fs::write(&path, &text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    }
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string(&summary)?
-        );
-    } else {
-        println!("{text}");
-    }
-    if !leaks.is_empty() {
-        return Err(anyhow::anyhow!("files left in the domain: {leaks:?}"));
-    }
-    Ok(())
+    })
 }
 
-/// Removes the resources of dead nodes, retires the domain, and lists what is left.
-fn clean_domain(domain: &Domain) -> anyhow::Result<Vec<String>> {
-    bus::Bus::open("aods-run-cleanup", domain)
-        .map(|b| b.cleanup_dead_nodes())
-        ?;
-    let census = node_census(domain)?;
-    if census != bus::process::NodeCensus::default() {
-        return Err(anyhow::anyhow!("nodes left in the domain: {census:?}"));
-    }
-    domain.retire()?;
-    Ok(domain
-        .leftover_files()
-        ?
-        .into_iter()
-        .map(|p| p.display().to_string())
-        .collect())
+fn stats_json(s: ErrorStats) -> Value {
+    json!({ "count": s.count, "rms": s.rms, "p95": s.p95, "max": s.max })
+}
+
+fn latency_json(s: &ErrorSeries) -> Value {
+    let [p50, p99, max] = s.quantiles([0.5, 0.99, 1.0]);
+    json!({ "count": s.len(), "p50": p50, "p99": p99, "max": max })
+}
+
+fn health_json(h: &Health) -> Value {
+    json!({
+        "accepted": h.accepted,
+        "rejected_non_finite": h.rejected_non_finite,
+        "rejected_duplicate": h.rejected_duplicate,
+        "rejected_time_backwards": h.rejected_time_backwards,
+        "upstream_restarts": h.upstream_restarts,
+        "stale_steps": h.stale_steps,
+        "swept_notifications": h.swept_notifications,
+    })
 }

@@ -65,6 +65,29 @@ fn gravity_equals_the_library() {
     assert_same(vec3(&out["accel_ecef_m_s2"]), expected);
 }
 
+/// Without `--order` the order is the degree: `--degree 2` alone is the 2x2 field (it used to
+/// be refused, the order defaulting to 18).
+#[test]
+fn gravity_order_defaults_to_the_degree() {
+    let r = Vector3::new(4e6, -3e6, 4.5e6);
+    for degree in [0, 2, 70] {
+        let text = degree.to_string();
+        let out = json(&[
+            "gravity", "--ecef-m", "4000000", "-3000000", "4500000", "--degree", &text,
+        ]);
+        let expected = Geopotential::egm96(degree, degree)
+            .expect("table")
+            .accel_ecef(&r);
+        assert_same(vec3(&out["accel_ecef_m_s2"]), expected);
+    }
+    // An explicit order still counts (and differs from the full degree's).
+    let out = json(&[
+        "gravity", "--ecef-m", "4000000", "-3000000", "4500000", "--degree", "2", "--order", "0",
+    ]);
+    let zonal = Geopotential::egm96(2, 0).expect("table").accel_ecef(&r);
+    assert_same(vec3(&out["accel_ecef_m_s2"]), zonal);
+}
+
 #[test]
 fn frame_equals_the_library_both_ways() {
     let eop = EarthOrientation {
@@ -189,6 +212,12 @@ fn bad_input_fails_with_one_line_naming_the_argument() {
         (
             &["gravity", "--ecef-m", "7e6", "0", "0", "--degree", "ten"],
             "--degree",
+        ),
+        (
+            &[
+                "gravity", "--ecef-m", "7e6", "0", "0", "--degree", "2", "--order", "3",
+            ],
+            "--order",
         ),
         (
             &[

@@ -1,39 +1,46 @@
-//! The in-process engine: world, sensors, prefilter and both filters in one process, stepped at
-//! a fixed rate, for fast single runs (`aods sim`) and Monte Carlo campaigns (`aods campaign`).
+//! The in-process engine: world, acquisition, prefilter and both filters in one process,
+//! stepped at a fixed rate, for fast single runs (`aods sim`), Monte Carlo campaigns
+//! (`aods campaign`) and tests.
 //!
-//! # Step k (the same sequence of library calls the bus services make)
+//! # Step k: the stages the processes run, fed with the payloads they would receive
 //!
-//! At `t_k = epoch + k * step_s` (`step_s` = 1 s):
-//! 1. world ([`world`]): `sim::world::World::step(t_k)`, every sample due in `(t_{k-1}, t_k]`
-//!    turned into the raw payload `aods-sim` publishes, then one
-//!    `sensor_acquisition::Acquisition::assemble` (range checks, the sensor frame, the GPS fix);
-//! 2. prefilter: [`prefilter::Prefilter::process`] on the frame, configured by
-//!    [`prefilter_config`] (`PrefilterConfig::from_figures`);
-//! 3. orbit stage ([`orbit`]): the fix into `orbit_ukf::OrbitUkf` (the first one initialises it),
-//!    an output at each fix and otherwise every `orbit::OUTPUT_INTERVAL_S`, and
-//!    `orbit_ukf::GpsScheduler::step(t_k)`; its command is applied to the world at once
-//!    (`World::set_gps_power` at `t_k`), so it acts on the samples of step `k + 1`;
-//! 4. attitude filter, from the first orbit output on: reference vectors from
-//!    `attitude_ukf::reference::ReferenceModel` (IGRF degree 13) at the last orbit output
-//!    extrapolated to `t_k` (`orbit::OrbitOutput::extrapolate`, one RKF7(8) step of the J2
-//!    field), then either
-//!    `AttitudeUkf::initialise` (with either tracker's quaternion) or one `AttitudeUkf::step`
-//!    (frame tracker, magnetometer, Sun) under the known torque of
-//!    `mission::KnownTorqueModel::torque_nm` (gravity gradient, and the residual dipole in the
-//!    reference field) at the filter's own estimate, followed by
-//!    `update_star_tracker_with_covariance` for the boom tracker with
-//!    [`boom_tracker_covariance`];
-//! 5. evaluation: errors against the truth, into the CSV and the statistics.
+//! At `t_k = epoch + k * step_s` (`step_s` = [`mission::STEP_S`], 1 s):
+//! 1. world ([`world`]): `sim::World::step(t_k)`, every sample due in `(t_{k-1}, t_k]` turned
+//!    into the raw reading `aods-sim` publishes (`SensorSample::raw_reading`), then
+//!    `acquisition::Acquisition::assemble` (range checks, the sensor frame, the GPS fix);
+//! 2. prefilter: [`mission::PrefilterStage::step`] on the frame;
+//! 3. orbit: [`mission::OrbitStage::step`] on the fix (`mission::wire::gps_measurement`); its
+//!    power command is applied to the world at once, so it acts on the samples of step `k + 1`
+//!    (the simulator waits for the relayed command in lockstep for the same reason);
+//! 4. attitude: the orbit output as its payload (`mission::wire::orbit_estimate`) and the
+//!    prefilter's payloads into [`mission::AttitudeStage::step`];
+//! 5. evaluation: errors against the truth (read through its payload, as the recorder of
+//!    `aods run` reads it), into the CSV and the statistics.
 //!
 //! With [`RunSpec::initial_attitude_offset`] set (the campaign's initial-state study, thesis
-//! Fig. 5.1), step 4's first call is instead `AttitudeUkf::restore` from the true attitude
-//! rotated by the offset ([`InitialAttitudeOffset::initial_estimate`]); `None` (the default,
-//! `aods sim` and the bus run) leaves the sequence above unchanged.
+//! Fig. 5.1), the attitude stage starts from the true attitude rotated by the offset
+//! ([`InitialAttitudeOffset::initial_estimate`]) instead of from its measurements; `None` (the
+//! default, `aods sim` and the bus run) leaves the sequence above unchanged.
 //!
-//! Each stage's step depends only on its own state and the inputs of step `k`, and the inputs
-//! are plain numbers that cross the bus unchanged, so a multi-process run that makes the same
-//! calls in the same order with the same configuration functions reproduces this one bit for
-//! bit.
+//! Every stage's step depends only on its own state and the inputs of step `k`, and the
+//! payloads cross the bus unchanged, so a lockstep run of the processes makes the same calls
+//! on the same numbers and reproduces this engine bit for bit.
+//!
+//! # Examples
+//!
+//! ```
+//! use engine::{Engine, RunSpec, SensorSet};
+//!
+//! let scenario = sim::Scenario::default_seam()?;
+//! let spec = RunSpec::new(scenario, Some(1), Some(3.0), SensorSet::ALL, 0.0);
+//! let mut engine = Engine::new(spec)?;
+//! for k in 0..engine.step_count() {
+//!     let record = engine.step(k)?;
+//!     assert_eq!(record.t_s, k as f64);
+//! }
+//! assert_eq!(engine.counters().steps, 4);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod orbit;
 pub mod record;

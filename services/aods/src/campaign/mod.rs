@@ -38,6 +38,7 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use anyhow::{Context as _, bail};
 use engine::{self, RunSpec, SensorSet, Summary};
 use sim::scenario::GpsPolicyMode;
 
@@ -398,7 +399,7 @@ fn study_cases(study: &Study, base: &sim::Scenario) -> anyhow::Result<Vec<Case>>
                 })?);
             }
         }
-        other => return Err(anyhow::anyhow!("--study: unknown study {other:?}")),
+        other => bail!("--study: unknown study {other:?}"),
     }
     Ok(cases)
 }
@@ -412,12 +413,12 @@ fn study_settings(
     let mode = usize::from(args.quick);
     let runs = args.runs.unwrap_or(study.runs[mode]);
     if runs == 0 {
-        return Err("--runs: at least 1".to_owned());
+        bail!("--runs: at least 1");
     }
     let period_s = engine::orbital_period_s(base);
     let duration_s = match (args.orbits, study.orbits[mode]) {
         (Some(n), _) if n.is_finite() && n > 0.0 => n * period_s,
-        (Some(n), _) => return Err(anyhow::anyhow!("--orbits: {n} must be a positive number")),
+        (Some(n), _) => bail!("--orbits: {n} must be a positive number"),
         (None, Some(n)) => n * period_s,
         (None, None) => DAY_S,
     };
@@ -463,7 +464,8 @@ fn run_job(job: &Job) -> Outcome {
             trace::run(spec, job.study.trace_interval_s).map(|t| Outcome::Trace(Box::new(t)))
         }
     };
-    result.unwrap_or_else(Outcome::Failed)
+    // The engine's message goes into the report; a failed run does not stop the campaign.
+    result.unwrap_or_else(|e| Outcome::Failed(e.to_string()))
 }
 
 /// Progress on stderr: a bar, runs done, elapsed time.
@@ -520,17 +522,17 @@ pub fn main(args: CampaignArgs) -> anyhow::Result<()> {
         None if args.study == "all" => STUDIES.iter().collect(),
         None => {
             let names: Vec<&str> = STUDIES.iter().map(|s| s.name).collect();
-            return Err(anyhow::anyhow!(
+            bail!(
                 "--study: unknown study {:?} ({}, all)",
                 args.study,
                 names.join(", ")
-            ));
+            );
         }
     };
     if args.threads == 0 {
-        return Err("--threads: at least 1".to_owned());
+        bail!("--threads: at least 1");
     }
-    let base = sim::Scenario::load(&args.scenario).map_err(|e| anyhow::anyhow!("--scenario: {e}"))?;
+    let base = sim::Scenario::load(&args.scenario).context("--scenario")?;
     let mut jobs = Vec::new();
     let mut settings = Vec::new();
     for study in &studies {
@@ -543,7 +545,7 @@ pub fn main(args: CampaignArgs) -> anyhow::Result<()> {
         });
         jobs.extend(study_jobs(study, &base, runs, duration_s, args.seed)?);
     }
-    std::fs::create_dir_all(&args.out).map_err(|e| anyhow::anyhow!("--out {}: {e}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("--out {}", args.out.display()))?;
     let started = std::time::Instant::now();
     let outcomes = run_jobs(&jobs, args.threads);
     let elapsed_s = started.elapsed().as_secs_f64();

@@ -6,6 +6,7 @@
 
 use std::path::Path;
 
+use anyhow::{Context as _, bail};
 use plotters::prelude::*;
 
 /// One curve: legend label and (x, y) points in plot units.
@@ -92,10 +93,10 @@ impl Figure {
     /// A message naming the file if there is nothing to draw or the backend fails.
     pub fn write_svg(&self, path: &Path) -> anyhow::Result<()> {
         self.draw(path)
-            .map_err(|e| anyhow::anyhow!("plot {}: {e}", path.display()))
+            .with_context(|| format!("plot {}", path.display()))
     }
 
-    fn draw(&self, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    fn draw(&self, path: &Path) -> anyhow::Result<()> {
         let all: Vec<(f64, f64)> = self
             .curves
             .iter()
@@ -114,7 +115,7 @@ impl Figure {
                 (lo.min(y), hi.max(y))
             });
         if !(x_min.is_finite() && y_min.is_finite()) {
-            return Err("no drawable point".into());
+            bail!("no drawable point");
         }
         // Half a decade of room on the log axis; a single x gets a unit of room each side.
         let (x_min, x_max) = if x_max > x_min {

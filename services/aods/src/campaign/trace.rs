@@ -3,7 +3,7 @@
 //! studies report computed at full rate (every engine step after the convergence time).
 
 use engine::stats::{ErrorSeries, ErrorStats, MeanStat};
-use engine::{Engine, RunCounters, RunSpec};
+use engine::{Engine, EngineError, RunCounters, RunSpec};
 
 /// One decimated sample of a traced run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,8 +74,8 @@ fn root_sum_square(sigmas: [f64; 3]) -> f64 {
 /// Runs `spec` to the end, keeping a point every `interval_s`.
 ///
 /// # Errors
-/// The engine's message if a stage fails.
-pub fn run(spec: RunSpec, interval_s: f64) -> anyhow::Result<Trace> {
+/// [`EngineError`] if the run cannot be set up or the world fails.
+pub fn run(spec: RunSpec, interval_s: f64) -> Result<Trace, EngineError> {
     let (convergence_s, step_s) = (spec.convergence_s, spec.step_s);
     let mut engine = Engine::new(spec)?;
     let steps = engine.step_count();

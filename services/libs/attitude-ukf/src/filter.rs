@@ -1,112 +1,23 @@
 //! The 9-state attitude UKF (thesis chapter 3.1 with the errata of docs/reference.md section 2),
 //! in the USQUE form of Crassidis and Markley, "Unscented Filtering for Spacecraft Attitude
-//! Estimation", JGCD 26(4), 2003.
+//! Estimation", JGCD 26(4), 2003. The design note, with the derivations and the reasons for
+//! each choice, is docs/attitude-filter.md.
 //!
-//! # State
-//! Error state `x = [dp (3), w (3), b_mag (3)]`: `dp` the generalised Rodrigues parameters
-//! (`a = 1`, `f = 4`, so `dp` ~ rotation angle in rad) of the attitude error
-//! `q_true = dq(dp) (x) q_ref` in body axes, `w` the body rate w.r.t. ECI in body axes (rad/s),
-//! `b_mag` the magnetometer bias in body axes (nT, erratum 4). The reference quaternion
-//! `q_ref` (`q_body_from_eci`) is kept outside the state. 11 spherical simplex sigma points
-//! (the engine's `SigmaPoints::spherical_simplex`), additive noise, points redrawn after the
-//! prediction (thesis 2.3).
-//!
-//! # Prediction
-//! Each sigma point becomes a full quaternion `q_i = dq(dp_i) (x) q_ref` with rate `w_i`, and
-//! is propagated with Euler's equations and the quaternion kinematics
-//! ([`crate::dynamics::RigidBody::propagate`], fixed-step RK7(8) from the astro crate, the
-//! known torque held constant over the interval). The propagated centre point (point 0 of the
-//! simplex set, which sits at the mean) becomes the new `q_ref`, and every point's attitude is
-//! re-expressed as GRP relative to it (the USQUE prediction of Crassidis and Markley 2003).
-//! The bias is a random constant.
-//!
-//! # Process noise (additive, on the error state)
-//! White torque noise of density `sigma_L` (N m/sqrt(Hz)) per body axis gives an angular
-//! acceleration noise of spectral density `S_a = I^-1 sigma_L^2 I^-1` (rad^2/s^3). With the
-//! error kinematics `d(dtheta)/dt = -dw - w x dtheta` (left error, `dA/dt = -[w x] A`) and the
-//! `w x dtheta` coupling neglected over a step (`|w| dt << 1`), the discrete covariance over
-//! `dt` is the double integrator's (continuous white-noise acceleration model, Bar-Shalom, Li
-//! and Kirubarajan 2001, chapter 6, with the sign of the kinematics):
-//! `Q_pp = S_a dt^3/3`, `Q_pw = -S_a dt^2/2`, `Q_ww = S_a dt`, and `Q_bb = sigma_b^2 dt I` for
-//! a bias random walk `sigma_b` (nT/sqrt(s)).
-//!
-//! # Updates
-//! Sensors arrive at different rates; [`AttitudeUkf::step`] predicts to the sample time and then
-//! applies, **sequentially**, one 3-dimensional update per sensor that arrived (star tracker,
-//! then magnetometer, then Sun; the star tracker's residual is the GRP of
-//! `q_meas (x) q_ref^-1`, see [`attitude_residual`]). The sensors' noises are independent, so
-//! sequential updates equal the stacked one for a linear model; each gets its own 3-dof NIS
-//! gate (a bad sensor is rejected alone), and the update code stays one fixed size. After every
-//! accepted update the attitude part is folded into the reference, `q_ref <- dq(dp) (x) q_ref`,
-//! and `dp` is reset to zero (USQUE; the covariance is kept, a first-order reset). No sun
-//! update in eclipse (lit fraction below the configured minimum). Measurements with NaN/Inf or
-//! absurd values are
-//! rejected before they reach the engine, with the state unchanged and a counter incremented.
-//!
-//! # Rate acquisition and recovery (star tracker without gyro)
-//! Without a gyro the rate is observed only through the quaternion sequence. Initialised from
-//! one tracker sample the rate is unknown (sigma `initial_rate_sigma_rad_s`, ~1 deg/s), and
-//! sigma points that far apart in rate are bent by the gyroscopic coupling of Euler's
-//! equations over even a few seconds, so a filter left to learn the rate by itself starts
-//! with a biased rate and an over-confident covariance (measured on the simulated boom tracker:
-//! 0.03 deg/s error against a 0.003 deg/s sigma after two samples). Instead:
-//! - **Pair acquisition.** While the rate is not acquired, the next tracker sample taken
-//!   within `star_tracker_pair_max_interval_s` of the previous one replaces the estimate (after
-//!   its normal, gated update) by the pair solution: the rate `w1` at the first sample that
-//!   carries `q1` onto `q2` under Euler's equations (shooting with the RK7(8) propagation,
-//!   started from `-rotvec(q2 q1^-1) / dt`), propagated to `t2`, with `q_ref = q2`. With
-//!   `q_mi = exp(e_i) q_i`, `e_i ~ N(0, R_i)` in body axes and `C` the body-1-to-body-2
-//!   rotation, the error of the rate is `(e2 - C e1) / dt`, so the covariance is
-//!   `P_pp = R2`, `P_ww = (R2 + C R1 C^T) / dt^2`, `P_pw = -R2 / dt`, plus the process noise
-//!   over `dt`; the bias keeps its estimate and variance (uncorrelated).
-//! - **Recovery.** After `star_tracker_reacquire_after_gated` consecutive gate rejections of
-//!   the trusted tracker, the filter re-acquires from it: the pair solution if the previous
-//!   sample is recent enough, otherwise the attitude alone (`P_pp = R`, the rate kept with
-//!   sigma `initial_rate_sigma_rad_s`, to be acquired from the next pair). Both are counted in
-//!   [`FilterCounters`].
-//!
-//! The sample given to [`AttitudeUkf::initialise`] has no covariance of its own (it may come
-//! from either tracker); in its pair the second sample's covariance stands for both.
-//!
-//! # Coarse attitude and recovery without a star tracker
-//! - **Coarse attitude.** While the attitude sigma (the square root of the largest eigenvalue
-//!   of the attitude covariance) exceeds `coarse_attitude_sigma_rad`, a step with a sun vector
-//!   (lit) and a magnetometer sample applies them as **one** measurement: the QUEST attitude of
-//!   the pair, the magnetometer corrected by the bias estimate, with the Shuster-Oh covariance
-//!   of the same sigmas (the magnetometer's widened by the bias sigma), as the GRP residual
-//!   `attitude_residual(q_quest, q_ref)`, linear in the state like the star tracker's. Two
-//!   vector updates from a prior tens of degrees wide would put sigma points where the unit
-//!   vector model is far from linear, and their gain would pump the rate through the
-//!   attitude-rate cross-covariance (measured: from initial errors of 45, 90 and 180 deg the
-//!   rate ran past 1 rad/s in 5 to 7 of 10 runs per case). QUEST solves the nonlinear part exactly, so one update
-//!   lands on the pair's attitude from any initial error. A vector sample that comes alone
-//!   (the magnetometer in eclipse) is applied only while the attitude spread *across* it
-//!   ([`AttitudeUkf::attitude_sigma_across_rad`]: a rotation about the vector does not move
-//!   it) is below the same threshold; otherwise its update from such a prior pumps the rate
-//!   the same way (measured: 2.5 deg/s of rate error from one magnetometer update in eclipse,
-//!   45 deg prior), so it is skipped ([`UpdateOutcome::SkippedCoarse`]) until a pair arrives.
-//!   A magnetometer-only filter started within a few degrees stays in the first case: each
-//!   update holds the spread across the field near its noise while the spread about it grows
-//!   and is turned across by the tumble (measured: 0.08 deg RMS over two orbits from 5 deg).
-//! - **Re-initialisation from the vectors.** After `vector_reinitialise_after_gated`
-//!   consecutive gate rejections of either vector sensor, the next step with both checks the
-//!   estimate against their QUEST pair instead of updating with each: a pair that passes the
-//!   gate is applied (and clears the sensors' counts), a pair that is gated too (the
-//!   estimate contradicts both sensors together: a confidently wrong filter, measured 10-15 deg
-//!   off about the Sun line at a 0.3 deg sigma) re-initialises the filter by QUEST
-//!   ([`AttitudeUkf::initialise_from_vectors`]). While the attitude is coarse the same number
-//!   of consecutive gated pairs re-initialises it. Neither happens within
-//!   `star_tracker_vouches_for_s` of an accepted star-tracker sample: then the vector sensor
-//!   is the suspect, not the estimate.
-//! - **Re-initialisation after a failed prediction.** A prediction refused for the filter's
-//!   own reasons (an implausible predicted rate, a covariance the engine could not repair, a
-//!   propagation failure, or an outage longer than `max_predict_interval_s`) is rolled back
-//!   and, in [`AttitudeUkf::step`], the filter re-initialises at once from the step's
-//!   measurements ([`AttitudeUkf::initialise`]); a rolled-back state would fail the same way
-//!   at every later step. Without initialisation data the error is returned and the next step
-//!   tries again. A bad input (time backwards, non-finite torque) never re-initialises.
-//!
-//! Each re-initialisation is reported in [`StepReport::reinitialised`] and counted.
+//! # Contract
+//! - Error state `x = [dp (3), w (3), b_mag (3)]`: GRP attitude error (`a = 1`, `f = 4`) of
+//!   `q_true = dq(dp) (x) q_ref` in body axes, body rate w.r.t. ECI in body axes (rad/s),
+//!   magnetometer bias in body axes (nT, erratum 4); `q_ref` (`q_body_from_eci`) is kept
+//!   outside the state. 11 spherical-simplex sigma points, additive noise.
+//! - [`AttitudeUkf::step`] predicts to the step's time (Euler's equations and the quaternion
+//!   kinematics, RK7(8), the known torque held constant) and applies one sequential 3-dof
+//!   update per sensor that arrived (star tracker, magnetometer, Sun), each behind its own NIS
+//!   gate; while the attitude is coarse the sun and magnetometer pair enters as one QUEST
+//!   attitude.
+//! - Time comes only from the caller; no bus, no clock, no allocation in a step.
+//! - A rejected input (NaN, absurd values, time backwards) leaves the state unchanged and is
+//!   counted ([`FilterCounters`]); a prediction that fails for the filter's own reasons is
+//!   rolled back and re-initialises from the step's measurements, reported in
+//!   [`StepReport::reinitialised`].
 
 use astro::time::Epoch;
 use nalgebra::{Matrix3, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3};
