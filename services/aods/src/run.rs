@@ -149,6 +149,8 @@ impl Plan {
             seed: Some(seed),
             duration_s: Some(duration_s),
             replay: None,
+            // The services die with this process, even when it is SIGKILLed.
+            supervisor_pid: Some(std::process::id()),
         };
         if let Some(dir) = &args.run.out {
             std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
@@ -239,6 +241,16 @@ struct Launched {
 /// Opens the recorder's node first (so that it misses no sample), then starts the children
 /// and their supervisor.
 fn launch(plan: &Plan) -> anyhow::Result<Launched> {
+    // Two runs in one domain would mix their samples: a domain with a live node is refused
+    // (the dead nodes of an earlier, killed run are cleaned up by the first node to open).
+    let census = node_census(&plan.domain)?;
+    if census.alive > 0 {
+        bail!(
+            "--domain {}: in use by {} live process(es); stop them or choose another domain",
+            plan.domain.name(),
+            census.alive
+        );
+    }
     let shell = StageShell::open(Stage::Recorder, &plan.service_args)?;
     let inputs = Inputs::subscribe(&shell)?;
     let child_args = plan.service_args.to_args();

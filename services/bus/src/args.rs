@@ -41,6 +41,9 @@ pub struct ServiceArgs {
     pub duration_s: Option<f64>,
     /// Replay file for the acquisition's replay backend (`--replay FILE`).
     pub replay: Option<PathBuf>,
+    /// The supervisor's pid (`--supervisor-pid PID`): the service leaves its run loop when
+    /// that process is no longer its parent ([`crate::supervision`]).
+    pub supervisor_pid: Option<u32>,
 }
 
 impl ServiceArgs {
@@ -67,6 +70,7 @@ impl ServiceArgs {
             seed: None,
             duration_s: None,
             replay: None,
+            supervisor_pid: None,
         };
         let mut realtime = false;
         let mut speed: f64 = 1.0;
@@ -90,6 +94,7 @@ impl ServiceArgs {
                 "--seed" => parsed.seed = Some(number(flag, &value()?)?),
                 "--duration-s" => parsed.duration_s = Some(number(flag, &value()?)?),
                 "--replay" => parsed.replay = Some(PathBuf::from(value()?)),
+                "--supervisor-pid" => parsed.supervisor_pid = Some(number(flag, &value()?)?),
                 other => {
                     return Err(BusError::InvalidArgument {
                         argument: other.to_string(),
@@ -150,6 +155,10 @@ impl ServiceArgs {
         if let Some(r) = &self.replay {
             out.push("--replay".to_string());
             out.push(r.display().to_string());
+        }
+        if let Some(pid) = self.supervisor_pid {
+            out.push("--supervisor-pid".to_string());
+            out.push(pid.to_string());
         }
         out
     }

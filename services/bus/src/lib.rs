@@ -20,6 +20,7 @@ mod node;
 pub mod process;
 pub mod runloop;
 pub mod stage;
+pub mod supervision;
 
 pub use args::{DEFAULT_STAGE_TIMEOUT, ServiceArgs, Timing};
 pub use error::BusError;
@@ -57,7 +58,12 @@ pub fn service_main<E: std::fmt::Display>(
     run: impl FnOnce() -> Result<(), E>,
 ) -> std::process::ExitCode {
     init_tracing(process_name);
-    match run() {
+    let result = run();
+    // Every port and the node were dropped with `run`'s locals.
+    if supervision::clean_up_after_supervisor() {
+        tracing::info!("supervisor gone: retired the domain");
+    }
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{process_name}: {e}");

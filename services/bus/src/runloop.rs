@@ -56,6 +56,8 @@ pub enum LoopExit {
     Signal,
     /// The handler returned [`Flow::Stop`].
     Stopped,
+    /// The supervisor named by `--supervisor-pid` died ([`crate::supervision`]).
+    SupervisorGone,
 }
 
 /// Periodic deadlines on an absolute time grid `start + k * period`: a late wake-up does not
@@ -207,6 +209,10 @@ pub fn run<E: From<BusError>>(
         // stop signals"). A SIGINT or SIGTERM makes the next wait return `TerminationRequest`.
         if result == WaitSetRunResult::TerminationRequest {
             return Ok(LoopExit::Signal);
+        }
+        if crate::supervision::supervisor_gone() {
+            tracing::warn!("the supervisor died; leaving the run loop");
+            return Ok(LoopExit::SupervisorGone);
         }
         let mut any_notified = false;
         for (i, input) in inputs.iter().enumerate() {

@@ -54,6 +54,14 @@ impl StageShell {
     /// Opens the stage's node in the domain of `args` and its marker and health ports.
     pub fn open(stage: Stage, args: &ServiceArgs) -> Result<StageShell, BusError> {
         let domain = Domain::new(&args.domain)?;
+        crate::supervision::watch(args.supervisor_pid, &domain);
+        if crate::supervision::supervisor_gone() {
+            return Err(BusError::InvalidArgument {
+                argument: "--supervisor-pid".to_string(),
+                reason: "the supervisor is not this process's parent (it died before the start)"
+                    .to_string(),
+            });
+        }
         let bus = Bus::open(stage.binary_name(), &domain)?;
         let markers_out = bus.publisher::<StepDone>()?;
         let health_out = bus.publisher::<Health>()?;
