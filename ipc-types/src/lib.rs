@@ -15,6 +15,28 @@
 //!
 //! QoS is defined once, here, per topic ([`Topic`]): iceoryx2 treats QoS given when opening as a
 //! minimum, except `enable_safe_overflow`, which must match between all openers.
+//!
+//! # Examples
+//!
+//! ```
+//! use ipc_types::{AllFinite, MagVector, SampleHeader, TopicPayload};
+//!
+//! // What a magnetometer sample carries: the header every payload has (in lockstep the
+//! // publication time is the step's simulated time), and the field.
+//! let header = SampleHeader {
+//!     sequence: 0,
+//!     t_valid_ns: 827_000_000_000_000_000,
+//!     t_published_ns: 827_000_000_000_000_000,
+//!     producer_instance_id: 0x5eed,
+//! };
+//! let sample = MagVector { b_body_nT: [20_000.0, -3_000.0, 41_000.0] };
+//! assert!(sample.all_finite());
+//! assert!(!MagVector { b_body_nT: [f64::NAN, 0.0, 0.0] }.all_finite());
+//! // The payload type names its one topic and the QoS every opener uses.
+//! assert_eq!(MagVector::TOPIC.name, "aods/v1/mag_vector");
+//! assert!(MagVector::TOPIC.qos.safe_overflow);
+//! assert_eq!(header.t_valid_ns, header.t_published_ns);
+//! ```
 #![allow(non_snake_case)] // unit suffixes such as `_nT` are part of the field names (docs/bus-contract.md)
 #![allow(unsafe_code)] // only the `unsafe impl ZeroCopySend` that `#[derive(ZeroCopySend)]` emits
 

@@ -82,8 +82,11 @@ fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
     assert_eq!(s["restarts"].as_u64(), Some(0));
     // Every stamp is a simulated time in lockstep: no latency to report.
     assert!(s["latency_us"].is_null(), "{}", s["latency_us"]);
-    // The bounds of `aods sim` (issue 4): attitude RMS < 0.1 deg, position RMS < 1 km, after
-    // the default 1800 s convergence time. No service is a stub any more.
+    // The requirement lines of `aods sim` (issue 4) are attitude RMS < 0.1 deg and position RMS < 1
+    // km, after the default 1800 s convergence time; the bounds below are regression bounds at 2x
+    // what this run measured, the same in three runs (lockstep is reproducible) with `cargo test -p
+    // aods-system-tests --test system one_orbit_lockstep -- --nocapture`: attitude RMS 0.0250 deg,
+    // position RMS 16.48 m. No service is a stub any more.
     assert_eq!(
         s["stubs"].as_array().map(Vec::len),
         Some(0),
@@ -94,8 +97,17 @@ fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
         .as_f64()
         .expect("attitude rms");
     let position_rms = s["position_error_m"]["rms"].as_f64().expect("position rms");
-    assert!(attitude_rms < 0.1, "attitude RMS {attitude_rms} deg");
-    assert!(position_rms < 1000.0, "position RMS {position_rms} m");
+    println!(
+        "1 orbit in lockstep: attitude RMS {attitude_rms:.4} deg, position RMS {position_rms:.2} m"
+    );
+    assert!(
+        attitude_rms < 0.05,
+        "attitude RMS {attitude_rms} deg (measured 0.0250)"
+    );
+    assert!(
+        position_rms < 33.0,
+        "position RMS {position_rms} m (measured 16.48)"
+    );
     // No input was rejected on a clean run.
     for service in [
         "aods-sensor-acquisition",

@@ -68,18 +68,29 @@ fn quick_campaign_meets_the_requirement_lines() {
         "quick campaign: position max {position_max_m:.1} m at 15 min; attitude RMS \
          {attitude_rms_deg:.4} deg (all sensors), {st1_rms_deg:.4} deg (frame tracker alone)"
     );
+    // The requirement lines are 1 km and 1 deg; the bounds below are regression bounds at 2x what
+    // the quick campaign measured (`cargo test -p aods --test campaign_quick -- --nocapture`;
+    // seeded, so every run gives the same figures): position max 104.7 m, attitude RMS 0.0231 deg
+    // with all sensors and 0.1592 deg with the frame tracker alone. A 9x regression of the position
+    // or a 40x one of the attitude would still meet the requirement lines.
     assert!(
-        position_max_m < 1000.0,
-        "position max {position_max_m} m at 15-min GPS sampling"
+        position_max_m < 210.0,
+        "position max {position_max_m} m at 15-min GPS sampling (measured 104.7)"
     );
     assert!(
-        attitude_rms_deg < 1.0,
-        "attitude RMS {attitude_rms_deg} deg with all sensors"
+        attitude_rms_deg < 0.047,
+        "attitude RMS {attitude_rms_deg} deg with all sensors (measured 0.0231)"
     );
-    // Thesis Fig. 5.1: from every initial attitude error, up to 180 deg, the filter gets below
-    // the 1 deg stretch line and stays there to the end of the run, with all sensors and with
-    // the sun sensors and magnetometer alone (the QUEST pair of the coarse attitude, from the
-    // first sunlit step).
+    assert!(
+        st1_rms_deg < 0.32,
+        "attitude RMS {st1_rms_deg} deg with the frame tracker alone (measured 0.1592)"
+    );
+    // Thesis Fig. 5.1: from every initial attitude error, up to 180 deg, the filter gets below the
+    // 1 deg stretch line and stays there to the end of the run, with all sensors and with the sun
+    // sensors and magnetometer alone (the QUEST pair of the coarse attitude, from the first sunlit
+    // step). The settling time is held to 2x the latest the quick campaign measured (`cargo test -p
+    // aods --test campaign_quick -- --nocapture`): 47 s with all sensors (180 deg), 788 s with the
+    // sun sensors and magnetometer alone (90 deg).
     let initial_state = out.join("initial_state.csv");
     let offsets = ["10 deg", "45 deg", "90 deg", "180 deg"];
     let vector_only = offsets.map(|case| format!("{case}, sun+mag"));
@@ -95,6 +106,15 @@ fn quick_campaign_meets_the_requirement_lines() {
         assert!(
             runs >= 1.0 && settled_runs == runs,
             "{case}: {settled_runs} of {runs} runs settle below 1 deg"
+        );
+        let settle_bound_s = if case.ends_with("sun+mag") {
+            1580.0
+        } else {
+            94.0
+        };
+        assert!(
+            settled_s < settle_bound_s,
+            "{case}: below 1 deg only from {settled_s} s (bound {settle_bound_s} s)"
         );
     }
     let report = std::fs::read_to_string(out.join("report.md")).expect("report written");

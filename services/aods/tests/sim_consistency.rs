@@ -107,4 +107,11 @@ fn orbit_nees_and_nis_over_25_seeded_runs_lie_in_the_95_percent_band() {
         (low..=high).contains(&nis),
         "mean GPS NIS {nis} outside [{low}, {high}]"
     );
+    // Regression bound, 2x the 13.50 m RMS over the 25 seeded runs measured with
+    // `cargo test -p aods --test sim_consistency -- --nocapture`.
+    assert!(
+        position_ms.sqrt() < 27.0,
+        "position RMS over all runs {} m (measured 13.50)",
+        position_ms.sqrt()
+    );
 }

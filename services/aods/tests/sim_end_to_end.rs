@@ -40,16 +40,27 @@ fn default_scenario_all_sensors_meets_the_requirement_lines() {
         number(&summary, &["attitude_error_deg", "max"]),
     );
     // Issue 4: attitude error RMS under 0.1 deg and position RMS under 1 km (after the stated
-    // convergence time), 3 orbits, all sensors.
+    // convergence time), 3 orbits, all sensors. The bounds are regression bounds at 2x what this
+    // seeded run measured (`cargo test -p aods --test sim_end_to_end -- --nocapture`): attitude RMS
+    // 0.0231 deg and max 0.1431 deg, position RMS 12.6 m (the requirement lines would let the
+    // attitude regress 4x and the position 80x unnoticed).
+    let attitude_max = number(&summary, &["attitude_error_deg", "max"]);
     assert!(
-        attitude_rms < 0.1,
+        attitude_max < 0.29,
+        "attitude max {attitude_max} deg (measured 0.1431)"
+    );
+    assert!(
+        attitude_rms < 0.047,
         "attitude RMS {attitude_rms} deg (sunlit {} deg, eclipse {} deg; Max Current sun-vector \
          error RMS {} deg against the scenario's r_sun_rad)",
         number(&summary, &["attitude_error_sunlit_deg", "rms"]),
         number(&summary, &["attitude_error_eclipse_deg", "rms"]),
         number(&summary, &["sun_vector_error_deg", "rms"]),
     );
-    assert!(position_rms < 1000.0, "position RMS {position_rms} m");
+    assert!(
+        position_rms < 25.0,
+        "position RMS {position_rms} m (measured 12.6)"
+    );
     for key in [
         "seed",
         "duration_s",

@@ -59,8 +59,13 @@ fn fixed_interval_policy_powers_the_receiver_ninety_seconds_every_fifteen_minute
         (duty - WINDOW_S / 900.0).abs() <= WINDOW_S / duration_s,
         "duty {duty}"
     );
-    // The thesis's requirement line at 15-min sampling (issue 6): under 1 km.
-    assert!(position_max_m < 1000.0);
+    // The thesis's requirement line at 15-min sampling (issue 6) is 1 km; held to 61 m, 2x the 30.2
+    // m this seeded run measured (`cargo test -p aods --test sim_gps_policy -- --nocapture`), as a
+    // regression bound.
+    assert!(
+        position_max_m < 61.0,
+        "position max {position_max_m} m (measured 30.2)"
+    );
 }
 
 #[test]
@@ -72,4 +77,10 @@ fn covariance_policy_stays_within_the_duty_budget() {
     // (orbit-ukf scheduler documentation), so the duty is at most budget + window / T.
     assert!(duty <= BUDGET + WINDOW_S / duration_s, "duty {duty}");
     assert!(duty > 0.0, "the first window is always taken");
+    // Regression bound, 2x the 39.0 m this seeded run measured (`cargo test -p aods --test
+    // sim_gps_policy -- --nocapture`).
+    assert!(
+        position_max_m < 78.0,
+        "position max {position_max_m} m (measured 39.0)"
+    );
 }

@@ -234,6 +234,7 @@ impl Acquisition {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ipc_types::{RawMagnetometer, RawStarTracker, RawSunSensors};
 
     fn limits() -> RangeLimits {
         RangeLimits {

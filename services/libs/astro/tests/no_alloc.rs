@@ -1,13 +1,12 @@
-//! Zero heap allocations per call: a counting global allocator wraps the system allocator and
-//! counts, on the calling thread only, every allocation made while a probe is armed.
+//! Zero heap allocations per call: the counting global allocator of `test-support` wraps the
+//! system allocator and counts, on the calling thread only, every allocation made while a
+//! probe is armed.
 //! Covered: EGM96 gravity, the full force model (environment + acceleration), IGRF, the
 //! frame rotations (full and cached), one RK7(8) step of a 6-state and of a 78-state (13
 //! stacked sigma points) system, and a fixed-step propagation.
 //!
 //! Each probe first runs the call once unarmed (so that any lazy one-time initialisation
 //! outside the call's own work is not charged), then counts over 10 calls.
-
-#![allow(unsafe_code)] // a GlobalAlloc implementation is unsafe by definition
 
 use astro::forces::{ForceModel, parse_force_list};
 use astro::frames::{self, EarthOrientation, FrameCache};
@@ -16,63 +15,20 @@ use astro::igrf::Igrf;
 use astro::integrators::{Tableau, propagate_fixed, step};
 use astro::time::Epoch;
 use nalgebra::{SVector, Vector3};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::hint::black_box;
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-struct CountingAllocator;
-
-fn note_allocation() {
-    // `try_with`: the thread-local may be gone while a thread shuts down.
-    let _ = ARMED.try_with(|armed| {
-        if armed.get() {
-            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-// SAFETY: every call is forwarded unchanged to the system allocator; the bookkeeping touches
-// only const-initialised thread-locals, which never allocate.
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as our caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as our caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as our caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as our caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use test_support::CountingAllocator;
 
 #[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+static ALLOCATOR: CountingAllocator = CountingAllocator::new();
 
 /// Allocations made by 10 calls of `f` on this thread (after one warm-up call).
-fn allocations(mut f: impl FnMut()) -> usize {
+fn allocations(mut f: impl FnMut()) -> u64 {
     f();
-    COUNT.with(|c| c.set(0));
-    ARMED.with(|a| a.set(true));
-    for _ in 0..10 {
-        f();
-    }
-    ARMED.with(|a| a.set(false));
-    COUNT.with(|c| c.get())
+    ALLOCATOR.count(|| {
+        for _ in 0..10 {
+            f();
+        }
+    })
 }
 
 fn epoch() -> Epoch {

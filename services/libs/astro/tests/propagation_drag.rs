@@ -138,10 +138,15 @@ fn drag_effect(drag_case: &Value, nodrag_case: &Value) -> f64 {
 /// at both heights: the two US76 densities are independent numerical integrations of the same
 /// equations (ours: trapezoids with an estimated error of 1.7e-5, us76.rs; the oracle's
 /// refined ussa1976: about 3e-6, see the script), and they differ by 3e-6 at 400 km
-/// (2.80256e-12 vs 2.80257e-12 kg/m^3). Held to 1 cm + 2e-5 of the drag effect (0.38 m at
-/// 400 km, 2.5 cm at 600 km): a density off by 1e-4 (the 1976 table's own rounding), ussa1976's
+/// (2.80256e-12 vs 2.80257e-12 kg/m^3). Held to 2.7 mm + 1.8e-5 of the drag effect (0.33 m at
+/// 400 km, 1.6 cm at 600 km): a density off by 1e-4 (the 1976 table's own rounding), ussa1976's
 /// shipped grid (6.4e-4: 12 m), its oxygen bug (6.7 %), a wrong Cd, area, mass or co-rotation
-/// sign all fail. The no-drag cases are held to 1 cm, as the satkit comparison.
+/// sign all fail. The no-drag cases are held to 2.7 mm.
+///
+/// Both are regression bounds at 2x what was measured with `cargo test -p astro --test
+/// propagation_drag -- --nocapture`: without drag at most 1.331 mm (400 km, adaptive), and with
+/// drag at most 8.8e-6 of the drag effect beyond that (400 km: 0.16302 m; 600 km: 6.868 mm,
+/// 7.7e-6).
 #[test]
 fn one_day_with_drag_matches_independent_propagator() {
     let doc: Value = serde_json::from_str(VECTORS).expect("valid JSON");
@@ -154,11 +159,11 @@ fn one_day_with_drag_matches_independent_propagator() {
             let dr_nodrag = max_difference(&doc, without, &config(&doc, without, false), adaptive);
             println!(
                 "{alt} (adaptive {adaptive}): drag effect {effect:.3} m; agreement with drag \
-                 {dr_drag:.4} m, without {dr_nodrag:.4} m"
+                 {dr_drag:.4e} m, without {dr_nodrag:.4e} m"
             );
-            assert!(dr_nodrag < 0.01, "{alt}: {dr_nodrag} m");
+            assert!(dr_nodrag < 2.7e-3, "{alt}: {dr_nodrag} m");
             assert!(
-                dr_drag < 0.01 + 2e-5 * effect,
+                dr_drag < 2.7e-3 + 1.8e-5 * effect,
                 "{alt}: {dr_drag} m vs {effect} m"
             );
         }

@@ -130,10 +130,11 @@ fn config(
 /// 10 m or better: with 18x18 gravity alone, with the Sun and Moon, and with SRP on top.
 /// Measured (printed with --nocapture), the same for both tableaus at 30 s and for adaptive
 /// DP8(7) at rel_tol 1e-13 (the truth's setting):
-/// - gravity only: 1.2 mm; with Sun and Moon: 2.8 mm. Held to 1 cm: our integration error at
-///   30 s is < 0.3 mm (tests/propagation_twobody.rs), satkit's < 0.04 mm, and the model
-///   differences listed above (1 mas of frame, the ephemeris series, LOD) are each expected
-///   in the millimetre range.
+/// - gravity only: 1.2 mm; with Sun and Moon: 2.8 mm. Expected in the millimetre range: our
+///   integration error at 30 s is < 0.3 mm (tests/propagation_twobody.rs), satkit's
+///   < 0.04 mm, and the model differences listed above (1 mas of frame, the ephemeris series,
+///   LOD) are each of that size. Held to 2x the measured figures (2.4 mm and 5.6 mm), so that
+///   a change that more than doubles the difference fails.
 /// - with SRP (15.2 m effect over the day, 30 eclipse passages): 6.9 cm, of which at most
 ///   2 mm is our 30 s integration through the shadow edges (1 s steps give 7.1 cm). The rest
 ///   is the shadow model: along the orbit our conical penumbra (eclipse.rs) is about 0.01
@@ -161,10 +162,18 @@ fn one_day_seam_orbit_matches_satkit() {
         ] {
             let (dr, dv) = max_difference(&doc, case, &cfg, how);
             println!(
-                "{} {how:?}: max |dr| = {dr:.4} m, max |dv| = {dv:.2e} m/s over 1 day",
+                "{} {how:?}: max |dr| = {dr:.3e} m, max |dv| = {dv:.3e} m/s over 1 day",
                 case["name"]
             );
-            let limit_m = if case["srp"].is_null() { 0.01 } else { 0.1 };
+            // Regression bounds per case, 2x the largest of the three integrations measured with
+            // `cargo test -p astro --test propagation_satkit -- --nocapture`: gravity only 1.196
+            // mm, with Sun and Moon 2.760 mm; with SRP 70.8 mm, whose 10 cm is already within 2x.
+            let limit_m = match case["name"].as_str().expect("case name") {
+                "egm96_18x18" => 2.4e-3,
+                "egm96_18x18_sun_moon" => 5.6e-3,
+                _ if case["srp"].is_null() => 0.01,
+                _ => 0.1,
+            };
             assert!(dr < limit_m, "{}: {dr} m", case["name"]);
             // A position error dr in LEO comes with about n dr = 1.1e-3 dr of velocity error.
             assert!(dv < 1.1e-3 * limit_m, "{}: {dv} m/s", case["name"]);
@@ -174,8 +183,8 @@ fn one_day_seam_orbit_matches_satkit() {
 
 /// The comparison sees the third bodies: leaving the Sun and Moon out moves the result by
 /// more than 100 m from satkit's Sun+Moon run (their one-day effect on this orbit, 127 m in the
-/// vectors), and the flight (low-precision) ephemerides stay within 10 m of it (measured
-/// 0.2 m). Likewise for SRP.
+/// vectors), and the flight (low-precision) ephemerides stay within 0.4 m of it (measured
+/// 0.196 m). Likewise for SRP.
 #[test]
 fn comparison_is_sensitive_to_third_bodies_and_srp() {
     let doc: Value = serde_json::from_str(VECTORS).expect("valid JSON");
@@ -203,7 +212,9 @@ fn comparison_is_sensitive_to_third_bodies_and_srp() {
         "Sun+Moon case: without third bodies {dr_none:.1} m, low-precision ephemerides {dr_low:.3} m"
     );
     assert!(dr_none > 100.0, "{dr_none} m");
-    assert!(dr_low < 10.0, "{dr_low} m");
+    // Regression bound 0.4 m, 2x the 0.196 m measured with `cargo test -p astro --test
+    // propagation_satkit -- --nocapture`.
+    assert!(dr_low < 0.4, "{dr_low} m (measured 0.196)");
     // And it sees SRP: without it, the SRP case is more than 10 m away (15.2 m in the vectors).
     let srp_case = &doc["cases"][2];
     let mut no_srp = config(&doc, srp_case, true, EphemerisPrecision::High);

@@ -78,11 +78,12 @@ fn pos_err(a: &State, b: &State) -> f64 {
 }
 
 /// Issue 2: DP8(7) at 30 s over 10 days within 1 mm of Kepler; energy and angular momentum
-/// conserved. RKF7(8) at the same step is held to the same 1 mm. Measured: DP8(7) 0.28 mm,
-/// RKF7(8) 0.16 mm. At 30 s both sit on the accumulated-rounding floor: in a scan of steps
-/// (15, 30, 60, 120 s) DP8(7) gave 0.58 mm, 0.28 mm, 0.63 mm, 0.22 m and RKF7(8) 0.09 mm,
-/// 0.16 mm, 3.0 mm, 1.47 m, i.e. truncation (scaling as h^8) only takes over above 60 s, where
-/// DP8(7) is 5-7x more accurate.
+/// conserved. RKF7(8) at the same step is held to the same bound. Measured (with `cargo test -p
+/// astro --test propagation_twobody -- --nocapture`): DP8(7) 0.2761 mm, RKF7(8) 0.1589 mm; both are
+/// held to 0.56 mm, 2x the larger, as a regression bound. At 30 s both sit on the
+/// accumulated-rounding floor: in a scan of steps (15, 30, 60, 120 s) DP8(7) gave 0.58 mm, 0.28 mm,
+/// 0.63 mm, 0.22 m and RKF7(8) 0.09 mm, 0.16 mm, 3.0 mm, 1.47 m, i.e. truncation (scaling as h^8)
+/// only takes over above 60 s, where DP8(7) is 5-7x more accurate.
 #[test]
 fn ten_days_at_30_s_matches_kepler() {
     let x0 = leo_state();
@@ -98,7 +99,7 @@ fn ten_days_at_30_s_matches_kepler() {
         println!(
             "{tab:?} 10 d at 30 s: |dr| = {err:.3e} m, |dE/E| = {de:.3e}, |dh|/|h| = {dh:.3e}"
         );
-        assert!(err < 1e-3, "{tab:?}: {err} m");
+        assert!(err < 5.6e-4, "{tab:?}: {err} m (measured at most 2.761e-4)");
         // An along-track error dr over 10 days comes with a relative energy error of about
         // (2/3) dr / (r * n * t) ~ dr * 1.1e-14 per metre; 1e-11 allows a 1 m class error and
         // still catches any secular drift from a wrong coefficient (which shows up at >1e-8).

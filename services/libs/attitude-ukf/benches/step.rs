@@ -3,17 +3,14 @@
 //! vectors (low-precision Sun, conical eclipse, full GCRF->ITRF, IGRF degree 13).
 //! Reference for scale (issue 3): filterpy takes about 8.5 ms for a 9-state simplex step.
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-
 use std::hint::black_box;
 
 use astro::frames::EarthOrientation;
 use attitude_ukf::reference::ReferenceModel;
 use attitude_ukf::{AttitudeConfig, AttitudeUkf};
-use common::{SensorPeriods, SensorTruth, Truth, known_torque};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::{UnitQuaternion, Vector3};
+use test_support::attitude::{SensorPeriods, SensorTruth, Truth, known_torque};
 
 fn bench_step(c: &mut Criterion) {
     let cfg = AttitudeConfig::seam();

@@ -1,50 +1,15 @@
 //! Zero heap allocations per filter step (predict + star tracker, magnetometer and Sun
-//! updates, and a restore of the estimate), counted by a global allocator wrapper. The
-//! counter is per thread, so the test harness's own threads cannot disturb it; only the
-//! filter calls run while it is armed.
-#![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System
-
-mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+//! updates, and a restore of the estimate), counted by the global allocator wrapper of
+//! `test-support`. The counter is per thread, so the test harness's own threads cannot disturb
+//! it; only the filter calls run while it is armed.
 
 use attitude_ukf::{AttitudeConfig, AttitudeUkf, UpdateOutcome};
-use common::{SensorPeriods, SensorTruth, Truth, known_torque};
 use nalgebra::{UnitQuaternion, Vector3};
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-struct CountingAllocator;
-
-// SAFETY: every call forwards unchanged to the system allocator; the bookkeeping touches only
-// const-initialised thread-locals, which never allocate.
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.with(Cell::get) {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if ARMED.with(Cell::get) {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use test_support::CountingAllocator;
+use test_support::attitude::{SensorPeriods, SensorTruth, Truth, known_torque};
 
 #[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+static ALLOCATOR: CountingAllocator = CountingAllocator::new();
 
 #[test]
 fn a_filter_step_with_all_sensors_allocates_nothing() {
@@ -81,28 +46,24 @@ fn a_filter_step_with_all_sensors_allocates_nothing() {
         .collect();
     let mut accepted = 0;
     let mut restored = true;
-    ARMED.with(|a| a.set(true));
-    for (t, torque, meas, refs) in &steps {
-        let report = filter.step(*t, torque, meas, refs);
-        if let Some(estimate) = filter.estimate() {
-            restored &= filter.restore(&estimate).is_ok();
+    let allocations = ALLOCATOR.count(|| {
+        for (t, torque, meas, refs) in &steps {
+            let report = filter.step(*t, torque, meas, refs);
+            if let Some(estimate) = filter.estimate() {
+                restored &= filter.restore(&estimate).is_ok();
+            }
+            if let Ok(r) = report {
+                accepted += [r.star_tracker, r.magnetometer, r.sun]
+                    .iter()
+                    .filter(|u| matches!(u, Some(Ok(UpdateOutcome::Accepted { .. }))))
+                    .count();
+            }
         }
-        if let Ok(r) = report {
-            accepted += [r.star_tracker, r.magnetometer, r.sun]
-                .iter()
-                .filter(|u| matches!(u, Some(Ok(UpdateOutcome::Accepted { .. }))))
-                .count();
-        }
-    }
-    ARMED.with(|a| a.set(false));
-    let allocations = ALLOCATIONS.with(Cell::get);
+    });
     // Control: the counter does see an allocation made while armed.
-    ARMED.with(|a| a.set(true));
-    drop(std::hint::black_box(Box::new(42u64)));
-    ARMED.with(|a| a.set(false));
     assert_eq!(
-        ALLOCATIONS.with(Cell::get),
-        allocations + 1,
+        ALLOCATOR.count(|| drop(std::hint::black_box(Box::new(42u64)))),
+        1,
         "the counting allocator is not counting"
     );
     // The counted work really ran the full update path: 3 accepted updates per step, and a

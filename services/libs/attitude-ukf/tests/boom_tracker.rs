@@ -4,14 +4,12 @@
 //! while the spacecraft turns at 0.7 deg/s. The rate must come from the quaternion sequence:
 //! the filter acquires it from the first pair of samples and re-acquires from the tracker
 //! after consecutive gate rejections (`attitude_ukf::filter`, "Rate acquisition and
-//! recovery"). The truth is the simple one of `common` (same rigid-body model, the configured
-//! disturbance torque, seeded noise).
-
-mod common;
+//! recovery"). The truth is the simple one of `test_support::attitude` (same rigid-body model,
+//! the configured disturbance torque, seeded noise).
 
 use attitude_ukf::{AttitudeConfig, AttitudeEstimate, AttitudeUkf, UpdateOutcome};
-use common::{SensorPeriods, SensorTruth, Truth};
 use nalgebra::{UnitQuaternion, Vector3};
+use test_support::attitude::{SensorPeriods, SensorTruth, Truth};
 
 /// Filter step, s.
 const DT_S: f64 = 1.0;
@@ -202,7 +200,9 @@ fn a_lost_filter_reacquires_from_the_trusted_tracker_after_consecutive_gated_sam
         .collect();
     let late_rms = (late.iter().map(|e| e * e).sum::<f64>() / late.len() as f64).sqrt();
     println!("in-window error RMS after re-acquisition: {late_rms:.4} deg");
-    assert!(late_rms < 0.056, "{late_rms} deg");
+    // Regression bound, 2x the 0.0229 deg this seeded run measured (`cargo test -p attitude-ukf
+    // --test boom_tracker -- --nocapture`).
+    assert!(late_rms < 0.046, "{late_rms} deg (measured 0.0229)");
     // The run ends as the second window opens, after a 30-minute outage: the rate error is
     // inside the filter's own rate covariance (NEES below the 3-dof 99.9 % quantile 16.27).
     let est = filter.estimate().expect("initialised");

@@ -4,13 +4,12 @@
 //! eclipse handling, and robustness (including a restored state with an indefinite
 //! covariance).
 
-
 use attitude_ukf::{
     AttitudeConfig, AttitudeError, AttitudeEstimate, AttitudeUkf, InitSource, Measurements,
     UpdateOutcome,
 };
-use test_support::attitude::{SensorPeriods, SensorTruth, Truth, known_torque, slow_tumble_start};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use test_support::attitude::{SensorPeriods, SensorTruth, Truth, known_torque, slow_tumble_start};
 use ukf::Repair;
 
 /// Filter step, s: the fastest sensor's period (magnetometer at 2 Hz).
@@ -120,15 +119,21 @@ fn star_tracker_converges_from_30_deg_below_001_deg_within_5_minutes() {
         last_minute * 3600.0,
         worst_last_minute
     );
-    // Requirement (issue 3): below 0.01 deg within 5 minutes. The RMS over the last minute is
-    // the statistic (a single sample is one draw of noise); the expected steady state for
-    // 10/10/60 arcsec at 1 Hz and 1e-8 N m/sqrt(Hz) torque noise is ~20 arcsec RMS
-    // (docs/reference.md section 4 formula, dominated by the 60 arcsec roll axis).
+    // Requirement (issue 3): below 0.01 deg within 5 minutes. The RMS over the last minute is the
+    // statistic (a single sample is one draw of noise); the expected steady state for 10/10/60
+    // arcsec at 1 Hz and 1e-8 N m/sqrt(Hz) torque noise is ~20 arcsec RMS (docs/reference.md
+    // section 4 formula, dominated by the 60 arcsec roll axis). Regression bounds, 2x what this
+    // seeded run measured (`cargo test -p attitude-ukf --test filter -- --nocapture`): RMS 0.00277
+    // deg (10.0 arcsec), first below 0.01 deg at 4.0 s. Both sit well inside the requirement, which
+    // a 3.6x (RMS) or 75x (time) regression would still meet.
     assert!(
-        last_minute < 0.01,
-        "RMS over the last minute {last_minute} deg"
+        last_minute < 0.0056,
+        "RMS over the last minute {last_minute} deg (measured 0.00277)"
     );
-    assert!(first_below.is_some_and(|t| t < 300.0));
+    assert!(
+        first_below.is_some_and(|t| t < 8.0),
+        "first below 0.01 deg at {first_below:?} s (measured 4.0 s)"
+    );
     // Star-tracker innovations are consistent after convergence: mean NIS over the last 2
     // minutes (120 updates, 360 dof) inside the two-sided 99 % chi-square band.
     let nis: Vec<f64> = samples
@@ -176,9 +181,11 @@ fn magnetometer_bias_is_estimated_within_10_percent_with_all_sensors() {
     );
     // Requirement (issue 3): within 10 % of the truth (|b| = 559 nT, so 56 nT). With the
     // attitude known to arcseconds the bias is seen directly, 150 nT / sqrt(1200) ~ 4 nT.
+    // Regression bound 14 nT (2.5 % of |b|), 2x the 6.8 nT (1.2 %) this seeded run measured
+    // (`cargo test -p attitude-ukf --test filter -- --nocapture`).
     assert!(
-        err.norm() < 0.1 * bias.norm(),
-        "bias error {} nT",
+        err.norm() < 14.0,
+        "bias error {} nT (measured 6.8 nT)",
         err.norm()
     );
     let counters = filter.counters();
@@ -226,11 +233,19 @@ fn quest_initialisation_recovers_from_180_deg_and_converges_without_star_tracker
     println!(
         "QUEST from 180 deg: initial error {init_error:.3} deg, RMS over 540-600 s {last_minute:.4} deg"
     );
-    // QUEST with an unknown 559 nT bias on a ~25 000 nT field: ~1-2 deg.
-    assert!(init_error < 3.0, "QUEST error {init_error} deg");
-    // Sun (1 deg) and magnetometer (150 nT ~ 0.3 deg) at 2 Hz: the stretch line of the thesis
-    // requirement (1 deg) is met; the expected level is a few tenths of a degree.
-    assert!(last_minute < 1.0, "RMS {last_minute} deg");
+    // QUEST with an unknown 559 nT bias on a ~25 000 nT field: ~1-2 deg. Sun (1 deg) and
+    // magnetometer (150 nT ~ 0.3 deg) at 2 Hz: the stretch line of the thesis requirement (1 deg)
+    // is met; the expected level is a few tenths of a degree. Regression bounds, 2x what this
+    // seeded run measured (`cargo test -p attitude-ukf --test filter -- --nocapture`): QUEST error
+    // 1.403 deg, RMS over the last minute 0.0372 deg.
+    assert!(
+        init_error < 2.8,
+        "QUEST error {init_error} deg (measured 1.403)"
+    );
+    assert!(
+        last_minute < 0.075,
+        "RMS {last_minute} deg (measured 0.0372)"
+    );
 }
 
 #[test]
@@ -644,9 +659,11 @@ fn one_orbit_with_sun_and_magnetometer_through_eclipse_using_the_flight_referenc
     assert_eq!(c.sun.skipped_eclipse, expected_skips);
     assert_eq!(c.sun.accepted + c.sun.gated + c.sun.skipped_eclipse, STEPS);
     // The thesis requirement is 10 deg (1 deg stretch, docs/reference.md section 1); without the
-    // star tracker the thesis did not meet it. With this benign truth (dynamics matched,
-    // torque noise 1e-8 N m/sqrt(Hz)) the stretch line holds all orbit, eclipse included.
-    assert!(worst < 1.0, "worst error {worst} deg");
+    // star tracker the thesis did not meet it. With this benign truth (dynamics matched, torque
+    // noise 1e-8 N m/sqrt(Hz)) the stretch line holds all orbit, eclipse included. Regression
+    // bound, 2x what this seeded run measured (`cargo test -p attitude-ukf --test filter --
+    // --nocapture`): worst after 10 min 0.271 deg.
+    assert!(worst < 0.55, "worst error {worst} deg (measured 0.271)");
 }
 
 /// `p` with the smallest eigenvalue `c_min` of its correlation matrix `C = D^-1/2 P D^-1/2`
@@ -754,6 +771,8 @@ fn restored_indefinite_covariance_is_repaired_or_refused_and_the_filter_keeps_ru
     );
     let minute_rms = rms(samples.iter().map(|s| s.attitude_error_deg));
     println!("after the restore with repair ({repair:?}): attitude RMS {minute_rms:.4} deg");
+    // Measured 0.0055 deg (`cargo test -p attitude-ukf --test filter -- --nocapture`): the 0.01 deg
+    // bound is already within 2x of it.
     assert!(minute_rms < 0.01, "attitude error RMS {minute_rms} deg");
     assert_eq!(filter.engine_stats().expect("initialised").rollbacks, 0);
 }

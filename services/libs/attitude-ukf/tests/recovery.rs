@@ -1,19 +1,17 @@
 //! Recovery of the attitude filter without a star tracker (`attitude_ukf::filter`, "Coarse
-//! attitude and recovery without a star tracker"), against the simple truth of `common`:
-//! coarse starts from 10 to 180 deg settle on the sun and magnetometer alone, a lone vector
-//! sample waits while the attitude is coarse across it, a magnetometer alone tracks from a
-//! start inside the coarse threshold, a confidently wrong filter re-initialises from
-//! the vector pair, and a prediction that fails for the filter's own reasons re-initialises
-//! from the step's measurements while a bad input never does.
-
-mod common;
+//! attitude and recovery without a star tracker"), against the simple truth of
+//! `test_support::attitude`: coarse starts from 10 to 180 deg settle on the sun and
+//! magnetometer alone, a lone vector sample waits while the attitude is coarse across it, a
+//! magnetometer alone tracks from a start inside the coarse threshold, a confidently wrong
+//! filter re-initialises from the vector pair, and a prediction that fails for the filter's
+//! own reasons re-initialises from the step's measurements while a bad input never does.
 
 use attitude_ukf::{
     AttitudeConfig, AttitudeError, AttitudeEstimate, AttitudeUkf, InitSource, Measurements,
     UpdateOutcome,
 };
-use common::{SensorPeriods, SensorTruth, Truth, slow_tumble_start};
 use nalgebra::{SMatrix, UnitQuaternion, Vector3};
+use test_support::attitude::{SensorPeriods, SensorTruth, Truth, slow_tumble_start};
 
 /// Filter step, s.
 const DT_S: f64 = 0.5;
@@ -109,26 +107,35 @@ fn coarse_starts_from_10_to_180_deg_settle_below_1_deg_on_sun_and_magnetometer()
             // degrees): by a pair update, or, from 180 deg, by a re-initialisation (a 180 deg
             // sigma puts the outer sigma points past 360 deg, the prediction folds them back,
             // the covariance shrinks and the pair is gated three times).
+            //
+            // Regression bounds, 2x the largest over the 20 seeded cases (`cargo test -p
+            // attitude-ukf --test recovery -- --nocapture`): error after three steps 2.09 deg (180
+            // deg, seed 1), worst over the last minute 0.093 deg (180 deg, seed 5), rate error at
+            // the end 0.00071 deg/s (seed 3).
             let after = usize::try_from(cfg.vector_reinitialise_after_gated).expect("small");
             assert!(
                 c.vector_pair.accepted + c.vector_reinitialisations >= 1,
                 "coarse path not taken"
             );
             assert!(
-                errors[after - 1] < 5.0,
-                "{angle_deg} deg: {} deg after {after} steps",
+                errors[after - 1] < 4.2,
+                "{angle_deg} deg: {} deg after {after} steps (largest measured 2.09)",
                 errors[after - 1]
             );
-            // Then the ordinary vector updates bring it to a few tenths of a degree.
+            // Then the ordinary vector updates bring it to a few tenths of a degree (the
+            // requirement's 1 deg stretch line is met with a margin of 5).
             assert!(
-                worst_last_minute < 1.0,
-                "{angle_deg} deg, seed {seed}: {worst_last_minute} deg"
+                worst_last_minute < 0.19,
+                "{angle_deg} deg, seed {seed}: {worst_last_minute} deg (largest measured 0.093)"
             );
             let est = filter.estimate().expect("initialised");
             let rate_error_deg_s = (est.omega_body_rad_s - truth.w).norm().to_degrees();
+            println!(
+                "{angle_deg} deg, seed {seed}: rate error at 600 s {rate_error_deg_s:.5} deg/s"
+            );
             assert!(
-                rate_error_deg_s < 0.01,
-                "rate error {rate_error_deg_s} deg/s"
+                rate_error_deg_s < 0.0015,
+                "rate error {rate_error_deg_s} deg/s (largest measured 0.00071)"
             );
         }
     }
@@ -201,7 +208,13 @@ fn a_confidently_wrong_filter_reinitialises_from_the_vector_pair() {
     let after = u64::from(cfg.vector_reinitialise_after_gated);
     assert_eq!((c.sun.gated, c.magnetometer.gated), (after, after));
     assert_eq!(c.vector_pair.gated, 1);
-    assert!(errors[599] < 1.0, "{} deg at 300 s", errors[599]);
+    // Regression bound, 2x the 0.067 deg this seeded run measured (`cargo test -p attitude-ukf
+    // --test recovery -- --nocapture`).
+    assert!(
+        errors[599] < 0.14,
+        "{} deg at 300 s (measured 0.067)",
+        errors[599]
+    );
 }
 
 #[test]
@@ -242,7 +255,9 @@ fn a_faulty_magnetometer_never_replaces_a_tracker_attitude() {
     );
     assert_eq!(c.vector_reinitialisations, 0);
     assert_eq!(c.vector_pair.accepted + c.vector_pair.gated, 0);
-    assert!(worst_deg < 0.05, "{worst_deg} deg");
+    // Regression bound, 2x the 0.0055 deg this seeded run measured (`cargo test -p attitude-ukf
+    // --test recovery -- --nocapture`).
+    assert!(worst_deg < 0.011, "{worst_deg} deg (measured 0.0055)");
 }
 
 #[test]
@@ -275,7 +290,11 @@ fn a_failed_prediction_reinitialises_from_the_step_and_a_bad_input_never_does() 
     assert_eq!(filter.counters().prediction_reinitialisations, 1);
     let est = filter.estimate().expect("initialised");
     assert_eq!(est.t, truth.epoch());
-    assert!(est.q_body_from_eci.angle_to(&truth.q).to_degrees() < 5.0);
+    let quest_error_deg = est.q_body_from_eci.angle_to(&truth.q).to_degrees();
+    println!("re-initialised by QUEST after the outage: error {quest_error_deg:.3} deg");
+    // Measured 2.708 deg (`cargo test -p attitude-ukf --test recovery -- --nocapture`): 5 deg is
+    // already within 2x of it.
+    assert!(quest_error_deg < 5.0, "{quest_error_deg} deg");
 
     // A time going backwards is a bad input: refused, no re-initialisation.
     let before = filter.estimate();
@@ -320,7 +339,16 @@ fn a_failed_prediction_reinitialises_from_the_step_and_a_bad_input_never_does() 
     assert_eq!(filter.counters().prediction_reinitialisations, 2);
     let est = filter.estimate().expect("initialised");
     assert!(est.omega_body_rad_s.norm() < cfg.max_body_rate_rad_s);
-    assert!(est.q_body_from_eci.angle_to(&truth.q).to_degrees() < 0.1);
+    let tracker_error_deg = est.q_body_from_eci.angle_to(&truth.q).to_degrees();
+    println!(
+        "re-initialised from the tracker after the divergence: error {tracker_error_deg:.4} deg"
+    );
+    // Regression bound, 2x the 0.0190 deg this seeded run measured (`cargo test -p attitude-ukf
+    // --test recovery -- --nocapture`).
+    assert!(
+        tracker_error_deg < 0.04,
+        "{tracker_error_deg} deg (measured 0.0190)"
+    );
 }
 
 #[test]
@@ -349,9 +377,12 @@ fn a_magnetometer_alone_tracks_from_a_start_inside_the_coarse_threshold() {
         );
         // The spread across the field stays fine, so no sample waits.
         assert_eq!(c.magnetometer.skipped_coarse, 0);
+        // Regression bound, 2x the largest over the 5 seeds (0.282 deg, seed 1) measured with
+        // `cargo test -p attitude-ukf --test recovery -- --nocapture`; the 1 deg stretch line is
+        // met with a margin of 3.5.
         assert!(
-            worst_last_minutes < 1.0,
-            "seed {seed}: {worst_last_minutes} deg"
+            worst_last_minutes < 0.57,
+            "seed {seed}: {worst_last_minutes} deg (largest measured 0.282)"
         );
     }
 }

@@ -38,6 +38,38 @@
 //!     pub fn command(&self) -> PowerCommand;  pub fn report(&self) -> DutyReport;
 //! }
 //! ```
+//!
+//! # Examples
+//!
+//! ```
+//! use astro::frames::{EarthOrientation, state_gcrf_to_itrf};
+//! use nalgebra::Vector3;
+//! use orbit_ukf::{GpsMeasurement, OrbitUkf, OrbitUkfConfig, position_sigma_3d_m};
+//!
+//! let config = OrbitUkfConfig::seam(EarthOrientation::default());
+//! // A first fix over the equator at 600 km on a sun-synchronous pass (ECEF, m and m/s).
+//! let first = GpsMeasurement {
+//!     gps_time_s: 1_458_000_000.0,
+//!     r_ecef_m: Vector3::new(6_978_137.0, 0.0, 0.0),
+//!     v_ecef_m_s: Vector3::new(0.0, -1_534.0, 7_488.0),
+//! };
+//! let mut filter = OrbitUkf::from_first_fix(&config, &first, 1.0)?;
+//! // A minute later the prediction has spread, and a fix that agrees with it is accepted.
+//! let t1 = filter.epoch().plus_seconds(60.0);
+//! let (x1, p1) = filter.estimate_at(t1)?;
+//! assert!(position_sigma_3d_m(&p1) > position_sigma_3d_m(filter.covariance()));
+//! let (r, v) = state_gcrf_to_itrf(
+//!     t1,
+//!     &config.forces.eop,
+//!     &x1.fixed_rows::<3>(0).into_owned(),
+//!     &x1.fixed_rows::<3>(3).into_owned(),
+//! );
+//! let fix = GpsMeasurement { gps_time_s: t1.gps_seconds(), r_ecef_m: r, v_ecef_m_s: v };
+//! let report = filter.update_gps(&fix)?;
+//! assert!(report.nis < 1e-6);
+//! assert_eq!(filter.epoch(), t1);
+//! # Ok::<(), orbit_ukf::OrbitError>(())
+//! ```
 
 mod error;
 mod filter;

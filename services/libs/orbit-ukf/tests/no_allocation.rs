@@ -1,54 +1,15 @@
-//! A counting global allocator proves that an orbit step (60 s prediction with EGM96 18x18,
-//! Sun, Moon, drag, SRP, plus a GPS update with the full frame conversion), a rejected fix
-//! `estimate_at` and `restore` do not touch the heap once the filter is built, with a control allocation
-//! proving that the counter counts.
-#![allow(unsafe_code)] // the GlobalAlloc impl below; it only forwards to the system allocator
-
-mod common;
+//! The counting global allocator of `test-support` proves that an orbit step (60 s prediction
+//! with EGM96 18x18, Sun, Moon, drag, SRP, plus a GPS update with the full frame conversion), a
+//! rejected fix, `estimate_at` and `restore` do not touch the heap once the filter is built,
+//! with a control allocation proving that the counter counts.
 
 use astro::forces::ForceModel;
-use common::*;
 use orbit_ukf::{GpsMeasurement, OrbitUkf};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-/// Counts the allocations of the current thread while it is armed (the harness's own threads
-/// cannot disturb the count). `realloc` and `alloc_zeroed` keep their default methods, which
-/// go through `alloc` and so are counted too.
-struct Counting;
-
-// SAFETY: every call forwards unchanged to `System`; the bookkeeping touches only
-// const-initialised thread-locals, which never allocate.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.with(Cell::get) {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use test_support::CountingAllocator;
+use test_support::orbit::*;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Heap allocations made by `work` on this thread.
-fn count_allocations(work: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.with(Cell::get);
-    ARMED.with(|a| a.set(true));
-    work();
-    ARMED.with(|a| a.set(false));
-    ALLOCATIONS.with(Cell::get) - before
-}
+static ALLOCATOR: CountingAllocator = CountingAllocator::new();
 
 #[test]
 fn orbit_steps_do_not_allocate() {
@@ -79,7 +40,7 @@ fn orbit_steps_do_not_allocate() {
     };
 
     let mut accepted_all = true;
-    let allocations = count_allocations(|| {
+    let allocations = ALLOCATOR.count(|| {
         for fix in &fixes {
             accepted_all &= filter.update_gps(fix).is_ok();
             let _ = filter.update_gps(&nan_fix);
@@ -89,7 +50,7 @@ fn orbit_steps_do_not_allocate() {
         }
     });
     // Control: one box made while armed is seen, so the zero below is a measurement.
-    let control = count_allocations(|| drop(std::hint::black_box(Box::new(42u64))));
+    let control = ALLOCATOR.count(|| drop(std::hint::black_box(Box::new(42u64))));
     assert_eq!(control, 1, "the counting allocator is not counting");
     assert_eq!(allocations, 0, "heap allocations in 30 orbit steps");
     assert!(accepted_all);

@@ -2,14 +2,13 @@
 //! scheduler under policy (a) (a window every 15 min) and policy (b) (covariance-driven).
 //! Thesis requirement: position known to < 1 km (docs/reference.md section 1).
 
-
 use astro::forces::ForceModel;
 use astro::time::Epoch;
-use test_support::orbit::*;
 use orbit_ukf::{
     GpsScheduler, OrbitUkf, OrbitUkfConfig, PowerCommand, PowerPolicy, ReceiverConfig,
     SchedulerConfig, position_sigma_3d_m,
 };
+use test_support::orbit::*;
 use ukf::nees;
 
 const DAY_S: f64 = 86_400.0;
@@ -171,9 +170,26 @@ fn one_day_under_fixed_and_covariance_driven_duty() {
         "policy (b) 200 m: RMS {:.1} m, max {:.1} m, max 3D sigma {:.1} m, time-mean NEES {:.2}, duty {:.4}, {:.4} W h/orbit, {} windows, {} fixes",
         b.rms_m, b.max_m, b.max_sigma_m, b.mean_nees, b.duty, b.energy_wh, b.windows, b.fixes
     );
-    // The requirement (1 km) after convergence, for both policies.
-    assert!(a.max_m < 1_000.0, "policy (a) max error {} m", a.max_m);
-    assert!(b.max_m < 1_000.0, "policy (b) max error {} m", b.max_m);
+    // The requirement is 1 km after convergence, for both policies. Regression bounds, 2x what
+    // these seeded runs measured (`cargo test -p orbit-ukf --test orbit_accuracy -- --nocapture`):
+    // policy (a) max 10.7 m, RMS 2.7 m; policy (b) max 103.8 m, RMS 25.6 m (a 10x regression of (a)
+    // would still meet the requirement).
+    assert!(
+        a.max_m < 22.0,
+        "policy (a) max error {} m (measured 10.7)",
+        a.max_m
+    );
+    assert!(a.rms_m < 5.4, "policy (a) RMS {} m (measured 2.7)", a.rms_m);
+    assert!(
+        b.max_m < 210.0,
+        "policy (b) max error {} m (measured 103.8)",
+        b.max_m
+    );
+    assert!(
+        b.rms_m < 52.0,
+        "policy (b) RMS {} m (measured 25.6)",
+        b.rms_m
+    );
     // Policy (a) within its budget; (b) meets the requirement with less duty than (a).
     assert!(a.duty <= 0.10);
     assert!(

@@ -10,14 +10,13 @@
 //! window every 15 min (35 s TTFF + 10 fixes at 1 Hz); the NEES is taken at t0 + 2 h, after
 //! 15 min of pure prediction, where the covariance is largest.
 
-
 use astro::forces::{EphemerisPrecision, ForceModel, ForceModelConfig, GravityModel};
 use astro::time::Epoch;
-use test_support::orbit::*;
 use nalgebra::{SMatrix, SVector};
 use orbit_ukf::{OrbitError, OrbitUkf, process_noise};
 use rand::SeedableRng;
 use rand_chacha::ChaCha20Rng;
+use test_support::orbit::*;
 use ukf::{nees, nees_band};
 
 const RUNS: usize = 50;

@@ -1,9 +1,10 @@
 //! Statistical consistency against a truth the filter does NOT model (Bar-Shalom et al. 2001,
-//! section 5.4.2): the truth is `test_support::orbit::truth_forces` (EGM96 40x40, high-precision Sun and
-//! Moon, Harris-Priester drag at F10.7 = 150 sfu with Cd 2.5 and 0.045 m^2, SRP with Cr 1.5 and
-//! a conical shadow) while the filter runs `OrbitUkfConfig::seam` unchanged (EGM96 18x18,
-//! low-precision Sun and Moon, US76 drag with Cd 2.2 and 0.039 m^2, SRP Cr 1.3 cylindrical), so
-//! the only thing covering the force-model mismatch is the documented process-noise PSD.
+//! section 5.4.2): the truth is `test_support::orbit::truth_forces` (EGM96 40x40,
+//! high-precision Sun and Moon, Harris-Priester drag at F10.7 = 150 sfu with Cd 2.5 and
+//! 0.045 m^2, SRP with Cr 1.5 and a conical shadow) while the filter runs
+//! `OrbitUkfConfig::seam` unchanged (EGM96 18x18, low-precision Sun and Moon, US76 drag with
+//! Cd 2.2 and 0.039 m^2, SRP Cr 1.3 cylindrical), so the only thing covering the force-model
+//! mismatch is the documented process-noise PSD.
 //!
 //! Each of the `RUNS` seeded runs starts from its own orbit phase (RAAN, argument of perigee
 //! and mean anomaly drawn uniformly: the unmodelled geopotential terms differ along every
@@ -14,14 +15,13 @@
 //! largest; the mean over runs must lie in the two-sided 95 % chi-square band of docs/reference.md
 //! section 8 (n = 6 dof, `RUNS` runs).
 
-
 use astro::forces::ForceModel;
-use test_support::orbit::*;
 use nalgebra::{SMatrix, SVector};
 use orbit_ukf::{OrbitError, OrbitUkf, OrbitUkfConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 use std::f64::consts::TAU;
+use test_support::orbit::*;
 use ukf::{nees, nees_band};
 
 const RUNS: usize = 30;

@@ -1,16 +1,15 @@
-//! Robustness of the orbit filter: NaN/Inf and absurd fixes, a 5 km outlier, time going
-//! backwards or jumping, a non-positive-definite initial covariance, a restored state with an
-//! indefinite covariance, the integration-step bounds, the frame conversion of a noise-free fix, and the state at requested
-//! times before and after the epoch.
-
+//! Robustness of the orbit filter: NaN/Inf and absurd fixes, a 5 km outlier, time going backwards
+//! or jumping, a non-positive-definite initial covariance, a restored state with an indefinite
+//! covariance, the integration-step bounds, the frame conversion of a noise-free fix, and the state
+//! at requested times before and after the epoch.
 
 use astro::forces::ForceModel;
-use test_support::orbit::*;
 use nalgebra::{SMatrix, SVector, Vector3};
 use orbit_ukf::{
     GpsMeasurement, MAX_STEP_S, MAX_STEPS_PER_PREDICTION, MIN_STEP_S, OrbitError, OrbitUkf,
     position_sigma_3d_m,
 };
+use test_support::orbit::*;
 use ukf::{Repair, UkfError, cholesky_lower};
 
 const Q_PSD: f64 = 1e-8;
@@ -213,10 +212,13 @@ fn estimate_at_any_time_before_and_after_the_epoch() {
     truth.advance_to(later);
     let error = position_error_m(&x_later, &truth.state);
     let sigma_later = position_sigma_3d_m(&p_later);
+    println!("10 min prediction: error {error:.3} m, 3D sigma {sigma_later:.3} m");
     assert!(sigma_later > position_sigma_3d_m(f.covariance()));
+    // Regression bound, 2x the ratio this seeded run measured (`cargo test -p orbit-ukf --test
+    // orbit_robustness -- --nocapture`): error 22.5 m against a 3D sigma of 16.9 m, 1.33 sigma.
     assert!(
-        error < 5.0 * sigma_later,
-        "error {error} m vs sigma {sigma_later} m"
+        error < 2.7 * sigma_later,
+        "error {error} m vs sigma {sigma_later} m (measured 1.33 sigma)"
     );
     assert_eq!(snapshot(&f), before);
     // Backward 10 min then forward again returns to the epoch state (RK7(8) at 60 s: below a
@@ -290,8 +292,10 @@ fn restored_indefinite_covariance_is_repaired_or_refused_and_the_filter_keeps_ru
     ));
     assert_eq!(snapshot(&f), repaired);
 
-    // The filter keeps running on the repaired covariance: 30 more fixes (1 Hz) are all
-    // accepted and the position error stays below 3 sigma of the GPS noise (30 m).
+    // The filter keeps running on the repaired covariance: 30 more fixes (1 Hz) are all accepted
+    // and the position error stays below 3 sigma of the GPS noise (30 m); regression bound 2.7 m,
+    // 2x the 1.31 m this seeded run measured (`cargo test -p orbit-ukf --test orbit_robustness --
+    // --nocapture`).
     for _ in 0..30 {
         let t = f.epoch().plus_seconds(1.0);
         truth.advance_to(t);
@@ -299,7 +303,8 @@ fn restored_indefinite_covariance_is_repaired_or_refused_and_the_filter_keeps_ru
             .expect("fix accepted");
     }
     let error = position_error_m(f.state(), &truth.state);
-    assert!(error < 3.0 * GPS_SIGMA_POSITION_M, "error {error} m");
+    println!("after the repaired restore and 30 fixes: position error {error:.3} m");
+    assert!(error < 2.7, "error {error} m (measured 1.31)");
     assert_eq!(f.engine_stats().rollbacks, 0);
 }
 

@@ -43,6 +43,36 @@
 //! With the six faces of a cube (three orthogonal pairs) the solution is the vector of the
 //! selected currents, which for a pure cosine law without albedo is exactly the sun vector for
 //! every direction: the geometry then limits the accuracy only through noise and albedo.
+//!
+//! # Examples
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use prefilter::{Prefilter, PrefilterConfig, PrefilterError, SensorFigures};
+//!
+//! // One photodiode on each face of a cube, 1 mA in full Sun.
+//! let normals = [
+//!     Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y(), Vector3::z(), -Vector3::z(),
+//! ];
+//! let figures = SensorFigures {
+//!     sun_normals_body: normals,
+//!     sun_max_current_a: 1e-3,
+//!     sun_noise_sigma_a: 5e-6,
+//!     sun_offset_a: 2e-6,
+//!     sun_full_scale_a: 1.5e-3,
+//!     mag_range_nt: 64_000.0,
+//! };
+//! let mut prefilter = Prefilter::new(PrefilterConfig::from_figures(&figures))?;
+//! // Cosine-law currents for a Sun in the body's +x +y +z octant.
+//! let sun = Vector3::new(0.48, 0.6, 0.64);
+//! let currents = normals.map(|n| 1e-3 * n.dot(&sun).max(0.0));
+//! let v = prefilter.sun_vector(&currents)?;
+//! assert!(v.direction_body.angle(&sun) < 1e-12);
+//! // A saturated magnetometer axis is refused and counted.
+//! assert!(prefilter.magnetometer(&[70_000.0, 0.0, 0.0]).is_err());
+//! assert_eq!(prefilter.counters().sun_accepted, 1);
+//! # Ok::<(), PrefilterError>(())
+//! ```
 
 use nalgebra::{Matrix3, SymmetricEigen, Unit, UnitQuaternion, Vector3};
 

@@ -311,6 +311,14 @@ fn with_albedo_max_current_beats_naive_least_squares() {
         accepted.rms() < plain_all.rms(),
         "withholding albedo-lit readings helps"
     );
+    // Regression bound on the figure the crate documentation quotes: 2x the 0.29 deg RMS of the
+    // kept readings measured on this fixed grid (`cargo test -p prefilter --test max_current --
+    // --nocapture`).
+    assert!(
+        accepted.rms() < 0.58,
+        "RMS of the kept readings {} deg (measured 0.29)",
+        accepted.rms()
+    );
     assert_eq!(prefilter.counters().sun_albedo_detected, withheld as u64);
     // A sanity bound, not a tuning: the check must not switch the sensor off. From the
     // three attitudes above, the sunlit Earth misses the dimmer faces in about a third of the

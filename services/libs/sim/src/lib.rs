@@ -17,6 +17,8 @@
 //! - [`world`]: truth plus sensors, stepped by the caller: `World::step(t)` returns the samples
 //!   that fell due, each taken at its own scheduled time.
 //!
+//! # Examples
+//!
 //! ```
 //! use sim::{Scenario, SensorSample, World};
 //! let scenario = Scenario::default_seam()?;

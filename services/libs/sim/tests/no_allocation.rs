@@ -1,38 +1,12 @@
-//! A counting global allocator proves that stepping the world (truth propagation, every
-//! sensor, the GPS power command and truth snapshots) does not touch the heap.
-#![allow(unsafe_code)] // the GlobalAlloc impl below; it only forwards to the system allocator
+//! The counting global allocator of `test-support` proves that stepping the world (truth
+//! propagation, every sensor, the GPS power command and truth snapshots) does not touch the
+//! heap.
 
 use sim::{Scenario, World};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    /// Counting is armed on the measuring thread only: the test harness's own threads (output
-    /// capture, the "running for over 60 seconds" notice under load) allocate as they please.
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-}
-
-// SAFETY: forwards every call unchanged to `System`, only counting allocations.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use test_support::CountingAllocator;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static ALLOCATOR: CountingAllocator = CountingAllocator::new();
 
 /// 600 s of 1 s steps with a GPS power cycle and a snapshot at every step, after
 /// construction (which may allocate): zero allocations.
@@ -41,32 +15,28 @@ fn stepping_the_world_does_not_allocate() {
     let scenario = Scenario::default_seam().expect("valid");
     let mut world = World::new(&scenario).expect("world");
     let t0 = world.epoch();
-    // Control: the armed counter sees an allocation made on this thread.
-    ARMED.with(|armed| armed.set(true));
-    let control = ALLOCATIONS.load(Ordering::Relaxed);
-    drop(std::hint::black_box(Box::new(1_u64)));
+    // Control: the counter sees an allocation made inside a count.
     assert_eq!(
-        ALLOCATIONS.load(Ordering::Relaxed) - control,
+        ALLOCATOR.count(|| drop(std::hint::black_box(Box::new(1_u64)))),
         1,
         "the counter counts"
     );
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
     let mut samples = 0;
-    for k in 0..=600 {
-        if k == 200 {
-            world.set_gps_power(false);
+    let allocations = ALLOCATOR.count(|| {
+        for k in 0..=600 {
+            if k == 200 {
+                world.set_gps_power(false);
+            }
+            if k == 400 {
+                world.set_gps_power(true);
+            }
+            samples += world
+                .step(t0.plus_seconds(f64::from(k) + 0.5))
+                .expect("step")
+                .len();
+            world.truth_snapshot().expect("snapshot");
         }
-        if k == 400 {
-            world.set_gps_power(true);
-        }
-        samples += world
-            .step(t0.plus_seconds(f64::from(k) + 0.5))
-            .expect("step")
-            .len();
-        world.truth_snapshot().expect("snapshot");
-    }
-    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
-    ARMED.with(|armed| armed.set(false));
+    });
     assert!(samples > 2000, "the loop did work: {samples} samples");
     assert_eq!(allocations, 0, "allocations while stepping");
 }

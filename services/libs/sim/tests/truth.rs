@@ -55,12 +55,14 @@ fn initial_orbit_is_the_seam_orbit() {
 }
 
 /// The 13-state truth, with all disturbance torques on, reproduces satkit's orbit when given
-/// satkit's force model (EGM96 18x18, Sun and Moon point masses, and SRP with the conical
-/// shadow where the vector file has that case) and initial state. astro's own 6-state
-/// comparison measured 1.2 mm / 2.8 mm after a day; the truth integrates the attitude in the
-/// same adaptive steps, which changes the step sequence but not the accuracy. Measured over the
-/// first 6 hours: 0.20 mm (gravity), 0.48 mm (+ Sun, Moon), 5.6 mm (+ SRP, where the two
-/// programs' solar-pressure constants and shadow geometry differ slightly); held to 1 cm.
+/// satkit's force model (EGM96 18x18, Sun and Moon point masses, and SRP with the conical shadow
+/// where the vector file has that case) and initial state. astro's own 6-state comparison measured
+/// 1.2 mm / 2.8 mm after a day; the truth integrates the attitude in the same adaptive steps, which
+/// changes the step sequence but not the accuracy. Measured over the first 6 hours: 0.20 mm
+/// (gravity), 0.48 mm (+ Sun, Moon), 5.6 mm (+ SRP, where the two programs' solar-pressure
+/// constants and shadow geometry differ slightly). Held per case to 2x what `cargo test -p sim
+/// --test truth -- --nocapture` measured (0.196 mm, 0.479 mm, 5.63 mm): 0.4 mm, 1 mm, and 1 cm for
+/// SRP (already within 2x), as regression bounds.
 #[test]
 fn truth_orbit_matches_satkit_with_matched_forces() {
     let doc: Value = serde_json::from_str(SATKIT).expect("json");
@@ -134,14 +136,21 @@ fn truth_orbit_matches_satkit_with_matched_forces() {
             "{}: worst position difference to satkit over 6 h {worst:.2e} m",
             case["name"]
         );
-        assert!(worst < 0.01, "{}: {worst} m", case["name"]);
+        let limit_m = match case["name"].as_str().expect("case name") {
+            "egm96_18x18" => 4e-4,
+            "egm96_18x18_sun_moon" => 1e-3,
+            _ => 0.01,
+        };
+        assert!(worst < limit_m, "{}: {worst} m", case["name"]);
     }
 }
 
 /// The full truth orbit (EGM96 40x40, high-precision Sun and Moon, Harris-Priester drag,
-/// conical-shadow SRP) against astro's fixed-step RKF7(8) at 10 s with the same force model,
-/// over one orbit (5800 s). Both are integration-error limited (< 0.3 mm per day at 30 s per
-/// astro's two-body test); 1 cm leaves room for the adaptive steps' error at rel 1e-12.
+/// conical-shadow SRP) against astro's fixed-step RKF7(8) at 10 s with the same force model, over
+/// one orbit (5800 s). Both are integration-error limited (< 0.3 mm per day at 30 s per astro's
+/// two-body test). Measured 1.44e-5 m with `cargo test -p sim --test truth -- --nocapture`; held to
+/// 3e-5 m, 2x that, as a regression bound (the adaptive steps at rel 1e-12 have room to change the
+/// figure only within it).
 #[test]
 fn truth_orbit_matches_fixed_step_propagation_of_the_same_forces() {
     let scenario = Scenario::default_seam().expect("valid");
@@ -163,7 +172,7 @@ fn truth_orbit_matches_fixed_step_propagation_of_the_same_forces() {
     truth.advance_to(t0.plus_seconds(5800.0)).expect("truth");
     let dr = (truth.state().r_eci_m - xf.fixed_rows::<3>(0).into_owned()).norm();
     println!("truth vs fixed-step after one orbit: {dr:.2e} m");
-    assert!(dr < 0.01, "{dr} m");
+    assert!(dr < 3e-5, "{dr} m (measured 1.44e-5)");
 }
 
 /// With the disturbance torques off the truth's attitude is a free rigid body: over one orbit
@@ -202,10 +211,11 @@ fn torque_free_truth_conserves_energy_and_momentum() {
     );
 }
 
-/// With the torques on, the inertial angular momentum changes by the integral of the torque;
-/// for SEAM at 600 km the disturbances are 1e-9..1e-7 N m, so over one orbit |dH| must be
-/// nonzero and below 1e-7 N m x 5800 s = 5.8e-4 N m s (the torques are really applied, and
-/// with the right magnitude).
+/// With the torques on, the inertial angular momentum changes by the integral of the torque; for
+/// SEAM at 600 km the disturbances are 1e-9..1e-7 N m, so over one orbit |dH| must be nonzero and
+/// below 1e-7 N m x 5800 s = 5.8e-4 N m s (the torques are really applied, and with the right
+/// magnitude). Measured 4.32e-5 N m s with `cargo test -p sim --test truth -- --nocapture`; the
+/// upper bound is 8.7e-5 N m s, 2x that, as a regression bound.
 #[test]
 fn disturbance_torques_change_the_momentum_by_a_plausible_amount() {
     let scenario = Scenario::default_seam().expect("valid");
@@ -222,18 +232,18 @@ fn disturbance_torques_change_the_momentum_by_a_plausible_amount() {
         .expect("propagates");
     let dh = (h(&truth.state()) - h(&s0)).norm();
     println!("|dH| over one orbit with disturbances: {dh:.3e} N m s");
-    assert!(dh > 1e-7 && dh < 5.8e-4, "{dh}");
+    assert!(dh > 1e-7 && dh < 8.7e-5, "{dh} (measured 4.32e-5)");
 }
 
-/// Gravity-gradient pitch libration: with the minor axis (body x) along nadir and body y along
-/// the negative orbit normal, a small pitch offset oscillates at
-/// w_p = n sqrt(3 (I_roll - I_yaw) / I_pitch) (Hughes 1986, "Spacecraft Attitude Dynamics",
-/// sec. 9.3; Wertz 1978, sec. 18.3), here roll = body z, yaw = body x, pitch = body y:
-/// w_p = 1.351 n. Residual dipole and centre-of-pressure arm are zeroed so that gravity
-/// gradient is the only torque. The measured period (mean of upward zero crossings over 3
-/// orbits) must match to 0.5 %: the 5 deg amplitude lengthens it by about (2 theta)^2 / 16 =
-/// 0.2 %, and J2 and the small osculating eccentricity perturb the orbit rate by < 0.3 %.
-/// Measured: +0.13 %.
+/// Gravity-gradient pitch libration: with the minor axis (body x) along nadir and body y along the
+/// negative orbit normal, a small pitch offset oscillates at w_p = n sqrt(3 (I_roll - I_yaw) /
+/// I_pitch) (Hughes 1986, "Spacecraft Attitude Dynamics", sec. 9.3; Wertz 1978, sec. 18.3), here
+/// roll = body z, yaw = body x, pitch = body y: w_p = 1.351 n. Residual dipole and
+/// centre-of-pressure arm are zeroed so that gravity gradient is the only torque. The measured
+/// period (mean of upward zero crossings over 3 orbits) must match to 0.5 %: the 5 deg amplitude
+/// lengthens it by about (2 theta)^2 / 16 = 0.2 %, and J2 and the small osculating eccentricity
+/// perturb the orbit rate by < 0.3 %. Measured: +0.131 % (with `cargo test -p sim --test truth --
+/// --nocapture`); held to 0.27 %, 2x that, as a regression bound.
 #[test]
 fn gravity_gradient_pitch_libration_has_the_textbook_period() {
     let mut scenario = Scenario::default_seam().expect("valid");
@@ -294,5 +304,8 @@ fn gravity_gradient_pitch_libration_has_the_textbook_period() {
          ({:+.3} %)",
         (measured / expected_period - 1.0) * 100.0
     );
-    assert!((measured / expected_period - 1.0).abs() < 0.005);
+    assert!(
+        (measured / expected_period - 1.0).abs() < 0.0027,
+        "measured {measured} s vs {expected_period} s (measured +0.131 %)"
+    );
 }

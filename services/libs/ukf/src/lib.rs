@@ -5,6 +5,36 @@
 //! prediction) with the errata of docs/reference.md section 2 (sums over all `P` points, not to
 //! `2L`; alpha = 1, beta = 2, kappa = 0 keeps symmetric weights non-negative).
 //!
+//! # Examples
+//!
+//! A constant-velocity model (position m, velocity m/s) observed in position once a second:
+//! the filter learns the 2 m/s it was not told.
+//!
+//! ```
+//! use nalgebra::{Matrix1, Matrix2, SMatrix, Vector1, Vector2};
+//! use ukf::{Gate, SigmaPoints, Ukf, UkfError};
+//!
+//! let points = SigmaPoints::<2, 4>::spherical_simplex(0.25)?;
+//! let mut filter = Ukf::new(points, Vector2::new(0.0, 1.0), Matrix2::identity())?;
+//! let q = Matrix2::identity() * 1e-4;
+//! let r = Matrix1::new(0.01);
+//! let gate = Gate::<1>::chi_square(0.999)?;
+//! for k in 1..=20 {
+//!     // Every point moves 1 s along its own velocity.
+//!     filter.predict(&q, |chi: &mut SMatrix<f64, 2, 4>| -> Result<(), UkfError> {
+//!         for mut x in chi.column_iter_mut() {
+//!             x[0] += x[1];
+//!         }
+//!         Ok(())
+//!     })?;
+//!     let z = Vector1::new(2.0 * f64::from(k));
+//!     filter.update(&z, &r, &gate, |x| Vector1::new(x[0]))?;
+//! }
+//! assert!((filter.state()[1] - 2.0).abs() < 0.05);
+//! assert_eq!(filter.stats().accepted, 20);
+//! # Ok::<(), UkfError>(())
+//! ```
+//!
 //! # Public API
 //!
 //! ```text

@@ -1,49 +1,12 @@
-//! A counting global allocator proves that predict and update do not touch the heap, with a
-//! control allocation proving that the counter counts.
-#![allow(unsafe_code)] // the GlobalAlloc impl below; it only forwards to the system allocator
+//! The counting global allocator of `test-support` proves that predict and update do not
+//! touch the heap, with a control allocation proving that the counter counts.
 
 use nalgebra::{SMatrix, SVector};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use test_support::CountingAllocator;
 use ukf::{Gate, SigmaPoints, Ukf, UkfError};
 
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-/// Counts the allocations of the current thread while it is armed (the harness's own threads
-/// cannot disturb the count). `realloc` and `alloc_zeroed` keep their default methods, which
-/// go through `alloc` and so are counted too.
-struct Counting;
-
-// SAFETY: every call forwards unchanged to `System`; the bookkeeping touches only
-// const-initialised thread-locals, which never allocate.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.with(Cell::get) {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Heap allocations made by `work` on this thread.
-fn count_allocations(work: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.with(Cell::get);
-    ARMED.with(|a| a.set(true));
-    work();
-    ARMED.with(|a| a.set(false));
-    ALLOCATIONS.with(Cell::get) - before
-}
+static ALLOCATOR: CountingAllocator = CountingAllocator::new();
 
 #[test]
 fn predict_and_update_do_not_allocate() {
@@ -54,7 +17,7 @@ fn predict_and_update_do_not_allocate() {
     let r = SMatrix::<f64, 3, 3>::identity() * 1e-2;
     let gate = Gate::<3>::chi_square(0.999).expect("valid");
     let mut predicted = true;
-    let allocations = count_allocations(|| {
+    let allocations = ALLOCATOR.count(|| {
         for k in 0..100 {
             predicted &= f
                 .predict(
@@ -75,7 +38,7 @@ fn predict_and_update_do_not_allocate() {
         }
     });
     // Control: one box made while armed is seen, so the zero below is a measurement.
-    let control = count_allocations(|| drop(std::hint::black_box(Box::new(42u64))));
+    let control = ALLOCATOR.count(|| drop(std::hint::black_box(Box::new(42u64))));
     assert_eq!(control, 1, "the counting allocator is not counting");
     assert_eq!(
         allocations, 0,

@@ -1,0 +1,203 @@
+//! Property tests (proptest) of the input guard, `bus::InputGuard::check`, over arbitrary
+//! streams of sample headers and payloads (no iceoryx2 involved): repeated, reordered and
+//! skipped sequence numbers, interleaved and restarting producers, time going back and
+//! standing still, NaN and infinite values.
+//!
+//! For any stream from at most 4 producer instances (the number the guard tracks at once, the
+//! private `TRACKED_PRODUCERS`; a stream with more evicts the least recently seen producer,
+//! which is then taken for a new one):
+//! - the accepted samples have strictly increasing sequence numbers per producer and
+//!   non-decreasing valid times overall;
+//! - a sample with a non-finite value is never accepted;
+//! - the counters add up: every sample is counted exactly once, as accepted or under its
+//!   rejection, and `restarts` is the number of producers after the first;
+//! - every decision is the one of a reference model with unbounded memory (last sequence per
+//!   producer, moved on by every sample that is not a duplicate; last accepted time).
+//!
+//! The checks are exact (integers and booleans): there is no tolerance.
+
+use std::collections::HashMap;
+
+use bus::{GuardCounts, InputGuard, Rejection};
+use ipc_types::{MagVector, SampleHeader};
+use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
+
+/// proptest's defaults (256 cases, `PROPTEST_CASES` overrides), with failing cases saved next
+/// to this file (`*.proptest-regressions`, replayed first on the next run): the default
+/// location needs a `lib.rs` or `main.rs` above the test and warns for integration tests.
+fn proptest_config() -> ProptestConfig {
+    ProptestConfig {
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource(
+            "proptest-regressions",
+        ))),
+        ..ProptestConfig::default()
+    }
+}
+
+/// Producers tracked at once by the guard (`TRACKED_PRODUCERS` in `guard.rs`).
+const TRACKED_PRODUCERS: usize = 4;
+
+/// Instance ids: random 64-bit numbers in flight; here a few fixed ones including the
+/// extremes.
+const PRODUCER_IDS: [u64; TRACKED_PRODUCERS] = [0, 7, 0x9e37_79b9_7f4a_7c15, u64::MAX];
+
+/// One sample of a generated stream, as steps relative to the stream so far.
+#[derive(Debug, Clone)]
+struct Step {
+    /// Index into [`PRODUCER_IDS`].
+    producer: usize,
+    /// Change of this producer's sequence number from its previous sample (saturating at 0 and
+    /// `u64::MAX`): mostly +1, often a repeat or a step back, sometimes a skip.
+    sequence_step: i64,
+    /// Change of the valid time from the previous sample of any producer, ns: mostly forward,
+    /// often equal or backwards.
+    time_step_ns: i64,
+    /// The payload's three values; any may be NaN or infinite.
+    payload: [f64; 3],
+}
+
+fn value() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        12 => -1e5f64..1e5,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(f64::NEG_INFINITY),
+    ]
+}
+
+fn step(producers: usize) -> impl Strategy<Value = Step> {
+    (
+        0..producers,
+        prop_oneof![6 => Just(1i64), 2 => -3i64..=0, 1 => 2i64..=1_000, 1 => Just(i64::MAX)],
+        prop_oneof![6 => 1i64..=1_000_000, 2 => Just(0i64), 2 => -1_000_000i64..0],
+        [value(), value(), value()],
+    )
+        .prop_map(|(producer, sequence_step, time_step_ns, payload)| Step {
+            producer,
+            sequence_step,
+            time_step_ns,
+            payload,
+        })
+}
+
+/// Streams of up to 300 samples from 1 to [`TRACKED_PRODUCERS`] producers.
+fn stream() -> impl Strategy<Value = Vec<Step>> {
+    (1..=TRACKED_PRODUCERS)
+        .prop_flat_map(|producers| prop::collection::vec(step(producers), 0..300))
+}
+
+/// The headers and payloads of a stream: each producer's first sample starts at a random
+/// sequence number (a producer already running when the consumer starts) and time starts at
+/// an arbitrary TAI instant.
+fn samples(steps: &[Step], first_sequence: u64) -> Vec<(SampleHeader, MagVector)> {
+    let mut sequences: [Option<u64>; TRACKED_PRODUCERS] = [None; TRACKED_PRODUCERS];
+    let mut t_valid_ns: i64 = 830_000_000_000_000_000;
+    steps
+        .iter()
+        .map(|s| {
+            let sequence = match sequences[s.producer] {
+                None => first_sequence,
+                Some(last) => last.saturating_add_signed(s.sequence_step),
+            };
+            sequences[s.producer] = Some(sequence);
+            t_valid_ns += s.time_step_ns;
+            let header = SampleHeader {
+                sequence,
+                t_valid_ns,
+                t_published_ns: t_valid_ns,
+                producer_instance_id: PRODUCER_IDS[s.producer],
+            };
+            (
+                header,
+                MagVector {
+                    b_body_nT: s.payload,
+                },
+            )
+        })
+        .collect()
+}
+
+/// The guard's documented rules with unbounded memory.
+#[derive(Default)]
+struct Model {
+    last_sequence: HashMap<u64, u64>,
+    last_accepted_t_valid_ns: Option<i64>,
+}
+
+impl Model {
+    fn check(&mut self, header: &SampleHeader, finite: bool) -> Result<(), Rejection> {
+        let producer = header.producer_instance_id;
+        if self
+            .last_sequence
+            .get(&producer)
+            .is_some_and(|&last| header.sequence <= last)
+        {
+            return Err(Rejection::DuplicateSequence);
+        }
+        self.last_sequence.insert(producer, header.sequence);
+        if self
+            .last_accepted_t_valid_ns
+            .is_some_and(|last| header.t_valid_ns < last)
+        {
+            return Err(Rejection::TimeBackwards);
+        }
+        if !finite {
+            return Err(Rejection::NonFinite);
+        }
+        self.last_accepted_t_valid_ns = Some(header.t_valid_ns);
+        Ok(())
+    }
+}
+
+proptest! {
+    #![proptest_config(proptest_config())]
+
+    #[test]
+    fn accepted_samples_are_ordered_finite_and_counted(
+        steps in stream(),
+        first_sequence in prop_oneof![Just(0u64), any::<u64>()],
+    ) {
+        let samples = samples(&steps, first_sequence);
+        let mut guard = InputGuard::new();
+        let mut model = Model::default();
+        let mut expected = GuardCounts::default();
+        let mut last_accepted_sequence: HashMap<u64, u64> = HashMap::new();
+        let mut last_accepted_t_valid_ns: Option<i64> = None;
+        for (k, (header, payload)) in samples.iter().enumerate() {
+            let finite = payload.b_body_nT.iter().all(|v| v.is_finite());
+            let decision = guard.check(header, payload);
+            prop_assert_eq!(decision, model.check(header, finite), "sample {}: {:?}", k, header);
+            match decision {
+                Ok(()) => {
+                    expected.accepted += 1;
+                    prop_assert!(finite, "sample {k}: a non-finite payload was accepted");
+                    let producer = header.producer_instance_id;
+                    if let Some(&last) = last_accepted_sequence.get(&producer) {
+                        prop_assert!(header.sequence > last, "sample {k}: sequence not increasing");
+                    }
+                    last_accepted_sequence.insert(producer, header.sequence);
+                    if let Some(last) = last_accepted_t_valid_ns {
+                        prop_assert!(header.t_valid_ns >= last, "sample {k}: time went back");
+                    }
+                    last_accepted_t_valid_ns = Some(header.t_valid_ns);
+                }
+                Err(Rejection::NonFinite) => {
+                    prop_assert!(!finite);
+                    expected.non_finite += 1;
+                }
+                Err(Rejection::DuplicateSequence) => expected.duplicate += 1,
+                Err(Rejection::TimeBackwards) => expected.time_backwards += 1,
+            }
+            prop_assert_eq!(guard.last_accepted_t_valid_ns(), last_accepted_t_valid_ns);
+        }
+        let producers_seen = model.last_sequence.len() as u64;
+        expected.restarts = producers_seen.saturating_sub(1);
+        let counts = guard.counts();
+        prop_assert_eq!(counts, expected);
+        prop_assert_eq!(
+            counts.accepted + counts.non_finite + counts.duplicate + counts.time_backwards,
+            samples.len() as u64
+        );
+    }
+}
