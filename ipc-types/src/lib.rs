@@ -428,7 +428,7 @@ pub struct StepDone {
 
 /// Periodic health counters of one service (for the orchestrator and the tests).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::HealthV2"))]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::HealthV3"))]
 #[repr(C)]
 pub struct Health {
     /// [`Stage::code`] of the sender.
@@ -441,6 +441,8 @@ pub struct Health {
     pub rejected_duplicate: u64,
     /// Samples rejected because their valid time went backwards.
     pub rejected_time_backwards: u64,
+    /// Samples rejected because their valid time was too far ahead of the receiver's.
+    pub rejected_time_ahead: u64,
     /// Upstream producer restarts seen (new instance id on an input).
     pub upstream_restarts: u64,
     /// Steps processed with a needed input missing or stale.

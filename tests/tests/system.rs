@@ -440,18 +440,33 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
         let good = RawMagnetometer {
             b_body_nT: [20_000.0, 0.0, 30_000.0],
         };
-        // Far in the future, so only the NaN can be the reason.
+        // The injector's first sample is a plausible reading at the current step, so that it
+        // is a known producer (a new producer's first sample may restart the time).
         let header = SampleHeader {
-            sequence: 5,
-            t_valid_ns: now_ns + 1_000_000_000_000_000,
+            sequence: 4,
+            t_valid_ns: now_ns,
             t_published_ns: now_ns,
             producer_instance_id: injector.instance_id(),
         };
-        raw.send_with_header(header, &nan).expect("NaN frame");
-        raw.send_with_header(header, &nan)
+        raw.send_with_header(header, &good).expect("plausible frame");
+        let nan_header = SampleHeader {
+            sequence: 5,
+            ..header
+        };
+        raw.send_with_header(nan_header, &nan).expect("NaN frame");
+        raw.send_with_header(nan_header, &nan)
             .expect("duplicate sequence number");
-        let backwards = SampleHeader {
+        // A finite sample dated 11.6 days ahead: before the guard bounded the time ahead, it
+        // was accepted and every later genuine sample was refused as time backwards, which
+        // silenced the magnetometer for the rest of the run.
+        let ahead = SampleHeader {
             sequence: 6,
+            t_valid_ns: now_ns + 1_000_000_000_000_000,
+            ..header
+        };
+        raw.send_with_header(ahead, &good).expect("future-dated frame");
+        let backwards = SampleHeader {
+            sequence: 7,
             t_valid_ns: 0,
             ..header
         };
@@ -473,8 +488,18 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
         "{}",
         s["health"]
     );
-    // The receiver kept running: every step was processed downstream.
+    assert_eq!(counter("rejected_time_ahead"), Some(1), "{}", s["health"]);
+    // The receiver kept running: every step was processed downstream, and the genuine
+    // magnetometer samples after the future-dated one still reached the attitude filter (its
+    // magnetometer NIS is averaged over the steps after the 1800 s convergence time: measured
+    // 4002, one per step; a silenced magnetometer gives 0, so half of it is the bound).
     assert_attitude_published_every_step(&s);
+    let mag_updates = s["attitude_nis"]["mag"]["count"].as_u64();
+    eprintln!("magnetometer updates after convergence: {mag_updates:?}");
+    assert!(
+        mag_updates.is_some_and(|n| n > 2000),
+        "magnetometer updates after convergence: {mag_updates:?}"
+    );
     assert_domain_clean(&domain_name);
 }
 

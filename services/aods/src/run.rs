@@ -972,6 +972,7 @@ fn health_json(h: &Health) -> Value {
         "rejected_non_finite": h.rejected_non_finite,
         "rejected_duplicate": h.rejected_duplicate,
         "rejected_time_backwards": h.rejected_time_backwards,
+        "rejected_time_ahead": h.rejected_time_ahead,
         "upstream_restarts": h.upstream_restarts,
         "stale_steps": h.stale_steps,
         "swept_notifications": h.swept_notifications,

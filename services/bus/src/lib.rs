@@ -11,6 +11,32 @@
 //! - [`ServiceArgs`]: the common command line; [`init_tracing`]; [`process`] helpers.
 //!
 //! Reference: iceoryx2 0.10 notes, docs/reference.md section 7.
+//!
+//! # Examples
+//!
+//! The input guard every receiver applies before a sample touches any state (no running
+//! iceoryx2 needed):
+//!
+//! ```
+//! use bus::{InputGuard, Rejection};
+//! use ipc_types::{MagVector, SampleHeader};
+//!
+//! let header = |sequence, t_valid_ns| SampleHeader {
+//!     sequence, t_valid_ns, t_published_ns: t_valid_ns, producer_instance_id: 7,
+//! };
+//! let field = MagVector { b_body_nT: [20_000.0, -3_000.0, 41_000.0] };
+//! let now_ns = 5_000; // the receiver's time (the step's, in lockstep)
+//! let mut guard = InputGuard::new();
+//! assert_eq!(guard.check(&header(0, 1_000), &field, now_ns), Ok(()));
+//! assert_eq!(guard.check(&header(0, 2_000), &field, now_ns), Err(Rejection::DuplicateSequence));
+//! assert_eq!(guard.check(&header(1, 500), &field, now_ns), Err(Rejection::TimeBackwards));
+//! let a_day_ahead = 86_400_000_000_000;
+//! assert_eq!(guard.check(&header(2, a_day_ahead), &field, now_ns), Err(Rejection::TimeAhead));
+//! let nan = MagVector { b_body_nT: [f64::NAN, 0.0, 0.0] };
+//! assert_eq!(guard.check(&header(3, 3_000), &nan, now_ns), Err(Rejection::NonFinite));
+//! assert_eq!(guard.check(&header(4, 3_000), &field, now_ns), Ok(()));
+//! assert_eq!(guard.counts().accepted, 2);
+//! ```
 
 mod args;
 mod error;

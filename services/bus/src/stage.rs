@@ -119,6 +119,7 @@ impl StageShell {
         self.health.rejected_non_finite = report.inputs.non_finite;
         self.health.rejected_duplicate = report.inputs.duplicate;
         self.health.rejected_time_backwards = report.inputs.time_backwards;
+        self.health.rejected_time_ahead = report.inputs.time_ahead;
         self.health.upstream_restarts = report.inputs.restarts;
         self.health.stale_steps = report.stale_steps;
         self.health.swept_notifications = loop_stats.swept_notifications();

@@ -7,12 +7,16 @@
 //! private `TRACKED_PRODUCERS`; a stream with more evicts the least recently seen producer,
 //! which is then taken for a new one):
 //! - the accepted samples have strictly increasing sequence numbers per producer and
-//!   non-decreasing valid times overall;
+//!   non-decreasing valid times from one restart (a producer instance never seen before, which
+//!   may start from an earlier time) to the next;
+//! - no accepted sample is dated more than `InputGuard::MAX_AHEAD_NS` after the receiver's
+//!   time, and a sample dated further ahead never moves the guard's time;
 //! - a sample with a non-finite value is never accepted;
 //! - the counters add up: every sample is counted exactly once, as accepted or under its
 //!   rejection, and `restarts` is the number of producers after the first;
 //! - every decision is the one of a reference model with unbounded memory (last sequence per
-//!   producer, moved on by every sample that is not a duplicate; last accepted time).
+//!   producer, moved on by every sample that is not a duplicate; last accepted time; the new
+//!   producer none of whose samples was accepted yet).
 //!
 //! The checks are exact (integers and booleans): there is no tolerance.
 
@@ -55,6 +59,9 @@ struct Step {
     time_step_ns: i64,
     /// The payload's three values; any may be NaN or infinite.
     payload: [f64; 3],
+    /// The receiver's time minus the sample's valid time, ns: mostly behind the receiver,
+    /// sometimes ahead of it by less or more than `InputGuard::MAX_AHEAD_NS` (1 s).
+    receiver_lead_ns: i64,
 }
 
 fn value() -> impl Strategy<Value = f64> {
@@ -72,13 +79,17 @@ fn step(producers: usize) -> impl Strategy<Value = Step> {
         prop_oneof![6 => Just(1i64), 2 => -3i64..=0, 1 => 2i64..=1_000, 1 => Just(i64::MAX)],
         prop_oneof![6 => 1i64..=1_000_000, 2 => Just(0i64), 2 => -1_000_000i64..0],
         [value(), value(), value()],
+        prop_oneof![8 => 0i64..=2_000_000_000, 2 => -3_000_000_000i64..0],
     )
-        .prop_map(|(producer, sequence_step, time_step_ns, payload)| Step {
-            producer,
-            sequence_step,
-            time_step_ns,
-            payload,
-        })
+        .prop_map(
+            |(producer, sequence_step, time_step_ns, payload, receiver_lead_ns)| Step {
+                producer,
+                sequence_step,
+                time_step_ns,
+                payload,
+                receiver_lead_ns,
+            },
+        )
 }
 
 /// Streams of up to 300 samples from 1 to [`TRACKED_PRODUCERS`] producers.
@@ -90,7 +101,7 @@ fn stream() -> impl Strategy<Value = Vec<Step>> {
 /// The headers and payloads of a stream: each producer's first sample starts at a random
 /// sequence number (a producer already running when the consumer starts) and time starts at
 /// an arbitrary TAI instant.
-fn samples(steps: &[Step], first_sequence: u64) -> Vec<(SampleHeader, MagVector)> {
+fn samples(steps: &[Step], first_sequence: u64) -> Vec<(SampleHeader, MagVector, i64)> {
     let mut sequences: [Option<u64>; TRACKED_PRODUCERS] = [None; TRACKED_PRODUCERS];
     let mut t_valid_ns: i64 = 830_000_000_000_000_000;
     steps
@@ -113,6 +124,7 @@ fn samples(steps: &[Step], first_sequence: u64) -> Vec<(SampleHeader, MagVector)
                 MagVector {
                     b_body_nT: s.payload,
                 },
+                t_valid_ns + s.receiver_lead_ns,
             )
         })
         .collect()
@@ -123,27 +135,34 @@ fn samples(steps: &[Step], first_sequence: u64) -> Vec<(SampleHeader, MagVector)
 struct Model {
     last_sequence: HashMap<u64, u64>,
     last_accepted_t_valid_ns: Option<i64>,
+    restarting: Option<u64>,
 }
 
 impl Model {
-    fn check(&mut self, header: &SampleHeader, finite: bool) -> Result<(), Rejection> {
+    fn check(&mut self, header: &SampleHeader, finite: bool, now_ns: i64) -> Result<(), Rejection> {
         let producer = header.producer_instance_id;
-        if self
-            .last_sequence
-            .get(&producer)
-            .is_some_and(|&last| header.sequence <= last)
-        {
-            return Err(Rejection::DuplicateSequence);
+        match self.last_sequence.get(&producer) {
+            Some(&last) if header.sequence <= last => return Err(Rejection::DuplicateSequence),
+            Some(_) => {}
+            None => self.restarting = Some(producer),
         }
         self.last_sequence.insert(producer, header.sequence);
-        if self
-            .last_accepted_t_valid_ns
-            .is_some_and(|last| header.t_valid_ns < last)
+        if header.t_valid_ns > now_ns.saturating_add(InputGuard::MAX_AHEAD_NS) {
+            return Err(Rejection::TimeAhead);
+        }
+        let restarting = self.restarting == Some(producer);
+        if !restarting
+            && self
+                .last_accepted_t_valid_ns
+                .is_some_and(|last| header.t_valid_ns < last)
         {
             return Err(Rejection::TimeBackwards);
         }
         if !finite {
             return Err(Rejection::NonFinite);
+        }
+        if restarting {
+            self.restarting = None;
         }
         self.last_accepted_t_valid_ns = Some(header.t_valid_ns);
         Ok(())
@@ -164,10 +183,16 @@ proptest! {
         let mut expected = GuardCounts::default();
         let mut last_accepted_sequence: HashMap<u64, u64> = HashMap::new();
         let mut last_accepted_t_valid_ns: Option<i64> = None;
-        for (k, (header, payload)) in samples.iter().enumerate() {
+        let mut producers_accepted: Vec<u64> = Vec::new();
+        for (k, (header, payload, now_ns)) in samples.iter().enumerate() {
             let finite = payload.b_body_nT.iter().all(|v| v.is_finite());
-            let decision = guard.check(header, payload);
-            prop_assert_eq!(decision, model.check(header, finite), "sample {}: {:?}", k, header);
+            let before = guard.last_accepted_t_valid_ns();
+            let decision = guard.check(header, payload, *now_ns);
+            prop_assert_eq!(
+                decision,
+                model.check(header, finite, *now_ns),
+                "sample {}: {:?} at {}", k, header, now_ns
+            );
             match decision {
                 Ok(()) => {
                     expected.accepted += 1;
@@ -177,8 +202,19 @@ proptest! {
                         prop_assert!(header.sequence > last, "sample {k}: sequence not increasing");
                     }
                     last_accepted_sequence.insert(producer, header.sequence);
-                    if let Some(last) = last_accepted_t_valid_ns {
+                    prop_assert!(
+                        header.t_valid_ns <= now_ns.saturating_add(InputGuard::MAX_AHEAD_NS),
+                        "sample {k}: accepted too far ahead of the receiver"
+                    );
+                    // Time may go back only with the first accepted sample of a new producer.
+                    let first_of_producer = !producers_accepted.contains(&producer);
+                    if let Some(last) = last_accepted_t_valid_ns
+                        && !first_of_producer
+                    {
                         prop_assert!(header.t_valid_ns >= last, "sample {k}: time went back");
+                    }
+                    if first_of_producer {
+                        producers_accepted.push(producer);
                     }
                     last_accepted_t_valid_ns = Some(header.t_valid_ns);
                 }
@@ -188,6 +224,10 @@ proptest! {
                 }
                 Err(Rejection::DuplicateSequence) => expected.duplicate += 1,
                 Err(Rejection::TimeBackwards) => expected.time_backwards += 1,
+                Err(Rejection::TimeAhead) => {
+                    prop_assert_eq!(guard.last_accepted_t_valid_ns(), before, "moved by a sample ahead");
+                    expected.time_ahead += 1;
+                }
             }
             prop_assert_eq!(guard.last_accepted_t_valid_ns(), last_accepted_t_valid_ns);
         }
@@ -196,7 +236,11 @@ proptest! {
         let counts = guard.counts();
         prop_assert_eq!(counts, expected);
         prop_assert_eq!(
-            counts.accepted + counts.non_finite + counts.duplicate + counts.time_backwards,
+            counts.accepted
+                + counts.non_finite
+                + counts.duplicate
+                + counts.time_backwards
+                + counts.time_ahead,
             samples.len() as u64
         );
     }

@@ -36,7 +36,7 @@ fn samples_carry_the_header_wake_the_loop_and_leave_no_files() {
         let stats = LoopStats::default();
         let exit = runloop::run::<bus::BusError>(&[&subscriber], None, None, &stats, |wake| {
             assert_eq!(wake, Wake::Inputs);
-            subscriber.drain(|r| match guard.check(&r.header, &r.payload) {
+            subscriber.drain(|r| match guard.check(&r.header, &r.payload, i64::MAX) {
                 Ok(()) => received.push(r),
                 Err(e) => rejected.push(e),
             })?;

@@ -49,15 +49,15 @@ fn run() -> Result<(), Error> {
             let [g_sun, g_mag, g_st, g_orbit] = &mut guards;
             let reject = |what: &str, reason| tracing::warn!(what, ?reason, "input rejected");
             let mut inputs = AttitudeInputs::default();
-            sun.drain(|r| match g_sun.check(&r.header, &r.payload) {
+            sun.drain(|r| match g_sun.check(&r.header, &r.payload, step.t_ns) {
                 Ok(()) => inputs.add_sun(&r.payload),
                 Err(e) => reject("sun vector", e),
             })?;
-            mag.drain(|r| match g_mag.check(&r.header, &r.payload) {
+            mag.drain(|r| match g_mag.check(&r.header, &r.payload, step.t_ns) {
                 Ok(()) => inputs.add_mag(&r.payload),
                 Err(e) => reject("magnetometer vector", e),
             })?;
-            star_tracker.drain(|r| match g_st.check(&r.header, &r.payload) {
+            star_tracker.drain(|r| match g_st.check(&r.header, &r.payload, step.t_ns) {
                 Ok(()) => {
                     if let Err(e) = inputs.add_star_tracker(&r.payload) {
                         tracing::warn!(%e, "star-tracker quaternion not used");
@@ -65,7 +65,7 @@ fn run() -> Result<(), Error> {
                 }
                 Err(e) => reject("star-tracker quaternion", e),
             })?;
-            orbit.drain(|r| match g_orbit.check(&r.header, &r.payload) {
+            orbit.drain(|r| match g_orbit.check(&r.header, &r.payload, step.t_ns) {
                 Ok(()) => stage.set_orbit_estimate(r.header.t_valid_ns, &r.payload),
                 Err(e) => reject("orbit estimate", e),
             })?;

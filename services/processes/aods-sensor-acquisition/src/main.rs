@@ -76,7 +76,7 @@ fn run() -> Result<(), Error> {
                 }
             } else {
                 let mut commanded = None;
-                power_commands.drain(|r| match command_guard.check(&r.header, &r.payload) {
+                power_commands.drain(|r| match command_guard.check(&r.header, &r.payload, step.t_ns) {
                     Ok(()) => commanded = Some(r.payload.power_on != 0),
                     Err(reason) => tracing::warn!(?reason, "GPS power command rejected"),
                 })?;

@@ -119,15 +119,15 @@ fn run() -> Result<(), Error> {
                 if step > last_step {
                     return Ok(None);
                 }
+                let t = epoch.plus_seconds(step as f64 * STEP_S);
                 let mut rail = None;
-                power_rail.drain(|r| match rail_guard.check(&r.header, &r.payload) {
+                power_rail.drain(|r| match rail_guard.check(&r.header, &r.payload, t.tai_ns()) {
                     Ok(()) => rail = Some(r.payload.power_on != 0),
                     Err(reason) => tracing::warn!(?reason, "power rail command rejected"),
                 })?;
                 if let Some(on) = rail {
                     world.set_gps_power(on);
                 }
-                let t = epoch.plus_seconds(step as f64 * STEP_S);
                 let samples = world.step(t)?;
                 // Stamped when the samples leave the hardware stand-in, after the world's own
                 // computation: the start of the latency that `aods run --realtime` reports.
