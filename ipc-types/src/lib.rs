@@ -59,7 +59,11 @@ impl<T> Transport for T {}
 /// The user header every sample on every AODS service carries (docs/design.md "Every sample carries
 /// a header"). Staleness, restarts and latency are read from it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::SampleHeaderV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::SampleHeaderV1")
+)]
 #[repr(C)]
 pub struct SampleHeader {
     /// Per-publisher sequence number, starting at 0 for a new producer instance and
@@ -88,7 +92,11 @@ pub const STAR_TRACKER_COUNT: usize = 2;
 
 /// Raw coarse-sun-sensor output: one photocurrent per sensor, as read by the ADC.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::RawSunSensorsV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::RawSunSensorsV1")
+)]
 #[repr(C)]
 pub struct RawSunSensors {
     /// Photocurrent of each of the 9 sun sensors, A (index order = the sim's mounting table).
@@ -97,7 +105,11 @@ pub struct RawSunSensors {
 
 /// Raw fluxgate magnetometer sample, in the magnetometer's (= body) axes.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::RawMagnetometerV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::RawMagnetometerV1")
+)]
 #[repr(C)]
 pub struct RawMagnetometer {
     /// Measured magnetic flux density, body axes, nT (bias and noise included).
@@ -106,7 +118,11 @@ pub struct RawMagnetometer {
 
 /// Raw output of one star tracker: its attitude solution expressed for the body.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::RawStarTrackerV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::RawStarTrackerV1")
+)]
 #[repr(C)]
 pub struct RawStarTracker {
     /// Which tracker: 0 = frame-mounted, 1 = boom-mounted.
@@ -120,7 +136,11 @@ pub struct RawStarTracker {
 
 /// Raw GPS receiver fix, as the receiver gives it (ECEF = ITRF).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::RawGpsFixV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::RawGpsFixV1")
+)]
 #[repr(C)]
 pub struct RawGpsFix {
     /// 1 when the receiver is powered, locked and reports a fix; 0 otherwise.
@@ -135,7 +155,11 @@ pub struct RawGpsFix {
 
 /// The GPS receiver's power-rail state as commanded to the hardware (acquisition -> sim).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::GpsPowerRailV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::GpsPowerRailV1")
+)]
 #[repr(C)]
 pub struct GpsPowerRail {
     /// 1 = rail on, 0 = rail off.
@@ -150,7 +174,11 @@ pub struct GpsPowerRail {
 /// `aods-sensor-acquisition`. Sensors run at different rates: a `*_fresh` flag of 0 means the
 /// sensor produced nothing new in this cycle and its field must be ignored.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::SensorFrameV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::SensorFrameV1")
+)]
 #[repr(C)]
 pub struct SensorFrame {
     /// 1 when `sun_currents_a` holds a new in-range reading.
@@ -169,7 +197,11 @@ pub struct SensorFrame {
 
 /// A GPS fix accepted by acquisition (range-checked, time-tagged), for the orbit UKF.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::GpsFixV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::GpsFixV1")
+)]
 #[repr(C)]
 pub struct GpsFix {
     /// Position, ECEF (ITRF), m.
@@ -182,7 +214,11 @@ pub struct GpsFix {
 
 /// The orbit UKF's GPS power-duty scheduler's decision (orbit-ukf -> acquisition).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::GpsPowerCommandV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::GpsPowerCommandV1")
+)]
 #[repr(C)]
 pub struct GpsPowerCommand {
     /// 1 = power the receiver, 0 = switch it off.
@@ -191,7 +227,11 @@ pub struct GpsPowerCommand {
 
 /// Prefiltered body sun direction (Max Current over the 9 sensors, normalised).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::SunVectorV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::SunVectorV1")
+)]
 #[repr(C)]
 pub struct SunVector {
     /// 1 when the vector may be used (sunlit, enough current, good geometry).
@@ -202,7 +242,11 @@ pub struct SunVector {
 
 /// Prefiltered magnetometer vector.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::MagVectorV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::MagVectorV1")
+)]
 #[repr(C)]
 pub struct MagVector {
     /// Magnetic flux density, body axes, nT (magnitude kept, not normalised).
@@ -211,7 +255,11 @@ pub struct MagVector {
 
 /// Prefiltered star-tracker quaternion (sign-continuous, renormalised).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::StarTrackerQuatV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::StarTrackerQuatV1")
+)]
 #[repr(C)]
 pub struct StarTrackerQuat {
     /// Which tracker: 0 = frame-mounted, 1 = boom-mounted.
@@ -227,7 +275,11 @@ pub const ATTITUDE_STATE_DIM: usize = 9;
 
 /// The orbit UKF's estimate (GCRF).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::OrbitEstimateV2"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::OrbitEstimateV2")
+)]
 #[repr(C)]
 pub struct OrbitEstimate {
     /// 1 when no GPS fix was used for longer than the configured staleness limit (the estimate
@@ -267,7 +319,11 @@ impl Default for OrbitEstimate {
 
 /// The attitude UKF's estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::AttitudeEstimateV2"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::AttitudeEstimateV2")
+)]
 #[repr(C)]
 pub struct AttitudeEstimate {
     /// 1 when no measurement update happened for longer than the staleness limit (pure
@@ -413,7 +469,11 @@ impl Stage {
 /// upstream stages; the simulator starts step k + 1 once every consumer has marked step k.
 /// In real-time mode the markers are still sent (they mark cycle boundaries) but nobody waits.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::StepDoneV1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::StepDoneV1")
+)]
 #[repr(C)]
 pub struct StepDone {
     /// [`Stage::code`] of the sender.
@@ -428,7 +488,11 @@ pub struct StepDone {
 
 /// Periodic health counters of one service (for the orchestrator and the tests).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("aods::HealthV3"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::HealthV3")
+)]
 #[repr(C)]
 pub struct Health {
     /// [`Stage::code`] of the sender.

@@ -3,7 +3,9 @@
 //! drop their ports and node, and the last one out retires the domain. And one domain, one
 //! run: a second `aods run` on a live domain is refused.
 
-use aods_system_tests::{AodsRun, assert_domain_clean, processes_mentioning, serial, unique_domain};
+use aods_system_tests::{
+    AodsRun, assert_domain_clean, processes_mentioning, serial, unique_domain,
+};
 use std::time::{Duration, Instant};
 
 /// Start-up of the five services on a loaded 2-core machine: generous.
@@ -17,7 +19,10 @@ const ORPHAN_BOUND: Duration = Duration::from_secs(1);
 fn services_of(domain: &str, supervisor: u32) -> Vec<u32> {
     let named = processes_mentioning(&format!("--domain\0{domain}\0"));
     let supervised = processes_mentioning(&format!("--supervisor-pid\0{supervisor}"));
-    named.into_iter().filter(|p| supervised.contains(p)).collect()
+    named
+        .into_iter()
+        .filter(|p| supervised.contains(p))
+        .collect()
 }
 
 #[test]
@@ -40,10 +45,16 @@ fn a_sigkilled_supervisor_leaves_no_process_and_no_file() {
         std::thread::sleep(Duration::from_millis(10));
     }
     let gone_after = killed.elapsed();
-    eprintln!("services gone {} ms after the supervisor's SIGKILL", gone_after.as_millis());
+    eprintln!(
+        "services gone {} ms after the supervisor's SIGKILL",
+        gone_after.as_millis()
+    );
     let orphans = services_of(&domain, supervisor);
     assert!(orphans.is_empty(), "orphans left: {orphans:?}");
-    assert!(gone_after < ORPHAN_BOUND, "services took {gone_after:?} to leave");
+    assert!(
+        gone_after < ORPHAN_BOUND,
+        "services took {gone_after:?} to leave"
+    );
     // The last service out retired the domain; give its clean-up the same bound.
     let clean_by = Instant::now() + ORPHAN_BOUND;
     while bus::Domain::new(&domain)
@@ -72,7 +83,9 @@ fn a_second_run_on_a_live_domain_is_refused() {
     assert_eq!(status.code(), Some(1), "refused: {lines:?}");
     assert!(stdout.is_empty(), "nothing on stdout: {stdout}");
     assert!(
-        lines.iter().any(|l| l.contains("in use by") && l.contains(&domain)),
+        lines
+            .iter()
+            .any(|l| l.contains("in use by") && l.contains(&domain)),
         "the refusal names the domain: {lines:?}"
     );
     // The first run is not disturbed: it is still there, then stopped cleanly.

@@ -448,7 +448,8 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
             t_published_ns: now_ns,
             producer_instance_id: injector.instance_id(),
         };
-        raw.send_with_header(header, &good).expect("plausible frame");
+        raw.send_with_header(header, &good)
+            .expect("plausible frame");
         let nan_header = SampleHeader {
             sequence: 5,
             ..header
@@ -464,7 +465,8 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
             t_valid_ns: now_ns + 1_000_000_000_000_000,
             ..header
         };
-        raw.send_with_header(ahead, &good).expect("future-dated frame");
+        raw.send_with_header(ahead, &good)
+            .expect("future-dated frame");
         let backwards = SampleHeader {
             sequence: 7,
             t_valid_ns: 0,

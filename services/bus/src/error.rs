@@ -10,11 +10,11 @@ use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::port::update_connections::ConnectionFailure;
 use iceoryx2::prelude::SemanticStringError;
-use iceoryx2::service::service_name::ServiceNameError;
 use iceoryx2::service::builder::event::{EventCreateError, EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
+use iceoryx2::service::service_name::ServiceNameError;
 use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 
 /// Everything that can go wrong in the bus plumbing. Each variant names the operation and the
@@ -241,14 +241,32 @@ mod tests {
     fn only_races_are_retried() {
         use PublishSubscribeOpenOrCreateError as E;
         assert!(E::SystemInFlux.is_transient());
-        assert!(E::PublishSubscribeCreateError(PublishSubscribeCreateError::AlreadyExists).is_transient());
-        assert!(E::PublishSubscribeOpenError(PublishSubscribeOpenError::IsMarkedForDestruction).is_transient());
+        assert!(
+            E::PublishSubscribeCreateError(PublishSubscribeCreateError::AlreadyExists)
+                .is_transient()
+        );
+        assert!(
+            E::PublishSubscribeOpenError(PublishSubscribeOpenError::IsMarkedForDestruction)
+                .is_transient()
+        );
         // A wrong type or QoS, or missing permissions, never clears by waiting.
-        assert!(!E::PublishSubscribeOpenError(PublishSubscribeOpenError::IncompatibleTypes).is_transient());
-        assert!(!E::PublishSubscribeOpenError(PublishSubscribeOpenError::InsufficientPermissions).is_transient());
-        assert!(!E::PublishSubscribeOpenError(PublishSubscribeOpenError::ExceedsMaxNumberOfNodes).is_transient());
+        assert!(
+            !E::PublishSubscribeOpenError(PublishSubscribeOpenError::IncompatibleTypes)
+                .is_transient()
+        );
+        assert!(
+            !E::PublishSubscribeOpenError(PublishSubscribeOpenError::InsufficientPermissions)
+                .is_transient()
+        );
+        assert!(
+            !E::PublishSubscribeOpenError(PublishSubscribeOpenError::ExceedsMaxNumberOfNodes)
+                .is_transient()
+        );
         assert!(!NodeCreationFailure::InsufficientPermissions.is_transient());
         assert!(NodeCreationFailure::SystemCorrupted.is_transient());
-        assert!(!EventOpenOrCreateError::EventOpenError(EventOpenError::IncompatibleAttributes).is_transient());
+        assert!(
+            !EventOpenOrCreateError::EventOpenError(EventOpenError::IncompatibleAttributes)
+                .is_transient()
+        );
     }
 }

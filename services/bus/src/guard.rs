@@ -189,7 +189,10 @@ mod tests {
     fn accepts_an_ordered_stream() {
         let mut guard = InputGuard::new();
         for k in 0..10 {
-            assert_eq!(guard.check(&header(7, k, 1_000 * k as i64), &GOOD, NOW), Ok(()));
+            assert_eq!(
+                guard.check(&header(7, k, 1_000 * k as i64), &GOOD, NOW),
+                Ok(())
+            );
         }
         assert_eq!(guard.counts().accepted, 10);
         assert_eq!(guard.last_accepted_t_valid_ns(), Some(9_000));
@@ -256,7 +259,10 @@ mod tests {
         assert_eq!(guard.last_accepted_t_valid_ns(), Some(1_000));
         for k in 2..10 {
             let t = 1_000 + k * 1_000_000_000;
-            assert!(guard.check(&header(1, k as u64, t), &GOOD, t).is_ok(), "sample {k}");
+            assert!(
+                guard.check(&header(1, k as u64, t), &GOOD, t).is_ok(),
+                "sample {k}"
+            );
         }
         // Up to one step ahead of the receiver is tolerated, one nanosecond more is not.
         let now = 20_000_000_000;
@@ -266,7 +272,11 @@ mod tests {
                 .is_ok()
         );
         assert_eq!(
-            guard.check(&header(1, 21, now + InputGuard::MAX_AHEAD_NS + 1), &GOOD, now),
+            guard.check(
+                &header(1, 21, now + InputGuard::MAX_AHEAD_NS + 1),
+                &GOOD,
+                now
+            ),
             Err(Rejection::TimeAhead)
         );
         assert_eq!(guard.counts().time_ahead, 2);

@@ -47,7 +47,7 @@ pub struct DeclaredAbsent {
 impl LockstepGate {
     /// A gate waiting for the markers of `upstream`; an upstream behind for longer than
     /// `timeout` (wall clock) is declared absent if its process died, after `hung_factor`
-    /// timeouts if it lives ([`HUNG_FACTOR`], or [`HUNG_FACTOR_AT_THE_ENDS`]).
+    /// timeouts if it lives (`HUNG_FACTOR`, or `HUNG_FACTOR_AT_THE_ENDS`).
     pub fn new(upstream: &[Stage], timeout: Duration, hung_factor: u32) -> Self {
         let mut is_upstream = [false; STAGES];
         for stage in upstream {

@@ -160,11 +160,10 @@ impl Bus {
     /// of dead nodes of the domain (a SIGKILLed predecessor).
     pub fn open(name: &str, domain: &Domain) -> Result<Bus, BusError> {
         let config = domain.config()?;
-        let node_name =
-            NodeName::new(name).map_err(|source| BusError::NodeName {
-                name: name.to_string(),
-                source,
-            })?;
+        let node_name = NodeName::new(name).map_err(|source| BusError::NodeName {
+            name: name.to_string(),
+            source,
+        })?;
         let node = retry(|| {
             NodeBuilder::new()
                 .name(&node_name)

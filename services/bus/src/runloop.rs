@@ -119,7 +119,7 @@ impl LoopStats {
 /// [`Wake::MissedDeadline`] when an input with a deadline falls silent and [`Wake::Resumed`]
 /// when it speaks again. `deadline_speed` is the real-time mode's speed: a topic's deadline
 /// (simulated time, `Qos::deadline_ns`) is watched on the wall clock divided by it (at least
-/// [`MIN_WALL_DEADLINE`]); `None` (lockstep) watches none. Only a sample's notification
+/// `MIN_WALL_DEADLINE`); `None` (lockstep) watches none. Only a sample's notification
 /// counts as the input speaking, not its producer's death. Errors from the handler end the
 /// loop and are returned.
 ///

@@ -592,9 +592,13 @@ impl Engine {
             inputs.add_star_tracker(quat)?;
         }
         let start = match &self.spec.initial_attitude_offset {
-            Some(offset) if !self.attitude.filter().is_initialised() => Some(
-                offset.initial_estimate(t, &truth.q_body_from_eci, self.attitude.filter().config())?,
-            ),
+            Some(offset) if !self.attitude.filter().is_initialised() => {
+                Some(offset.initial_estimate(
+                    t,
+                    &truth.q_body_from_eci,
+                    self.attitude.filter().config(),
+                )?)
+            }
             _ => None,
         };
         let attitude_step = self.attitude.step(t, &inputs, start.as_ref());

@@ -43,7 +43,9 @@ use ipc_types::{GpsFix, RawGpsFix, STAR_TRACKER_COUNT, SensorFrame};
 pub enum AcquisitionError {
     /// A range limit is not a positive finite number (or the radius band is empty); names the
     /// field.
-    #[error("range limit {0} must be positive and finite (and gps_radius_min_m below gps_radius_max_m)")]
+    #[error(
+        "range limit {0} must be positive and finite (and gps_radius_min_m below gps_radius_max_m)"
+    )]
     InvalidLimit(&'static str),
 }
 

@@ -142,8 +142,12 @@ impl AttitudeStage {
     /// [`MissionError::Attitude`] if the filter or the reference models refuse the scenario.
     pub fn new(scenario: &Scenario) -> Result<Self, MissionError> {
         Ok(Self {
-            filter: AttitudeUkf::new(&attitude_config(scenario))
-                .map_err(|error| MissionError::Attitude { stage: "attitude filter", error })?,
+            filter: AttitudeUkf::new(&attitude_config(scenario)).map_err(|error| {
+                MissionError::Attitude {
+                    stage: "attitude filter",
+                    error,
+                }
+            })?,
             references: ReferenceModel::new(REFERENCE_IGRF_DEGREE, scenario.earth_orientation())
                 .map_err(|error| MissionError::Attitude {
                     stage: "attitude reference models",
@@ -215,10 +219,12 @@ impl AttitudeStage {
         if restarted || out.updates.measurements_used != 0 {
             self.last_update = Some(t);
         }
-        out.fresh = self.last_update.is_some_and(|u| t.seconds_since(u) <= STALE_AFTER_S)
-            && self.last_orbit.as_ref().is_some_and(|(o, fresh)| {
-                *fresh && t.seconds_since(o.t) <= ORBIT_STALE_AFTER_S
-            });
+        out.fresh =
+            self.last_update
+                .is_some_and(|u| t.seconds_since(u) <= STALE_AFTER_S)
+                && self.last_orbit.as_ref().is_some_and(|(o, fresh)| {
+                    *fresh && t.seconds_since(o.t) <= ORBIT_STALE_AFTER_S
+                });
         if !out.fresh {
             self.counters.stale_steps += 1;
         }

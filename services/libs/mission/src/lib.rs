@@ -39,12 +39,12 @@ pub mod scenario;
 pub mod telemetry;
 pub mod wire;
 
+pub use attitude::{AttitudeInputs, AttitudeStage, AttitudeStep};
 pub use config::{
     KnownTorqueModel, REFERENCE_IGRF_DEGREE, attitude_config, boom_tracker_covariance,
     gravity_gradient_torque, inertia_matrix, known_torque_nm, magnetic_torque, orbit_config,
     orbital_period_s, prefilter_config, range_limits, scheduler_config,
 };
-pub use attitude::{AttitudeInputs, AttitudeStage, AttitudeStep};
 pub use error::MissionError;
 pub use measurements::{PrefilterOutputs, PrefilterStage};
 pub use orbit::{OrbitOutput, OrbitStage, OrbitStep};

@@ -65,7 +65,11 @@ impl PrefilterStage {
         }
         PrefilterOutputs {
             sun: result.sun.as_ref().map(wire::sun_vector),
-            mag: result.mag.as_ref().and_then(|m| m.as_ref().ok()).map(wire::mag_vector),
+            mag: result
+                .mag
+                .as_ref()
+                .and_then(|m| m.as_ref().ok())
+                .map(wire::mag_vector),
             star_trackers,
             result,
         }

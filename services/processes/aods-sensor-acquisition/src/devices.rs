@@ -117,7 +117,14 @@ impl SensorDriver for SimBusDriver<'_> {
         let (p, held) = (self.ports, &mut self.pending);
         drain_guarded(&p.sun, g_sun, t_ns, out, held, RawReading::Sun)?;
         drain_guarded(&p.mag, g_mag, t_ns, out, held, RawReading::Mag)?;
-        drain_guarded(&p.star_tracker, g_st, t_ns, out, held, RawReading::StarTracker)?;
+        drain_guarded(
+            &p.star_tracker,
+            g_st,
+            t_ns,
+            out,
+            held,
+            RawReading::StarTracker,
+        )?;
         drain_guarded(&p.gps, g_gps, t_ns, out, held, RawReading::Gps)?;
         Ok(())
     }

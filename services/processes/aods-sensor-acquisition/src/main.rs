@@ -8,13 +8,13 @@
 //! the rail and marked as `Stage::GpsPowerRelay`; the simulator waits for that marker, so the
 //! command of step k is in force for step k + 1, as in the in-process engine).
 
+use acquisition::Acquisition;
 use bus::{
     InputGuard, Phase, Publisher, ServiceArgs, StageShell, StepReport, Subscriber, WakeSource,
 };
-use ipc_types::{GpsFix, GpsPowerCommand, SensorFrame, Stage};
-use acquisition::Acquisition;
 use devices::{ReplayDriver, SensorDriver, SimBusDriver, SimRawPorts};
 use error::AcquisitionServiceError as Error;
+use ipc_types::{GpsFix, GpsPowerCommand, SensorFrame, Stage};
 use std::process::ExitCode;
 
 mod devices;
@@ -58,38 +58,39 @@ fn run() -> Result<(), Error> {
     const ACQUIRE: usize = 0;
     tracing::info!(replay = ?args.replay, "acquisition ready");
 
-    let exit =
-        shell.run_phases::<Error>(&phases, &wake_sources, |shell, phase, step| {
-            if phase == ACQUIRE {
-                readings.clear();
-                driver.read(step.t_ns, &mut readings)?;
-                let cycle = acquisition.assemble(&readings);
-                let published = shell.published_ns(step.t_ns);
-                match cycle.frame {
-                    Some(frame) => {
-                        frames_out.send(step.t_ns, published, &frame)?;
-                    }
-                    None => stale_steps += 1,
+    let exit = shell.run_phases::<Error>(&phases, &wake_sources, |shell, phase, step| {
+        if phase == ACQUIRE {
+            readings.clear();
+            driver.read(step.t_ns, &mut readings)?;
+            let cycle = acquisition.assemble(&readings);
+            let published = shell.published_ns(step.t_ns);
+            match cycle.frame {
+                Some(frame) => {
+                    frames_out.send(step.t_ns, published, &frame)?;
                 }
-                if let Some((t_latch, fix)) = cycle.gps {
-                    gps_out.send(t_latch, published, &fix)?;
-                }
-            } else {
-                let mut commanded = None;
-                power_commands.drain(|r| match command_guard.check(&r.header, &r.payload, step.t_ns) {
+                None => stale_steps += 1,
+            }
+            if let Some((t_latch, fix)) = cycle.gps {
+                gps_out.send(t_latch, published, &fix)?;
+            }
+        } else {
+            let mut commanded = None;
+            power_commands.drain(|r| {
+                match command_guard.check(&r.header, &r.payload, step.t_ns) {
                     Ok(()) => commanded = Some(r.payload.power_on != 0),
                     Err(reason) => tracing::warn!(?reason, "GPS power command rejected"),
-                })?;
-                if let Some(on) = commanded {
-                    driver.set_gps_power(step.t_ns, on)?;
                 }
+            })?;
+            if let Some(on) = commanded {
+                driver.set_gps_power(step.t_ns, on)?;
             }
-            Ok(StepReport {
-                inputs: driver.input_counts().plus(command_guard.counts()),
-                stale_steps,
-                finished: false,
-            })
-        })?;
+        }
+        Ok(StepReport {
+            inputs: driver.input_counts().plus(command_guard.counts()),
+            stale_steps,
+            finished: false,
+        })
+    })?;
     tracing::info!(?exit, rejected = ?acquisition.rejected(), "acquisition stopped");
     Ok(())
 }

@@ -76,8 +76,7 @@ fn publish_sample(
 
 fn run() -> Result<(), Error> {
     let args = ServiceArgs::from_env()?;
-    let mut scenario =
-        sim::Scenario::load_or_default(args.scenario.as_deref())?;
+    let mut scenario = sim::Scenario::load_or_default(args.scenario.as_deref())?;
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
@@ -109,47 +108,43 @@ fn run() -> Result<(), Error> {
         "simulator ready"
     );
 
-    let exit = shell
-        .run_driver::<Error>(
-            consumers,
-            &[&power_rail],
-            STARTUP_TIMEOUT,
-            Duration::from_secs_f64(STEP_S),
-            |shell, step| {
-                if step > last_step {
-                    return Ok(None);
-                }
-                let t = epoch.plus_seconds(step as f64 * STEP_S);
-                let mut rail = None;
-                power_rail.drain(|r| match rail_guard.check(&r.header, &r.payload, t.tai_ns()) {
+    let exit = shell.run_driver::<Error>(
+        consumers,
+        &[&power_rail],
+        STARTUP_TIMEOUT,
+        Duration::from_secs_f64(STEP_S),
+        |shell, step| {
+            if step > last_step {
+                return Ok(None);
+            }
+            let t = epoch.plus_seconds(step as f64 * STEP_S);
+            let mut rail = None;
+            power_rail.drain(
+                |r| match rail_guard.check(&r.header, &r.payload, t.tai_ns()) {
                     Ok(()) => rail = Some(r.payload.power_on != 0),
                     Err(reason) => tracing::warn!(?reason, "power rail command rejected"),
-                })?;
-                if let Some(on) = rail {
-                    world.set_gps_power(on);
-                }
-                let samples = world.step(t)?;
-                // Stamped when the samples leave the hardware stand-in, after the world's own
-                // computation: the start of the latency that `aods run --realtime` reports.
-                let published = shell.published_ns(t.tai_ns());
-                for sample in &samples {
-                    publish_sample(&mut ports, sample, published)?;
-                }
-                let truth = world
-                    .truth_snapshot()
-                    ?;
-                ports
-                    .truth
-                    .send(t.tai_ns(), published, &truth.payload())?;
-                Ok(Some(StepDone {
-                    stage: Stage::Sim.code(),
-                    final_step: u8::from(step == last_step),
-                    step,
-                    t_ns: t.tai_ns(),
-                }))
-            },
-        )
-        ?;
+                },
+            )?;
+            if let Some(on) = rail {
+                world.set_gps_power(on);
+            }
+            let samples = world.step(t)?;
+            // Stamped when the samples leave the hardware stand-in, after the world's own
+            // computation: the start of the latency that `aods run --realtime` reports.
+            let published = shell.published_ns(t.tai_ns());
+            for sample in &samples {
+                publish_sample(&mut ports, sample, published)?;
+            }
+            let truth = world.truth_snapshot()?;
+            ports.truth.send(t.tai_ns(), published, &truth.payload())?;
+            Ok(Some(StepDone {
+                stage: Stage::Sim.code(),
+                final_step: u8::from(step == last_step),
+                step,
+                t_ns: t.tai_ns(),
+            }))
+        },
+    )?;
     tracing::info!(?exit, "simulator stopped");
     Ok(())
 }
