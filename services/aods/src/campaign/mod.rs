@@ -23,11 +23,8 @@
 //! Run `i` of every case uses seed `seed + i` (common random numbers: the cases of a study see
 //! the same noise draws, so their differences are the cases', not the draws'). Each run is
 //! deterministic and results are collected by job index, so a rerun with the same arguments
-//! reproduces every number (only the wall-clock time in `report.md` differs).
-//!
-//! Cost measured on this machine (2 cores, release build, 13 Dec 2026): `--quick` 56 runs in
-//! about 20 s; the full campaign 339 runs in 378 s on 2 threads (`aods campaign --out DIR`;
-//! seeds 1 to 10).
+//! reproduces every number (only the wall-clock time in `report.md` differs). Its cost is in
+//! docs/results.md ("Monte Carlo campaign").
 
 mod plots;
 mod report;
