@@ -47,6 +47,7 @@ pub mod process;
 pub mod runloop;
 pub mod stage;
 pub mod supervision;
+pub mod systemd;
 
 pub use args::{DEFAULT_STAGE_TIMEOUT, ServiceArgs, Timing};
 pub use error::BusError;
@@ -85,6 +86,7 @@ pub fn service_main<E: std::fmt::Display>(
 ) -> std::process::ExitCode {
     init_tracing(process_name);
     let result = run();
+    systemd::stopping();
     // Every port and the node were dropped with `run`'s locals.
     if supervision::clean_up_after_supervisor() {
         tracing::info!("supervisor gone: retired the domain");

@@ -48,6 +48,7 @@ pub struct StageShell {
     health_out: Publisher<Health>,
     health: Health,
     last_step: Option<StepDone>,
+    notified_ready: bool,
 }
 
 impl StageShell {
@@ -76,6 +77,7 @@ impl StageShell {
                 ..Health::default()
             },
             last_step: None,
+            notified_ready: false,
         })
     }
 
@@ -129,6 +131,13 @@ impl StageShell {
         self.health_out.send(t, published, &health)?;
         // Marker history reaches a restarted consumer even while this stage waits.
         self.markers_out.update_connections()?;
+        // Under systemd: the first report is the start-up's end, every report a watchdog pet
+        // from a loop that is alive (a hung loop reports nothing and is restarted).
+        if !self.notified_ready {
+            self.notified_ready = true;
+            crate::systemd::ready();
+        }
+        crate::systemd::watchdog();
         Ok(())
     }
 

@@ -1,0 +1,133 @@
+//! The services speak systemd's notify protocol (`Type=notify`, `WatchdogSec=` in
+//! `deploy/systemd/`): a real service binary started with `NOTIFY_SOCKET` pointing at a socket
+//! of this test reports `READY=1`, then `WATCHDOG=1` from its healthy run loop every health
+//! period; a stopped (hung) service stops petting, so systemd's watchdog would restart it; on
+//! SIGTERM it reports `STOPPING=1` and exits cleanly.
+
+use aods_system_tests::{assert_domain_clean, bin_dir, serial, unique_domain};
+use std::os::unix::net::UnixDatagram;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Start-up of one service on a loaded 2-core machine: generous.
+const START_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Receives the next notification within `timeout`.
+fn next(socket: &UnixDatagram, timeout: Duration) -> Option<String> {
+    socket.set_read_timeout(Some(timeout)).expect("timeout");
+    let mut buf = [0u8; 256];
+    let n = socket.recv(&mut buf).ok()?;
+    Some(String::from_utf8_lossy(&buf[..n]).into_owned())
+}
+
+/// Every notification that arrives within `window`.
+fn collect(socket: &UnixDatagram, window: Duration) -> Vec<String> {
+    let end = Instant::now() + window;
+    let mut seen = Vec::new();
+    while let Some(left) = end.checked_duration_since(Instant::now()) {
+        match next(socket, left.max(Duration::from_millis(1))) {
+            Some(m) => seen.push(m),
+            None => break,
+        }
+    }
+    seen
+}
+
+#[test]
+fn a_service_reports_ready_pets_the_watchdog_while_alive_and_reports_stopping() {
+    let _serial = serial();
+    let domain = unique_domain("sdnotify");
+    let path = std::env::temp_dir().join(format!("{domain}.notify"));
+    let _ = std::fs::remove_file(&path);
+    let socket = UnixDatagram::bind(&path).expect("notify socket");
+    let mut child = Command::new(bin_dir().join("aods-prefilter"))
+        .args(["--domain", &domain, "--realtime"])
+        .env("NOTIFY_SOCKET", &path)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("aods-prefilter starts");
+    let pid = child.id();
+
+    assert_eq!(next(&socket, START_TIMEOUT).as_deref(), Some("READY=1"));
+    // Health period 200 ms: about 5 pets a second (at least 3 on a loaded machine).
+    let alive = collect(&socket, Duration::from_secs(1));
+    let pets = alive.iter().filter(|m| *m == "WATCHDOG=1").count();
+    eprintln!("pets in 1 s while alive: {pets}");
+    assert!(pets >= 3, "{alive:?}");
+
+    // A hung service (stopped) pets no more.
+    bus::process::send_stop(pid).expect("SIGSTOP");
+    let _ = collect(&socket, Duration::from_millis(100)); // any pet already in flight
+    let hung = collect(&socket, Duration::from_secs(1));
+    assert!(hung.is_empty(), "pets while stopped: {hung:?}");
+    bus::process::send_continue(pid).expect("SIGCONT");
+    assert_eq!(
+        next(&socket, Duration::from_secs(2)).as_deref(),
+        Some("WATCHDOG=1"),
+        "pets again after SIGCONT"
+    );
+
+    bus::process::send_terminate(pid).expect("SIGTERM");
+    let rest = collect(&socket, Duration::from_secs(5));
+    assert!(rest.iter().any(|m| m == "STOPPING=1"), "{rest:?}");
+    let status = child.wait().expect("exit status");
+    assert!(status.success(), "{status:?}");
+    let _ = std::fs::remove_file(&path);
+    // The service retires nothing itself (it has no supervisor): remove the domain's counter
+    // as `aods run` does, then nothing of the domain is left.
+    bus::Domain::new(&domain)
+        .expect("domain")
+        .retire()
+        .expect("no node left");
+    assert_domain_clean(&domain);
+}
+
+/// The units in `deploy/systemd/` pass `systemd-analyze verify` (syntax, known directives,
+/// executables; `.ci/run` installs Debian's systemd where it is missing), with `ExecStart`
+/// pointed at this build's binaries, and every service unit asks for the notify protocol and
+/// the watchdog this file tests.
+#[test]
+fn the_deploy_units_pass_systemd_analyze_verify() {
+    let units = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/systemd");
+    let scratch = std::env::temp_dir().join(unique_domain("units"));
+    std::fs::create_dir_all(&scratch).expect("scratch directory");
+    let bin = bin_dir();
+    let mut paths = Vec::new();
+    for entry in std::fs::read_dir(&units).expect("deploy/systemd") {
+        let path = entry.expect("unit").path();
+        let name = path.file_name().expect("file name").to_owned();
+        let text = std::fs::read_to_string(&path).expect("unit text");
+        if path.extension().is_some_and(|e| e == "service") {
+            for directive in [
+                "Type=notify",
+                "NotifyAccess=main",
+                "WatchdogSec=",
+                "Restart=on-failure",
+            ] {
+                assert!(text.contains(directive), "{name:?} lacks {directive}");
+            }
+            assert!(
+                text.contains("ReadWritePaths=-/dev/shm -/tmp/iceoryx2"),
+                "{name:?}: the paths must be optional (a fresh boot has no /tmp/iceoryx2)"
+            );
+        }
+        let local = text.replace("/usr/bin/", &format!("{}/", bin.display()));
+        let copy = scratch.join(&name);
+        std::fs::write(&copy, local).expect("unit copy");
+        paths.push(copy);
+    }
+    assert_eq!(paths.len(), 6, "five services and the target: {paths:?}");
+    let out = Command::new("systemd-analyze")
+        .arg("verify")
+        .args(&paths)
+        .output()
+        .expect("systemd-analyze (Debian's systemd) is installed");
+    let report =
+        String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{report}");
+    // Warnings (an unknown key, a bad value) do not fail the command: nothing may be printed.
+    assert!(report.trim().is_empty(), "systemd-analyze verify: {report}");
+    let _ = std::fs::remove_dir_all(&scratch);
+}
