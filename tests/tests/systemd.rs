@@ -87,7 +87,7 @@ fn a_service_reports_ready_pets_the_watchdog_while_alive_and_reports_stopping() 
 /// The units in `deploy/systemd/` pass `systemd-analyze verify` (syntax, known directives,
 /// executables; `.ci/run` installs Debian's systemd where it is missing), with `ExecStart`
 /// pointed at this build's binaries, and every service unit asks for the notify protocol and
-/// the watchdog this file tests.
+/// the watchdog this file tests, a failure unit and a memory limit.
 #[test]
 fn the_deploy_units_pass_systemd_analyze_verify() {
     let units = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/systemd");
@@ -99,12 +99,15 @@ fn the_deploy_units_pass_systemd_analyze_verify() {
         let path = entry.expect("unit").path();
         let name = path.file_name().expect("file name").to_owned();
         let text = std::fs::read_to_string(&path).expect("unit text");
-        if path.extension().is_some_and(|e| e == "service") {
+        let template = name.to_string_lossy().contains('@');
+        if path.extension().is_some_and(|e| e == "service") && !template {
             for directive in [
                 "Type=notify",
                 "NotifyAccess=main",
                 "WatchdogSec=",
                 "Restart=on-failure",
+                "OnFailure=aods-failure@%n.service",
+                "MemoryMax=",
             ] {
                 assert!(text.contains(directive), "{name:?} lacks {directive}");
             }
@@ -113,12 +116,16 @@ fn the_deploy_units_pass_systemd_analyze_verify() {
                 "{name:?}: the paths must be optional (a fresh boot has no /tmp/iceoryx2)"
             );
         }
-        let local = text.replace("/usr/bin/", &format!("{}/", bin.display()));
+        let local = text.replace("/usr/bin/aods", &format!("{}/aods", bin.display()));
         let copy = scratch.join(&name);
         std::fs::write(&copy, local).expect("unit copy");
         paths.push(copy);
     }
-    assert_eq!(paths.len(), 6, "five services and the target: {paths:?}");
+    assert_eq!(
+        paths.len(),
+        7,
+        "five services, the failure logger and the target: {paths:?}"
+    );
     let out = Command::new("systemd-analyze")
         .arg("verify")
         .args(&paths)

@@ -346,8 +346,21 @@ impl Supervisor {
         }
     }
 
+    /// Starts `binary args`; with `AODS_SERVICE_WRAPPER` set (e.g. `qemu-aarch64-static -L
+    /// /usr/aarch64-linux-gnu`, to run the OBC's binaries on a bench machine, or `valgrind`),
+    /// as `WRAPPER... binary args`. The wrapper must run the service in its own process (as
+    /// qemu-user and valgrind do), so that the service's parent stays this process.
     fn spawn(binary: &PathBuf, args: &[String]) -> anyhow::Result<Child> {
-        let mut command = Command::new(binary);
+        let wrapper = std::env::var("AODS_SERVICE_WRAPPER").unwrap_or_default();
+        let mut words = wrapper.split_whitespace();
+        let mut command = match words.next() {
+            Some(program) => {
+                let mut c = Command::new(program);
+                c.args(words).arg(binary);
+                c
+            }
+            None => Command::new(binary),
+        };
         // Own process group: a Ctrl-C at the terminal reaches `aods run` only, which then
         // shuts the children down in order instead of racing their restarts.
         command
