@@ -113,6 +113,42 @@ impl Domain {
     }
 }
 
+impl Domain {
+    /// iceoryx2 0.10 creates the domain's node counter (`*.global_mgmt` in `/dev/shm`) with
+    /// world read and write access, unconditionally (`enable_global_access(true)` in
+    /// `node/global_management_segment.rs`; no configuration changes it). Every AODS process
+    /// of a domain runs as one user, so each one, once its node exists, takes group and other
+    /// access away (mode 0600), like every other segment of the domain. What remains: the
+    /// moments between the first node's creation of the file and this call.
+    fn restrict_global_mgmt(&self) {
+        use std::os::unix::fs::PermissionsExt;
+        let prefix = self.prefix();
+        let Ok(entries) = std::fs::read_dir("/dev/shm") else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            let name = name.to_string_lossy();
+            if !(name.starts_with(&prefix) && name.ends_with(".global_mgmt")) {
+                continue;
+            }
+            let Ok(meta) = entry.metadata() else { continue };
+            if meta.permissions().mode() & 0o077 != 0 {
+                let path = entry.path();
+                match std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)) {
+                    Ok(()) => {
+                        tracing::debug!(path = %path.display(), "node counter made owner-only")
+                    }
+                    // Another user's file (not ours to change) or gone meanwhile.
+                    Err(e) => {
+                        tracing::warn!(path = %path.display(), %e, "node counter left as it is")
+                    }
+                }
+            }
+        }
+    }
+}
+
 fn collect_with_prefix(dir: &StdPath, prefix: &str, found: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
@@ -171,6 +207,7 @@ impl Bus {
                 .create::<ipc::Service>()
         })
         .map_err(BusError::NodeCreation)?;
+        domain.restrict_global_mgmt();
         let cleanup = node.try_cleanup_dead_nodes();
         if cleanup.cleanups > 0 || cleanup.failed_cleanups > 0 {
             tracing::info!(
