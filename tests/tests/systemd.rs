@@ -138,3 +138,70 @@ fn the_deploy_units_pass_systemd_analyze_verify() {
     assert!(report.trim().is_empty(), "systemd-analyze verify: {report}");
     let _ = std::fs::remove_dir_all(&scratch);
 }
+
+/// `--rt`: a service locks its memory and takes `SCHED_FIFO` at the end of start-up where the
+/// machine permits it, and says clearly what it was refused otherwise; either way it runs.
+#[test]
+fn rt_locks_memory_and_asks_for_fifo_or_says_why_not() {
+    let _serial = serial();
+    let domain = unique_domain("rt");
+    let path = std::env::temp_dir().join(format!("{domain}.notify"));
+    let _ = std::fs::remove_file(&path);
+    let socket = UnixDatagram::bind(&path).expect("notify socket");
+    let child = Command::new(bin_dir().join("aods-prefilter"))
+        .args(["--domain", &domain, "--realtime", "--rt"])
+        .env("NOTIFY_SOCKET", &path)
+        .env("RUST_LOG", "info")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("aods-prefilter starts");
+    let pid = child.id();
+    assert_eq!(next(&socket, START_TIMEOUT).as_deref(), Some("READY=1"));
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("status");
+    let locked_kb: u64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmLck:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .expect("VmLck");
+    // Field 41 of /proc/PID/stat is the scheduling policy (1 = SCHED_FIFO); the fields after
+    // the command name (in parentheses) start at field 3.
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("stat");
+    let after_name = stat.rsplit_once(')').expect("stat format").1;
+    let policy: u32 = after_name
+        .split_whitespace()
+        .nth(41 - 3)
+        .and_then(|p| p.parse().ok())
+        .expect("policy field");
+    assert!(
+        collect(&socket, Duration::from_millis(500))
+            .iter()
+            .any(|m| m == "WATCHDOG=1"),
+        "the service runs"
+    );
+    bus::process::send_terminate(pid).expect("SIGTERM");
+    let output = child.wait_with_output().expect("exit");
+    assert!(output.status.success(), "{:?}", output.status);
+    let log = String::from_utf8_lossy(&output.stderr);
+    eprintln!("VmLck {locked_kb} kB, policy {policy}");
+    if locked_kb > 0 {
+        assert!(log.contains("--rt: memory locked"), "{log}");
+    } else {
+        assert!(
+            log.contains("--rt: memory not locked (needs CAP_IPC_LOCK"),
+            "{log}"
+        );
+    }
+    if policy == 1 {
+        assert!(log.contains("--rt: SCHED_FIFO"), "{log}");
+    } else {
+        assert!(log.contains("--rt: SCHED_FIFO not permitted"), "{log}");
+    }
+    let _ = std::fs::remove_file(&path);
+    bus::Domain::new(&domain)
+        .expect("domain")
+        .retire()
+        .expect("no node left");
+    assert_domain_clean(&domain);
+}

@@ -151,6 +151,7 @@ impl Plan {
             replay: None,
             // The services die with this process, even when it is SIGKILLed.
             supervisor_pid: Some(std::process::id()),
+            rt: false,
         };
         if let Some(dir) = &args.run.out {
             std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;

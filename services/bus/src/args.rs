@@ -44,6 +44,9 @@ pub struct ServiceArgs {
     /// The supervisor's pid (`--supervisor-pid PID`): the service leaves its run loop when
     /// that process is no longer its parent ([`crate::supervision`]).
     pub supervisor_pid: Option<u32>,
+    /// Ask for memory locking and `SCHED_FIFO` at the end of start-up (`--rt`;
+    /// [`crate::realtime`]).
+    pub rt: bool,
 }
 
 impl ServiceArgs {
@@ -71,6 +74,7 @@ impl ServiceArgs {
             duration_s: None,
             replay: None,
             supervisor_pid: None,
+            rt: false,
         };
         let mut realtime = false;
         let mut speed: f64 = 1.0;
@@ -95,6 +99,7 @@ impl ServiceArgs {
                 "--duration-s" => parsed.duration_s = Some(number(flag, &value()?)?),
                 "--replay" => parsed.replay = Some(PathBuf::from(value()?)),
                 "--supervisor-pid" => parsed.supervisor_pid = Some(number(flag, &value()?)?),
+                "--rt" => parsed.rt = true,
                 other => {
                     return Err(BusError::InvalidArgument {
                         argument: other.to_string(),
@@ -159,6 +164,9 @@ impl ServiceArgs {
         if let Some(pid) = self.supervisor_pid {
             out.push("--supervisor-pid".to_string());
             out.push(pid.to_string());
+        }
+        if self.rt {
+            out.push("--rt".to_string());
         }
         out
     }

@@ -44,6 +44,7 @@ mod guard;
 mod lockstep;
 mod node;
 pub mod process;
+pub mod realtime;
 pub mod runloop;
 pub mod stage;
 pub mod supervision;

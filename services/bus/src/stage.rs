@@ -49,6 +49,7 @@ pub struct StageShell {
     health: Health,
     last_step: Option<StepDone>,
     notified_ready: bool,
+    rt: bool,
 }
 
 impl StageShell {
@@ -78,6 +79,7 @@ impl StageShell {
             },
             last_step: None,
             notified_ready: false,
+            rt: args.rt,
         })
     }
 
@@ -135,6 +137,10 @@ impl StageShell {
         // from a loop that is alive (a hung loop reports nothing and is restarted).
         if !self.notified_ready {
             self.notified_ready = true;
+            // Start-up ends here: every port is open and the loop is about to run.
+            if self.rt {
+                crate::realtime::apply();
+            }
             crate::systemd::ready();
         }
         crate::systemd::watchdog();
