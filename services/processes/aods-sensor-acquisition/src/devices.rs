@@ -52,20 +52,15 @@ impl SimRawPorts {
     }
 }
 
-/// Readings latched after the cycle being read (in real time the simulator may run a step
-/// ahead of acquisition) held for the next cycle: a few steps of every sensor.
-const PENDING_CAPACITY: usize = 64;
-
 /// Driver over [`SimRawPorts`]. Every raw sample passes an [`InputGuard`] (duplicate
-/// sequence, time too far ahead or backwards, NaN) before it is handed on; an accepted
-/// reading latched after the cycle's time is kept for the next cycle, never dropped. The power
-/// rail is a raw topic too.
+/// sequence, time too far ahead or backwards, NaN) before it is handed on; a reading latched
+/// after the cycle's time (a simulator that ran ahead during a stall of acquisition) is left
+/// out of the cycle and logged (docs/limitations.md). The power rail is a raw topic too.
 #[derive(Debug)]
 pub struct SimBusDriver<'a> {
     ports: &'a SimRawPorts,
     power_rail: Publisher<GpsPowerRail>,
     guards: [InputGuard; 4],
-    pending: Vec<RawReading>,
 }
 
 impl<'a> SimBusDriver<'a> {
@@ -75,7 +70,6 @@ impl<'a> SimBusDriver<'a> {
             ports,
             power_rail: bus.publisher()?,
             guards: Default::default(),
-            pending: Vec::with_capacity(PENDING_CAPACITY),
         })
     }
 }
@@ -85,18 +79,13 @@ fn drain_guarded<T: ipc_types::TopicPayload>(
     guard: &mut InputGuard,
     t_ns: i64,
     out: &mut Vec<RawReading>,
-    pending: &mut Vec<RawReading>,
     wrap: impl Fn(i64, T) -> RawReading,
 ) -> Result<(), Error> {
     subscriber.drain(|r| match guard.check(&r.header, &r.payload, t_ns) {
         Ok(()) if r.header.t_valid_ns <= t_ns => out.push(wrap(r.header.t_valid_ns, r.payload)),
-        Ok(()) if pending.len() < PENDING_CAPACITY => {
-            pending.push(wrap(r.header.t_valid_ns, r.payload));
-        }
-        Ok(()) => tracing::warn!(
-            service = T::TOPIC.name,
+        Ok(()) => tracing::debug!(
             t = r.header.t_valid_ns,
-            "reading for a later cycle dropped: the hold-over buffer is full"
+            "reading from a later cycle left out"
         ),
         Err(reason) => tracing::warn!(
             service = T::TOPIC.name,
@@ -110,22 +99,12 @@ fn drain_guarded<T: ipc_types::TopicPayload>(
 
 impl SensorDriver for SimBusDriver<'_> {
     fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
-        // Readings held over from an earlier cycle come first (they were latched earlier).
-        out.extend(self.pending.iter().filter(|r| r.t_valid_ns() <= t_ns));
-        self.pending.retain(|r| r.t_valid_ns() > t_ns);
         let [g_sun, g_mag, g_st, g_gps] = &mut self.guards;
-        let (p, held) = (self.ports, &mut self.pending);
-        drain_guarded(&p.sun, g_sun, t_ns, out, held, RawReading::Sun)?;
-        drain_guarded(&p.mag, g_mag, t_ns, out, held, RawReading::Mag)?;
-        drain_guarded(
-            &p.star_tracker,
-            g_st,
-            t_ns,
-            out,
-            held,
-            RawReading::StarTracker,
-        )?;
-        drain_guarded(&p.gps, g_gps, t_ns, out, held, RawReading::Gps)?;
+        let p = self.ports;
+        drain_guarded(&p.sun, g_sun, t_ns, out, RawReading::Sun)?;
+        drain_guarded(&p.mag, g_mag, t_ns, out, RawReading::Mag)?;
+        drain_guarded(&p.star_tracker, g_st, t_ns, out, RawReading::StarTracker)?;
+        drain_guarded(&p.gps, g_gps, t_ns, out, RawReading::Gps)?;
         Ok(())
     }
 
