@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Builds the six binaries for the OBC's CPU (aarch64-unknown-linux-gnu) with Debian's Rust,
-# runs a lockstep `aods run` of them under qemu-user, and compares its summary with the x86_64
-# run of the same seed. Prints one JSON object: both summaries' statistics and the largest
-# relative difference of any of them.
+# runs the in-process engine (`aods sim`) and a lockstep `aods run` of them under qemu-user, and
+# compares their summaries with the x86_64 runs of the same seed (deploy/compare-summaries.py).
+# Prints one JSON object: both summaries and the largest relative difference of any statistic.
 #
 #   deploy/cross-aarch64.sh                 # installs the Debian packages if missing
 #   ORBITS=0.2 SEED=5 deploy/cross-aarch64.sh
@@ -40,46 +40,19 @@ file $CROSS_DIR/$TARGET/release/aods | grep -q "ARM aarch64" || { echo "not an a
 # The x86_64 reference, with the machine's own toolchain.
 cargo build --release --locked --workspace --bins
 mkdir -p "$OUT"
+ARM=$CROSS_DIR/$TARGET/release
+# 1. The in-process engine (every stage in one process): the numerical agreement.
+./target/release/aods sim --duration-orbits "$ORBITS" --seed "$SEED" --json > "$OUT/sim_x86_64.json"
+$QEMU $ARM/aods sim --duration-orbits "$ORBITS" --seed "$SEED" --json > "$OUT/sim_aarch64.json"
+# 2. The five processes over iceoryx2 in lockstep, every service under qemu-user.
 ./target/release/aods run --duration-orbits "$ORBITS" --seed "$SEED" --json \
-    --domain crossx86$$ > "$OUT/x86_64.json"
-AODS_SERVICE_WRAPPER="$QEMU" $QEMU $CROSS_DIR/$TARGET/release/aods run \
-    --duration-orbits "$ORBITS" --seed "$SEED" --json --domain crossarm$$ > "$OUT/aarch64.json"
+    --domain crossx86$$ > "$OUT/run_x86_64.json"
+bus_ok=0
+if AODS_SERVICE_WRAPPER="$QEMU" timeout 600 $QEMU $ARM/aods run --duration-orbits "$ORBITS" \
+    --seed "$SEED" --json --domain crossarm$$ > "$OUT/run_aarch64.json" 2> "$OUT/run_aarch64.log"; then
+    bus_ok=1
+fi
+pkill -f "crossarm$$" || true
 ran=$(date +%s)
 
-python3 - "$OUT/x86_64.json" "$OUT/aarch64.json" $((built - started)) $((ran - built)) <<'EOF'
-import json, sys
-
-def stats(summary, prefix=""):
-    """Every numeric statistic of a summary, flattened (wall times and pids left out)."""
-    out = {}
-    for key, value in summary.items():
-        name = prefix + key
-        if key in ("wall_s", "domain", "processes", "latency_us", "health"):
-            continue
-        if isinstance(value, dict):
-            out.update(stats(value, name + "."))
-        elif isinstance(value, (int, float)) and not isinstance(value, bool):
-            out[name] = float(value)
-    return out
-
-x86 = json.load(open(sys.argv[1]))
-arm = json.load(open(sys.argv[2]))
-sx, sa = stats(x86), stats(arm)
-worst, worst_key, differing = 0.0, None, 0
-for key in sorted(set(sx) & set(sa)):
-    a, b = sx[key], sa[key]
-    if a != b:
-        differing += 1
-    rel = abs(a - b) / max(abs(a), abs(b)) if a != b else 0.0
-    if rel > worst:
-        worst, worst_key = rel, key
-print(json.dumps({
-    "x86_64": x86, "aarch64": arm,
-    "statistics_compared": len(set(sx) & set(sa)),
-    "statistics_differing": differing,
-    "largest_relative_difference": worst,
-    "largest_relative_difference_in": worst_key,
-    "cross_build_s": int(sys.argv[3]),
-    "runs_s": int(sys.argv[4]),
-}))
-EOF
+python3 deploy/compare-summaries.py "$OUT" "$bus_ok" $((built - started)) $((ran - built))

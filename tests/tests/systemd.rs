@@ -6,11 +6,31 @@
 
 use aods_system_tests::{assert_domain_clean, bin_dir, serial, unique_domain};
 use std::os::unix::net::UnixDatagram;
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Start-up of one service on a loaded 2-core machine: generous.
 const START_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Starts a real `aods-prefilter` in real time in `domain` with `extra` flags and a notify
+/// socket of this test (its stderr log piped, at level info); returns the socket's path, the
+/// socket and the child.
+fn start_notifying(domain: &str, extra: &[&str]) -> (std::path::PathBuf, UnixDatagram, Child) {
+    let path = std::env::temp_dir().join(format!("{domain}.notify"));
+    let _ = std::fs::remove_file(&path);
+    let socket = UnixDatagram::bind(&path).expect("notify socket");
+    let child = Command::new(bin_dir().join("aods-prefilter"))
+        .args(["--domain", domain, "--realtime"])
+        .args(extra)
+        .env("NOTIFY_SOCKET", &path)
+        .env("RUST_LOG", "info")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("aods-prefilter starts");
+    (path, socket, child)
+}
 
 /// Receives the next notification within `timeout`.
 fn next(socket: &UnixDatagram, timeout: Duration) -> Option<String> {
@@ -37,17 +57,7 @@ fn collect(socket: &UnixDatagram, window: Duration) -> Vec<String> {
 fn a_service_reports_ready_pets_the_watchdog_while_alive_and_reports_stopping() {
     let _serial = serial();
     let domain = unique_domain("sdnotify");
-    let path = std::env::temp_dir().join(format!("{domain}.notify"));
-    let _ = std::fs::remove_file(&path);
-    let socket = UnixDatagram::bind(&path).expect("notify socket");
-    let mut child = Command::new(bin_dir().join("aods-prefilter"))
-        .args(["--domain", &domain, "--realtime"])
-        .env("NOTIFY_SOCKET", &path)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("aods-prefilter starts");
+    let (path, socket, child) = start_notifying(&domain, &[]);
     let pid = child.id();
 
     assert_eq!(next(&socket, START_TIMEOUT).as_deref(), Some("READY=1"));
@@ -72,7 +82,7 @@ fn a_service_reports_ready_pets_the_watchdog_while_alive_and_reports_stopping() 
     bus::process::send_terminate(pid).expect("SIGTERM");
     let rest = collect(&socket, Duration::from_secs(5));
     assert!(rest.iter().any(|m| m == "STOPPING=1"), "{rest:?}");
-    let status = child.wait().expect("exit status");
+    let status = child.wait_with_output().expect("exit status").status;
     assert!(status.success(), "{status:?}");
     let _ = std::fs::remove_file(&path);
     // The service retires nothing itself (it has no supervisor): remove the domain's counter
@@ -145,18 +155,7 @@ fn the_deploy_units_pass_systemd_analyze_verify() {
 fn rt_locks_memory_and_asks_for_fifo_or_says_why_not() {
     let _serial = serial();
     let domain = unique_domain("rt");
-    let path = std::env::temp_dir().join(format!("{domain}.notify"));
-    let _ = std::fs::remove_file(&path);
-    let socket = UnixDatagram::bind(&path).expect("notify socket");
-    let child = Command::new(bin_dir().join("aods-prefilter"))
-        .args(["--domain", &domain, "--realtime", "--rt"])
-        .env("NOTIFY_SOCKET", &path)
-        .env("RUST_LOG", "info")
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("aods-prefilter starts");
+    let (path, socket, child) = start_notifying(&domain, &["--rt"]);
     let pid = child.id();
     assert_eq!(next(&socket, START_TIMEOUT).as_deref(), Some("READY=1"));
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("status");
