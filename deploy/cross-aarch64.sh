@@ -16,6 +16,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ORBITS=${ORBITS:-0.2}
 SEED=${SEED:-5}
+# Statistics from 300 s: the default 1800 s would leave none in 0.2 orbits (1160 s).
+CONVERGENCE_S=${CONVERGENCE_S:-300}
 TARGET=aarch64-unknown-linux-gnu
 CROSS_DIR=target/cross
 OUT=${OUT:-target/cross/compare}
@@ -42,14 +44,14 @@ cargo build --release --locked --workspace --bins
 mkdir -p "$OUT"
 ARM=$CROSS_DIR/$TARGET/release
 # 1. The in-process engine (every stage in one process): the numerical agreement.
-./target/release/aods sim --duration-orbits "$ORBITS" --seed "$SEED" --json > "$OUT/sim_x86_64.json"
-$QEMU $ARM/aods sim --duration-orbits "$ORBITS" --seed "$SEED" --json > "$OUT/sim_aarch64.json"
+./target/release/aods sim --duration-orbits "$ORBITS" --seed "$SEED" --convergence-s "$CONVERGENCE_S" --json > "$OUT/sim_x86_64.json"
+$QEMU $ARM/aods sim --duration-orbits "$ORBITS" --seed "$SEED" --convergence-s "$CONVERGENCE_S" --json > "$OUT/sim_aarch64.json"
 # 2. The five processes over iceoryx2 in lockstep, every service under qemu-user.
-./target/release/aods run --duration-orbits "$ORBITS" --seed "$SEED" --json \
+./target/release/aods run --duration-orbits "$ORBITS" --seed "$SEED" --convergence-s "$CONVERGENCE_S" --json \
     --domain crossx86$$ > "$OUT/run_x86_64.json"
 bus_ok=0
 if AODS_SERVICE_WRAPPER="$QEMU" timeout 600 $QEMU $ARM/aods run --duration-orbits "$ORBITS" \
-    --seed "$SEED" --json --domain crossarm$$ > "$OUT/run_aarch64.json" 2> "$OUT/run_aarch64.log"; then
+    --seed "$SEED" --convergence-s "$CONVERGENCE_S" --json --domain crossarm$$ > "$OUT/run_aarch64.json" 2> "$OUT/run_aarch64.log"; then
     bus_ok=1
 fi
 pkill -f "crossarm$$" || true
