@@ -55,12 +55,12 @@ const TRACKED_PRODUCERS: usize = 4;
 
 /// Per-input check of the sample header and values, in this order:
 /// 1. duplicates and reordering: the sequence number must grow per producer instance;
-/// 2. a time tag too far ahead: later than the receiver's own time by more than
+/// 2. non-finite values;
+/// 3. a time tag too far ahead: later than the receiver's own time by more than
 ///    [`InputGuard::MAX_AHEAD_NS`];
-/// 3. time going backwards: earlier than the last accepted sample (equal times are allowed for
+/// 4. time going backwards: earlier than the last accepted sample (equal times are allowed for
 ///    samples of one epoch); a producer instance never seen before (a restart) may start again
-///    from an earlier time, so the time reference restarts with its first sample;
-/// 4. non-finite values.
+///    from an earlier time, so the time reference restarts with its first sample.
 ///
 /// A rejected sample leaves the guard's time unchanged, so one bad sample cannot poison the
 /// next.
@@ -129,6 +129,11 @@ impl InputGuard {
         }
         let restarting = self.restarting == Some(header.producer_instance_id);
         self.producers[0] = Some((header.producer_instance_id, header.sequence));
+        // A non-finite value is named as such whatever its time tag says.
+        if !payload.all_finite() {
+            self.counts.non_finite += 1;
+            return Err(Rejection::NonFinite);
+        }
         if header.t_valid_ns > now_ns.saturating_add(Self::MAX_AHEAD_NS) {
             self.counts.time_ahead += 1;
             return Err(Rejection::TimeAhead);
@@ -140,10 +145,6 @@ impl InputGuard {
         {
             self.counts.time_backwards += 1;
             return Err(Rejection::TimeBackwards);
-        }
-        if !payload.all_finite() {
-            self.counts.non_finite += 1;
-            return Err(Rejection::NonFinite);
         }
         if restarting {
             self.restarting = None;

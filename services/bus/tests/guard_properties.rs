@@ -147,6 +147,9 @@ impl Model {
             None => self.restarting = Some(producer),
         }
         self.last_sequence.insert(producer, header.sequence);
+        if !finite {
+            return Err(Rejection::NonFinite);
+        }
         if header.t_valid_ns > now_ns.saturating_add(InputGuard::MAX_AHEAD_NS) {
             return Err(Rejection::TimeAhead);
         }
@@ -157,9 +160,6 @@ impl Model {
                 .is_some_and(|last| header.t_valid_ns < last)
         {
             return Err(Rejection::TimeBackwards);
-        }
-        if !finite {
-            return Err(Rejection::NonFinite);
         }
         if restarting {
             self.restarting = None;
