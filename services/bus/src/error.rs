@@ -1,5 +1,6 @@
 //! The bus crate's one error enum, and which of iceoryx2's errors can clear by themselves.
 
+use iceoryx2::config::ConfigCreationError;
 use iceoryx2::node::{NodeCreationFailure, NodeListFailure};
 use iceoryx2::port::LoanError;
 use iceoryx2::port::ReceiveError;
@@ -30,10 +31,34 @@ pub enum BusError {
         /// Why it was refused.
         reason: String,
     },
-    /// The iceoryx2 configuration could not be built or loaded, or the domain's files could
-    /// not be managed.
-    #[error("iceoryx2 configuration: {0}")]
+    /// The domain's files could not be managed (a retirement refused while nodes remain, or
+    /// iceoryx2's removal of the node counter failed).
+    #[error("iceoryx2 domain: {0}")]
     Config(String),
+    /// The iceoryx2 configuration file (`AODS_ICEORYX2_CONFIG`) is not a valid path.
+    #[error("iceoryx2 configuration path {path:?}: {source:?}")]
+    ConfigPath {
+        /// The path.
+        path: String,
+        /// iceoryx2's error.
+        source: SemanticStringError,
+    },
+    /// The iceoryx2 configuration file could not be read or parsed.
+    #[error("iceoryx2 configuration {path}: {source:?}")]
+    ConfigFile {
+        /// The path.
+        path: String,
+        /// iceoryx2's error.
+        source: ConfigCreationError,
+    },
+    /// The domain's file prefix is not a valid iceoryx2 file name.
+    #[error("iceoryx2 file prefix {prefix:?}: {source:?}")]
+    Prefix {
+        /// The prefix.
+        prefix: String,
+        /// iceoryx2's error.
+        source: SemanticStringError,
+    },
     /// A node name was refused by iceoryx2.
     #[error("iceoryx2 node name {name:?}: {source:?}")]
     NodeName {

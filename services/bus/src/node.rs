@@ -66,14 +66,23 @@ impl Domain {
     pub fn config(&self) -> Result<Config, BusError> {
         let mut config = match std::env::var("AODS_ICEORYX2_CONFIG") {
             Ok(path) if !path.is_empty() => {
-                let file = FilePath::new(path.as_bytes())
-                    .map_err(|e| BusError::Config(format!("{path}: {e:?}")))?;
-                Config::from_file(&file).map_err(|e| BusError::Config(format!("{path}: {e:?}")))?
+                let file =
+                    FilePath::new(path.as_bytes()).map_err(|source| BusError::ConfigPath {
+                        path: path.clone(),
+                        source,
+                    })?;
+                Config::from_file(&file).map_err(|source| BusError::ConfigFile {
+                    path: path.clone(),
+                    source,
+                })?
             }
             _ => Config::default(),
         };
-        config.global.prefix = FileName::new(self.prefix().as_bytes())
-            .map_err(|e| BusError::Config(format!("prefix {}: {e:?}", self.prefix())))?;
+        config.global.prefix =
+            FileName::new(self.prefix().as_bytes()).map_err(|source| BusError::Prefix {
+                prefix: self.prefix(),
+                source,
+            })?;
         Ok(config)
     }
 
