@@ -748,16 +748,10 @@ impl Recorder {
         let Some(latest) = self.last_orbit else {
             return Ok(None);
         };
-        let t = Epoch::from_tai_ns(t_ns);
-        let (r_eci_m, v_eci_m_s) = latest
-            .extrapolate(t, &self.extrapolation_gravity)
+        let now = latest
+            .moved_to(Epoch::from_tai_ns(t_ns), &self.extrapolation_gravity)
             .with_context(|| format!("orbit output not extrapolated to {t_ns} ns"))?;
-        Ok(Some(OrbitOutput {
-            t,
-            r_eci_m,
-            v_eci_m_s,
-            covariance: latest.covariance,
-        }))
+        Ok(Some(now))
     }
 
     /// Evaluates step `step` (valid at `t_ns`) once every sample of it arrived: the truth,

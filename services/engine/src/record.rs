@@ -7,7 +7,7 @@
 use attitude_ukf::AttitudeEstimate;
 use mission::orbit::OrbitOutput;
 use mission::telemetry::AcceptedUpdates;
-use nalgebra::{Matrix3, Quaternion, SVector, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, SVector, UnitQuaternion, Vector3};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -185,10 +185,6 @@ fn sigmas(cov: &Matrix3<f64>) -> [f64; 3] {
     [cov[(0, 0)].sqrt(), cov[(1, 1)].sqrt(), cov[(2, 2)].sqrt()]
 }
 
-fn quaternion_wxyz(q: &Quaternion<f64>) -> [f64; 4] {
-    [q.w, q.i, q.j, q.k]
-}
-
 impl StepRecord {
     /// The record of the step at `t_s` (s since the epoch): the errors of the attitude
     /// estimate valid at the step, of the orbit estimate moved to the step (`orbit_now`, with
@@ -218,7 +214,7 @@ impl StepRecord {
                 .map_or([f64::NAN; 3], Vector3::into),
             lit_fraction: truth.lit_fraction,
             gps_power_on: truth.gps_power_on,
-            q_true_wxyz: quaternion_wxyz(truth.q_body_from_eci.quaternion()),
+            q_true_wxyz: mission::wire::wxyz(truth.q_body_from_eci.quaternion()),
             omega_true_deg_s: truth.omega_body_rad_s.map(f64::to_degrees).into(),
             mag_bias_true_nt: truth.mag_bias_nt.into(),
             r_true_m: truth.r_eci_m.into(),
@@ -231,7 +227,7 @@ impl StepRecord {
                 &est.q_body_from_eci,
             );
             let p_att = est.covariance.fixed_view::<3, 3>(0, 0).into_owned();
-            record.q_est_wxyz = quaternion_wxyz(est.q_body_from_eci.quaternion());
+            record.q_est_wxyz = mission::wire::wxyz(est.q_body_from_eci.quaternion());
             record.attitude_error_deg = truth
                 .q_body_from_eci
                 .angle_to(&est.q_body_from_eci)

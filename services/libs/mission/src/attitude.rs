@@ -200,15 +200,10 @@ impl AttitudeStage {
         let mut out = AttitudeStep::default();
         let mut restarted = false;
         if let Some((orbit, _)) = self.last_orbit {
-            match orbit.extrapolate(t, &self.extrapolation_gravity) {
-                Ok((r_eci_m, v_eci_m_s)) => {
-                    out.orbit_now = Some(OrbitOutput {
-                        t,
-                        r_eci_m,
-                        v_eci_m_s,
-                        covariance: orbit.covariance,
-                    });
-                    restarted = self.filter_step(t, &r_eci_m, inputs, start, &mut out);
+            match orbit.moved_to(t, &self.extrapolation_gravity) {
+                Ok(now) => {
+                    out.orbit_now = Some(now);
+                    restarted = self.filter_step(t, &now.r_eci_m, inputs, start, &mut out);
                 }
                 Err(e) => {
                     self.counters.steps_without_reference += 1;

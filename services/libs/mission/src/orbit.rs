@@ -56,6 +56,22 @@ pub struct OrbitOutput {
 }
 
 impl OrbitOutput {
+    /// This output moved to `t` by [`OrbitOutput::extrapolate`], with this output's
+    /// covariance: what every consumer of the orbit stage (the attitude stage, the recorder of
+    /// `aods run`) uses between two outputs.
+    ///
+    /// # Errors
+    /// [`MissionError::Extrapolation`] if the integrator refuses the state.
+    pub fn moved_to(&self, t: Epoch, gravity: &Geopotential) -> Result<OrbitOutput, MissionError> {
+        let (r_eci_m, v_eci_m_s) = self.extrapolate(t, gravity)?;
+        Ok(OrbitOutput {
+            t,
+            r_eci_m,
+            v_eci_m_s,
+            covariance: self.covariance,
+        })
+    }
+
     /// Position and velocity at `t` by one RKF7(8) step of the J2 field `gravity`
     /// ([`Geopotential::j2_only`]) evaluated with the GCRF position as if it were ECEF: J2 is
     /// symmetric about the pole, so only the GCRF-to-ITRF pole offset (precession and nutation
@@ -124,6 +140,7 @@ pub struct OrbitStage {
     min_fix_spacing_s: f64,
     last_fix_taken: Option<Epoch>,
     steps_refused: u64,
+    stale_steps: u64,
 }
 
 /// Without a fix taken into the filter for this long its output is stale, s: two SEAM GPS
@@ -178,6 +195,7 @@ impl OrbitStage {
             min_fix_spacing_s: scenario.filter.orbit.min_fix_spacing_s,
             last_fix_taken: None,
             steps_refused: 0,
+            stale_steps: 0,
         })
     }
 
@@ -240,7 +258,13 @@ impl OrbitStage {
         step.fresh = self
             .last_fix_taken
             .is_some_and(|f| t.seconds_since(f) <= STALE_AFTER_S);
+        self.stale_steps += u64::from(!step.fresh);
         step
+    }
+
+    /// Steps whose output would be stale (no fix taken within [`STALE_AFTER_S`]) since start.
+    pub fn stale_steps(&self) -> u64 {
+        self.stale_steps
     }
 
     /// Steps refused since start.

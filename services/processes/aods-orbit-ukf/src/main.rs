@@ -41,7 +41,6 @@ fn run() -> Result<(), Error> {
     let mut estimate_out: Publisher<OrbitEstimate> = shell.bus().publisher()?;
     let mut power_out: Publisher<GpsPowerCommand> = shell.bus().publisher()?;
     let mut guard = InputGuard::new();
-    let mut stale_steps = 0u64;
     let mut fixes_dropped = 0u64;
     tracing::info!("orbit determination ready");
 
@@ -62,9 +61,6 @@ fn run() -> Result<(), Error> {
         if let Some(e) = &result.refused {
             tracing::warn!(%e, t_ns = step.t_ns, "orbit step refused");
         }
-        if !result.fresh {
-            stale_steps += 1;
-        }
         if let Some((t_valid_ns, estimate)) = wire::orbit_estimate(&result) {
             estimate_out.send(t_valid_ns, published, &estimate)?;
         }
@@ -77,7 +73,7 @@ fn run() -> Result<(), Error> {
         )?;
         Ok(StepReport {
             inputs: guard.counts(),
-            stale_steps,
+            stale_steps: stage.stale_steps(),
             finished: false,
         })
     })?;
