@@ -7,9 +7,11 @@
 //!    `aods-sensor-acquisition`, `aods-prefilter`, `aods-orbit-ukf` and `aods-attitude-ukf`
 //!    from the directory of this executable.
 //! 3. [`record`]: evaluates every step as it completes while the [`Supervisor`] restarts a
-//!    child that dies (at most [`MAX_RESTARTS`] times in all), as systemd's
-//!    `Restart=on-failure` does on the OBC; the others keep running and pick up the new
-//!    instance. After the final step: SIGTERM to every child, reap (SIGKILL after
+//!    child that dies, as systemd does on the OBC: at most [`START_LIMIT_BURST`] starts of a
+//!    service within [`START_LIMIT_INTERVAL`] (the units' start limit), a crash loop slowed
+//!    down by a back-off; the others keep running and pick up the new instance. A service
+//!    past its start limit is left down and the run goes on without it (and fails at the
+//!    end), except the simulator, without which nothing paces the run. After the final step: SIGTERM to every child, reap (SIGKILL after
 //!    [`SHUTDOWN_GRACE`]), clean the domain, and check that no node and no file of the domain
 //!    is left in `/dev/shm` or iceoryx2's directory.
 //! 4. [`summarise`]: the summary (the `aods sim` keys; in real time also `latency_us`, each
@@ -38,7 +40,7 @@ use std::collections::BTreeMap;
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -46,8 +48,6 @@ use std::time::{Duration, Instant};
 use crate::flags::{self, RunFlags};
 use crate::summary::HumanSummary;
 
-/// Restarts of crashed children allowed per run before the run is abandoned.
-pub const MAX_RESTARTS: u64 = 5;
 /// Time a child gets to exit after SIGTERM before it is SIGKILLed.
 pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
 /// Interval at which the supervisor checks its children.
@@ -298,13 +298,94 @@ fn start_services(binaries: &[(Stage, PathBuf)], args: &[String]) -> anyhow::Res
             stage.binary_name(),
             child.id()
         );
-        services.push(Service {
-            stage: *stage,
-            binary: binary.clone(),
-            child,
-        });
+        services.push(Service::new(*stage, binary.clone(), child));
     }
     Ok(services)
+}
+
+/// The restart policy of `aods run`, that of the systemd units in `deploy/systemd/`: a service
+/// that exits while the run goes on is restarted (whatever its exit status: the run asked
+/// nothing of it), at most [`START_LIMIT_BURST`] starts of one service within any
+/// [`START_LIMIT_INTERVAL`] (the first start included, as systemd counts them); one that dies
+/// again sooner than that has failed for good and is left down, as systemd leaves a unit that
+/// hit its start limit. A crash loop is slowed down: the first restart of an instance that ran
+/// is immediate, a restarted instance that dies within [`STABLE_RUN`] is restarted after
+/// [`RESTART_BACKOFF_FIRST`], doubled for each further one up to [`RESTART_BACKOFF_MAX`].
+pub const START_LIMIT_BURST: usize = 5;
+/// See [`START_LIMIT_BURST`] (`StartLimitIntervalSec=60` in the units).
+pub const START_LIMIT_INTERVAL: Duration = Duration::from_secs(60);
+/// A restarted instance that lived less than this before it died is part of a crash loop.
+pub const STABLE_RUN: Duration = Duration::from_secs(10);
+/// Delay before the restart of the first instance of a crash loop.
+pub const RESTART_BACKOFF_FIRST: Duration = Duration::from_millis(100);
+/// Longest delay before a restart (the units' `RestartSec=1`).
+pub const RESTART_BACKOFF_MAX: Duration = Duration::from_secs(1);
+
+/// What the supervisor decides when a child exited.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Decision {
+    /// Start a new instance after this delay (zero: at once).
+    RestartAfter(Duration),
+    /// The start limit is reached: the service is left down.
+    GiveUp,
+}
+
+/// The start history of one service under [`START_LIMIT_BURST`].
+#[derive(Debug, Clone, Default)]
+struct StartLimit {
+    /// Start times of the service within the last [`START_LIMIT_INTERVAL`].
+    starts: std::collections::VecDeque<Instant>,
+    /// Consecutive restarted instances that died within [`STABLE_RUN`].
+    crash_loop: u32,
+}
+
+impl StartLimit {
+    fn started(&mut self, at: Instant) {
+        self.starts.push_back(at);
+    }
+
+    /// Starts within the interval before `now`.
+    fn recent(&mut self, now: Instant) -> usize {
+        while self
+            .starts
+            .front()
+            .is_some_and(|s| now.duration_since(*s) >= START_LIMIT_INTERVAL)
+        {
+            self.starts.pop_front();
+        }
+        self.starts.len()
+    }
+
+    /// The decision for an instance started at `started` (a restart if `restarted`) that
+    /// exited at `now`.
+    fn decide(&mut self, started: Instant, restarted: bool, now: Instant) -> Decision {
+        if self.recent(now) >= START_LIMIT_BURST {
+            return Decision::GiveUp;
+        }
+        if restarted && now.duration_since(started) < STABLE_RUN {
+            self.crash_loop += 1;
+        } else {
+            self.crash_loop = 0;
+        }
+        let delay = match self.crash_loop {
+            0 => Duration::ZERO,
+            n => RESTART_BACKOFF_FIRST
+                .saturating_mul(1 << (n - 1).min(16))
+                .min(RESTART_BACKOFF_MAX),
+        };
+        Decision::RestartAfter(delay)
+    }
+}
+
+/// Where a supervised service is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ServiceState {
+    /// Its current instance runs (or has exited and is about to be seen).
+    Running,
+    /// Its instance exited; a new one starts at `due` (crash-loop back-off).
+    Restarting { due: Instant },
+    /// It hit its start limit and is left down.
+    Failed,
 }
 
 /// One child process and how it is restarted.
@@ -313,6 +394,32 @@ struct Service {
     stage: Stage,
     binary: PathBuf,
     child: Child,
+    /// When the current instance was started.
+    started: Instant,
+    state: ServiceState,
+    limit: StartLimit,
+    restarts: u64,
+}
+
+impl Service {
+    fn new(stage: Stage, binary: PathBuf, child: Child) -> Self {
+        let started = Instant::now();
+        let mut limit = StartLimit::default();
+        limit.started(started);
+        Self {
+            stage,
+            binary,
+            child,
+            started,
+            state: ServiceState::Running,
+            limit,
+            restarts: 0,
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        self.stage.binary_name()
+    }
 }
 
 /// The supervised children, shared between the recorder (main thread) and the watcher.
@@ -320,8 +427,8 @@ struct Service {
 struct Supervisor {
     services: Mutex<Vec<Service>>,
     stopping: AtomicBool,
-    restarts: AtomicU64,
-    /// Why a child could not be restarted (the run is then shut down).
+    /// Why the run cannot go on (a child that could not be started, or a simulator that hit
+    /// its start limit: nothing paces the run without it); the run is then shut down.
     failed: Mutex<Option<anyhow::Error>>,
     /// The children's command-line arguments.
     args: Vec<String>,
@@ -332,8 +439,17 @@ struct Supervisor {
 struct Stopped {
     /// Children that had to be SIGKILLed.
     killed: Vec<String>,
-    restarts: u64,
+    /// Restarts of each service.
+    restarts: BTreeMap<String, u64>,
+    /// Services left down after they hit their start limit.
+    failed_services: Vec<String>,
     failure: Option<anyhow::Error>,
+}
+
+impl Stopped {
+    fn restarts(&self) -> u64 {
+        self.restarts.values().sum()
+    }
 }
 
 impl Supervisor {
@@ -341,7 +457,6 @@ impl Supervisor {
         Self {
             services: Mutex::new(services),
             stopping: AtomicBool::new(false),
-            restarts: AtomicU64::new(0),
             failed: Mutex::new(None),
             args,
         }
@@ -389,51 +504,105 @@ impl Supervisor {
         })
     }
 
-    /// Checks every child once; restarts the dead ones while the run is not stopping.
+    /// Ends the run: records why and wakes the recorder's run loop, which then shuts the run
+    /// down.
+    fn abandon(&self, error: anyhow::Error) {
+        if let Ok(mut failed) = self.failed.lock() {
+            failed.get_or_insert(error);
+        }
+        let _ = send_terminate(std::process::id());
+    }
+
+    /// Checks every child once; restarts the dead ones (when due) while the run is not
+    /// stopping.
     fn supervise(&self) {
         let Ok(mut services) = self.services.lock() else {
             return;
         };
         for service in services.iter_mut() {
-            let Ok(Some(status)) = service.child.try_wait() else {
-                continue;
-            };
             if self.stopping.load(Ordering::SeqCst) {
-                continue;
-            }
-            if let Err(e) = self.restart(service, &status) {
-                if let Ok(mut failed) = self.failed.lock() {
-                    failed.get_or_insert(e);
-                }
-                // Wake the recorder's run loop, which then shuts the run down.
-                let _ = send_terminate(std::process::id());
                 return;
+            }
+            let now = Instant::now();
+            match service.state {
+                ServiceState::Failed => {}
+                ServiceState::Restarting { due } => {
+                    if now >= due
+                        && let Err(e) = self.start_again(service)
+                    {
+                        return self.abandon(e);
+                    }
+                }
+                ServiceState::Running => {
+                    let Ok(Some(status)) = service.child.try_wait() else {
+                        continue;
+                    };
+                    if let Err(e) = self.exited(service, &status, now) {
+                        return self.abandon(e);
+                    }
+                }
             }
         }
     }
 
-    /// Starts a new instance of `service`, which exited with `status`.
-    fn restart(
+    /// Decides what follows the exit of `service` with `status` seen at `now`, and starts it
+    /// again if that is at once.
+    fn exited(
         &self,
         service: &mut Service,
         status: &std::process::ExitStatus,
+        now: Instant,
     ) -> anyhow::Result<()> {
-        let restarts = self.restarts.fetch_add(1, Ordering::SeqCst) + 1;
-        eprintln!(
-            "aods run: {} (pid {}) exited ({status}); restarting ({restarts}/{MAX_RESTARTS})",
-            service.stage.binary_name(),
-            service.child.id()
-        );
-        if restarts > MAX_RESTARTS {
-            bail!("more than {MAX_RESTARTS} restarts");
+        let name = service.name();
+        let pid = service.child.id();
+        let decision = service
+            .limit
+            .decide(service.started, service.restarts > 0, now);
+        let starts = service.limit.recent(now);
+        match decision {
+            Decision::GiveUp => {
+                eprintln!(
+                    "aods run: {name} (pid {pid}) exited ({status}); not restarted: {starts} \
+                     starts within {} s (start limit {START_LIMIT_BURST}); {name} failed",
+                    START_LIMIT_INTERVAL.as_secs()
+                );
+                service.state = ServiceState::Failed;
+                if service.stage == Stage::Sim {
+                    bail!("{name} failed (start limit): nothing paces the run without it");
+                }
+                Ok(())
+            }
+            Decision::RestartAfter(delay) => {
+                let when = if delay.is_zero() {
+                    String::new()
+                } else {
+                    format!(" in {} ms (crash loop)", delay.as_millis())
+                };
+                eprintln!(
+                    "aods run: {name} (pid {pid}) exited ({status}); restarting{when} \
+                     (restart {} of {name}, {starts} of {START_LIMIT_BURST} starts in {} s)",
+                    service.restarts + 1,
+                    START_LIMIT_INTERVAL.as_secs()
+                );
+                service.state = ServiceState::Restarting { due: now + delay };
+                if delay.is_zero() {
+                    self.start_again(service)?;
+                }
+                Ok(())
+            }
         }
+    }
+
+    /// Starts a new instance of `service`.
+    fn start_again(&self, service: &mut Service) -> anyhow::Result<()> {
         let child = Self::spawn(&service.binary, &self.args)?;
-        eprintln!(
-            "aods run: restarted {} pid {}",
-            service.stage.binary_name(),
-            child.id()
-        );
+        let now = Instant::now();
+        eprintln!("aods run: restarted {} pid {}", service.name(), child.id());
         service.child = child;
+        service.started = now;
+        service.limit.started(now);
+        service.restarts += 1;
+        service.state = ServiceState::Running;
         Ok(())
     }
 
@@ -442,7 +611,7 @@ impl Supervisor {
             .lock()
             .map(|s| {
                 s.iter()
-                    .map(|s| (s.stage.binary_name().to_string(), s.child.id()))
+                    .map(|s| (s.name().to_string(), s.child.id()))
                     .collect()
             })
             .unwrap_or_default()
@@ -452,9 +621,27 @@ impl Supervisor {
     fn stop(&self, watcher: JoinHandle<()>) -> Stopped {
         let killed = self.shut_down();
         let _ = watcher.join();
+        let (restarts, failed_services) = self
+            .services
+            .lock()
+            .map(|services| {
+                (
+                    services
+                        .iter()
+                        .map(|s| (s.name().to_string(), s.restarts))
+                        .collect(),
+                    services
+                        .iter()
+                        .filter(|s| s.state == ServiceState::Failed)
+                        .map(|s| s.name().to_string())
+                        .collect(),
+                )
+            })
+            .unwrap_or_default();
         Stopped {
             killed,
-            restarts: self.restarts.load(Ordering::SeqCst),
+            restarts,
+            failed_services,
             failure: self.failed.lock().ok().and_then(|mut f| f.take()),
         }
     }
@@ -480,7 +667,7 @@ impl Supervisor {
                     Ok(None) if Instant::now() >= deadline => {
                         let _ = service.child.kill();
                         let _ = service.child.wait();
-                        killed.push(service.stage.binary_name().to_string());
+                        killed.push(service.name().to_string());
                         break;
                     }
                     Ok(None) => std::thread::sleep(SUPERVISION_PERIOD),
@@ -501,6 +688,8 @@ struct Recorded {
     wall_s: f64,
     pids: BTreeMap<String, u32>,
     restarts: u64,
+    restarts_by_service: BTreeMap<String, u64>,
+    failed_services: Vec<String>,
     killed: Vec<String>,
     leftover_files: Vec<String>,
 }
@@ -534,7 +723,9 @@ fn record(plan: &Plan, launched: Launched, mut recorder: Recorder) -> anyhow::Re
         recorder,
         wall_s,
         pids,
-        restarts: stopped.restarts,
+        restarts: stopped.restarts(),
+        restarts_by_service: stopped.restarts,
+        failed_services: stopped.failed_services,
         killed: stopped.killed,
         leftover_files: leftovers?,
     })
@@ -847,7 +1038,32 @@ fn summarise(plan: &Plan, recorded: &Recorded) -> anyhow::Result<()> {
     if !recorded.leftover_files.is_empty() {
         bail!("files left in the domain: {:?}", recorded.leftover_files);
     }
+    if !recorded.failed_services.is_empty() {
+        bail!(
+            "services left down after their start limit: {}",
+            recorded.failed_services.join(", ")
+        );
+    }
     Ok(())
+}
+
+/// `1 (aods-prefilter 1; start limit 5 in 60 s)`.
+fn restarts_line(recorded: &Recorded) -> String {
+    let each: Vec<String> = recorded
+        .restarts_by_service
+        .iter()
+        .filter(|(_, n)| **n > 0)
+        .map(|(name, n)| format!("{name} {n}"))
+        .collect();
+    let limit = format!(
+        "start limit {START_LIMIT_BURST} in {} s",
+        START_LIMIT_INTERVAL.as_secs()
+    );
+    if each.is_empty() {
+        format!("0 ({limit})")
+    } else {
+        format!("{} ({}; {limit})", recorded.restarts, each.join(", "))
+    }
 }
 
 /// The short summary without `--json`.
@@ -864,11 +1080,11 @@ fn human_summary(plan: &Plan, recorded: &Recorded) -> HumanSummary {
             "processes",
             format!("{}: {}", processes.len(), processes.join(", ")),
         ),
-        (
-            "restarts",
-            format!("{} (at most {MAX_RESTARTS})", recorded.restarts),
-        ),
+        ("restarts", restarts_line(recorded)),
     ];
+    if !recorded.failed_services.is_empty() {
+        extra.push(("failed (start limit)", recorded.failed_services.join(", ")));
+    }
     if !recorded.killed.is_empty() {
         extra.push(("killed at shutdown", recorded.killed.join(", ")));
     }
@@ -953,6 +1169,12 @@ fn bus_json(plan: &Plan, recorded: &Recorded) -> Value {
         "domain": plan.domain.name(),
         "processes": recorded.pids,
         "restarts": recorded.restarts,
+        "restarts_by_service": recorded.restarts_by_service,
+        "failed_services": recorded.failed_services,
+        "start_limit": {
+            "burst": START_LIMIT_BURST,
+            "interval_s": START_LIMIT_INTERVAL.as_secs(),
+        },
         "killed_at_shutdown": recorded.killed,
         "leftover_files": recorded.leftover_files,
         "attitude_estimates": recorder.attitude_estimates,
@@ -985,4 +1207,67 @@ fn health_json(h: &Health) -> Value {
         "stale_steps": h.stale_steps,
         "swept_notifications": h.swept_notifications,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_crash_loop_is_backed_off_and_stopped_at_the_start_limit() {
+        let t0 = Instant::now();
+        let mut limit = StartLimit::default();
+        limit.started(t0);
+        // The initial instance dies after 2 s: restarted at once.
+        let died = t0 + Duration::from_secs(2);
+        assert_eq!(
+            limit.decide(t0, false, died),
+            Decision::RestartAfter(Duration::ZERO)
+        );
+        limit.started(died);
+        // Each restarted instance dies 100 ms later: 100, 200, 400 ms of back-off, then the
+        // fifth start within 60 s is the last allowed.
+        let mut started = died;
+        for expected_ms in [100, 200, 400] {
+            let at = started + Duration::from_millis(100);
+            assert_eq!(
+                limit.decide(started, true, at),
+                Decision::RestartAfter(Duration::from_millis(expected_ms))
+            );
+            started = at + Duration::from_millis(expected_ms);
+            limit.started(started);
+        }
+        assert_eq!(limit.recent(started), START_LIMIT_BURST);
+        assert_eq!(
+            limit.decide(started, true, started + Duration::from_millis(100)),
+            Decision::GiveUp
+        );
+    }
+
+    #[test]
+    fn isolated_crashes_are_restarted_at_once_without_limit() {
+        let t0 = Instant::now();
+        let mut limit = StartLimit::default();
+        limit.started(t0);
+        let mut started = t0;
+        // A crash every 20 s for 10 minutes: never more than 3 starts within 60 s.
+        for _ in 0..30 {
+            let at = started + Duration::from_secs(20);
+            assert_eq!(
+                limit.decide(started, true, at),
+                Decision::RestartAfter(Duration::ZERO)
+            );
+            limit.started(at);
+            started = at;
+        }
+        // The back-off is capped at the units' RestartSec.
+        let mut looping = StartLimit {
+            crash_loop: 20,
+            ..StartLimit::default()
+        };
+        assert_eq!(
+            looping.decide(t0, true, t0 + Duration::from_millis(1)),
+            Decision::RestartAfter(RESTART_BACKOFF_MAX)
+        );
+    }
 }
