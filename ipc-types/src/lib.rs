@@ -491,7 +491,7 @@ pub struct StepDone {
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("aods::HealthV3")
+    type_name("aods::HealthV4")
 )]
 #[repr(C)]
 pub struct Health {
@@ -514,6 +514,218 @@ pub struct Health {
     /// Notifications the service's run loop found by its sweep rather than by the WaitSet
     /// (lost wake-ups; see `bus::runloop::run`).
     pub swept_notifications: u64,
+    /// How a filter service started ([`StartKind::code`]; 0 for a service without state).
+    pub start: u8,
+    /// Checkpoints stored since start.
+    pub checkpoints_saved: u64,
+    /// Checkpoints that could not be stored (the service went on).
+    pub checkpoint_failures: u64,
+}
+
+/// How a service with state started: what its health reports and its log says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StartKind {
+    /// A service without state (nothing to restore).
+    Stateless,
+    /// No checkpoint was found: a first start, or the store is empty.
+    ColdNoCheckpoint,
+    /// A checkpoint was found but refused (too old, corrupt, another format, not positive
+    /// definite, ...): the filter starts from its sensors.
+    ColdCheckpointRefused,
+    /// The filter continued from its checkpoint.
+    Warm,
+}
+
+impl StartKind {
+    /// Its code in [`Health::start`].
+    pub const fn code(self) -> u8 {
+        match self {
+            StartKind::Stateless => 0,
+            StartKind::ColdNoCheckpoint => 1,
+            StartKind::ColdCheckpointRefused => 2,
+            StartKind::Warm => 3,
+        }
+    }
+
+    /// The kind of a code (`None` for an unknown one).
+    pub const fn from_code(code: u8) -> Option<StartKind> {
+        match code {
+            0 => Some(StartKind::Stateless),
+            1 => Some(StartKind::ColdNoCheckpoint),
+            2 => Some(StartKind::ColdCheckpointRefused),
+            3 => Some(StartKind::Warm),
+            _ => None,
+        }
+    }
+
+    /// Its name in summaries and logs.
+    pub const fn name(self) -> &'static str {
+        match self {
+            StartKind::Stateless => "stateless",
+            StartKind::ColdNoCheckpoint => "cold (no checkpoint)",
+            StartKind::ColdCheckpointRefused => "cold (checkpoint refused)",
+            StartKind::Warm => "warm",
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Checkpoints (warm restart of the two filters; docs/design.md "Warm restart")
+// ---------------------------------------------------------------------------------------------
+
+/// Format of the checkpoint payloads: a restarted filter restores only a checkpoint of its
+/// own format (bumped with any change of their layout or meaning).
+pub const CHECKPOINT_FORMAT_VERSION: u64 = 1;
+
+/// An orbit output as a checkpoint carries it (GCRF state and covariance at `t_ns`).
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::CheckpointOrbitOutputV1")
+)]
+#[repr(C)]
+pub struct CheckpointOrbitOutput {
+    /// Time of the output, TAI ns since J2000.0.
+    pub t_ns: i64,
+    /// Position, GCRF, m.
+    pub r_eci_m: [f64; 3],
+    /// Velocity, GCRF, m/s.
+    pub v_eci_m_s: [f64; 3],
+    /// Covariance of [r, v], row-major 6x6.
+    pub covariance_rv: [f64; ORBIT_STATE_DIM * ORBIT_STATE_DIM],
+}
+
+/// Bits of [`AttitudeCheckpoint::flags`].
+pub mod attitude_checkpoint_flags {
+    /// The filter's rate has been acquired.
+    pub const RATE_ACQUIRED: u64 = 1;
+    /// `tracker_*` hold the last plausible star-tracker sample.
+    pub const HAS_TRACKER: u64 = 2;
+    /// That sample was used.
+    pub const TRACKER_ACCEPTED: u64 = 4;
+    /// `tracker_r` holds its covariance.
+    pub const TRACKER_HAS_R: u64 = 8;
+    /// `orbit` holds the latest orbit output the stage used.
+    pub const HAS_ORBIT: u64 = 16;
+    /// Its producer called it fresh.
+    pub const ORBIT_FRESH: u64 = 32;
+    /// `last_update_ns` is the time of the last accepted update.
+    pub const HAS_LAST_UPDATE: u64 = 64;
+}
+
+/// The attitude stage's checkpoint: everything its estimates from now on depend on
+/// (`mission::attitude`), published after every step on its own topic and kept in the
+/// service's checkpoint store. Only 8-byte fields: no padding, so it is also its own byte
+/// format on disk.
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::AttitudeCheckpointV1")
+)]
+#[repr(C)]
+pub struct AttitudeCheckpoint {
+    /// [`CHECKPOINT_FORMAT_VERSION`] of the writer.
+    pub format_version: u64,
+    /// [`attitude_checkpoint_flags`].
+    pub flags: u64,
+    /// Filter time, TAI ns since J2000.0 (the checkpoint's epoch).
+    pub t_ns: i64,
+    /// Reference attitude `q_body_from_eci`, `[w, x, y, z]`.
+    pub q_ref_wxyz: [f64; 4],
+    /// Error state [dtheta (GRP), omega (rad/s), bias (nT)].
+    pub error_state: [f64; ATTITUDE_STATE_DIM],
+    /// Its covariance, row-major 9x9.
+    pub covariance: [f64; ATTITUDE_STATE_DIM * ATTITUDE_STATE_DIM],
+    /// Known torque of the last prediction, body axes, N m.
+    pub torque_body_nm: [f64; 3],
+    /// Time of the last plausible star-tracker sample, TAI ns.
+    pub tracker_t_ns: i64,
+    /// Its quaternion, `[w, x, y, z]`.
+    pub tracker_q_wxyz: [f64; 4],
+    /// Its covariance, rad^2, row-major 3x3.
+    pub tracker_r: [f64; 9],
+    /// Gate rejections in a row: sun, magnetometer, star tracker, sun + magnetometer pair.
+    pub gated_runs: [u64; 4],
+    /// Time of the last accepted update, TAI ns.
+    pub last_update_ns: i64,
+    /// The stage's counters: re-initialisations, steps refused, steps without reference,
+    /// stale steps.
+    pub counters: [u64; 4],
+    /// The latest orbit output the stage used.
+    pub orbit: CheckpointOrbitOutput,
+}
+
+impl Default for AttitudeCheckpoint {
+    fn default() -> Self {
+        bytemuck::Zeroable::zeroed()
+    }
+}
+
+/// Bits of [`OrbitCheckpoint::flags`].
+pub mod orbit_checkpoint_flags {
+    /// `filter_*` hold the filter (it has started).
+    pub const HAS_FILTER: u64 = 1;
+    /// `last_output` holds the latest output.
+    pub const HAS_LAST_OUTPUT: u64 = 2;
+    /// `last_fix_taken_ns` is set.
+    pub const HAS_LAST_FIX: u64 = 4;
+    /// The receiver is on: `scheduler_on_since_ns` is its window's start.
+    pub const SCHEDULER_ON: u64 = 8;
+}
+
+/// The orbit stage's checkpoint: the filter, the GPS scheduler's duty accounting and the
+/// stage's own state (`mission::orbit`), published after every step on its own topic and kept
+/// in the service's checkpoint store. Only 8-byte fields, no padding.
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("aods::OrbitCheckpointV1")
+)]
+#[repr(C)]
+pub struct OrbitCheckpoint {
+    /// [`CHECKPOINT_FORMAT_VERSION`] of the writer.
+    pub format_version: u64,
+    /// [`orbit_checkpoint_flags`].
+    pub flags: u64,
+    /// Time of the stage's last step, TAI ns (the checkpoint's epoch).
+    pub t_ns: i64,
+    /// Filter epoch, TAI ns.
+    pub filter_t_ns: i64,
+    /// Filter state [r (m), v (m/s)], GCRF.
+    pub filter_state: [f64; ORBIT_STATE_DIM],
+    /// Its covariance, row-major 6x6.
+    pub filter_covariance: [f64; ORBIT_STATE_DIM * ORBIT_STATE_DIM],
+    /// The latest output.
+    pub last_output: CheckpointOrbitOutput,
+    /// GPS time tag of the last fix taken, as TAI ns.
+    pub last_fix_taken_ns: i64,
+    /// Fixes used, gated, refused, skipped.
+    pub fixes: [u64; 4],
+    /// Steps refused, stale steps.
+    pub counters: [u64; 2],
+    /// Scheduler: start, TAI ns.
+    pub scheduler_start_ns: i64,
+    /// Scheduler: last step, TAI ns.
+    pub scheduler_last_ns: i64,
+    /// Scheduler: start of the current window (with [`orbit_checkpoint_flags::SCHEDULER_ON`]).
+    pub scheduler_on_since_ns: i64,
+    /// Scheduler: next window start or decision, TAI ns.
+    pub scheduler_next_decision_ns: i64,
+    /// Scheduler: on-time credit, s.
+    pub scheduler_credit_s: f64,
+    /// Scheduler: on-time since its start, s.
+    pub scheduler_on_time_s: f64,
+    /// Scheduler: windows started.
+    pub scheduler_windows: u64,
+}
+
+impl Default for OrbitCheckpoint {
+    fn default() -> Self {
+        bytemuck::Zeroable::zeroed()
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -593,6 +805,31 @@ all_finite!(
     covariance
 );
 all_finite!(StepDone);
+impl AllFinite for CheckpointOrbitOutput {
+    fn all_finite(&self) -> bool {
+        finite(&self.r_eci_m) && finite(&self.v_eci_m_s) && finite(&self.covariance_rv)
+    }
+}
+impl AllFinite for AttitudeCheckpoint {
+    fn all_finite(&self) -> bool {
+        finite(&self.q_ref_wxyz)
+            && finite(&self.error_state)
+            && finite(&self.covariance)
+            && finite(&self.torque_body_nm)
+            && finite(&self.tracker_q_wxyz)
+            && finite(&self.tracker_r)
+            && self.orbit.all_finite()
+    }
+}
+impl AllFinite for OrbitCheckpoint {
+    fn all_finite(&self) -> bool {
+        finite(&self.filter_state)
+            && finite(&self.filter_covariance)
+            && self.last_output.all_finite()
+            && self.scheduler_credit_s.is_finite()
+            && self.scheduler_on_time_s.is_finite()
+    }
+}
 all_finite!(Health);
 
 impl AllFinite for SensorFrame {
@@ -761,6 +998,15 @@ topic!(
     }
 );
 topic!(Health, "health", qos(64, 12, 0));
+// One checkpoint per step of each filter; a late joiner (an observer) gets the newest. The
+// restarted filter itself restores from its store, since iceoryx2's history dies with its
+// publisher (docs/design.md "Warm restart").
+topic!(
+    AttitudeCheckpoint,
+    "checkpoint/attitude",
+    qos(DATA_QUEUE, 2, 0)
+);
+topic!(OrbitCheckpoint, "checkpoint/orbit", qos(DATA_QUEUE, 2, 0));
 
 #[cfg(test)]
 mod tests {
@@ -773,7 +1019,7 @@ mod tests {
         unsafe { <T as ZeroCopySend>::type_name() }
     }
 
-    fn all_topics() -> [Topic; 16] {
+    fn all_topics() -> [Topic; 18] {
         [
             RawSunSensors::TOPIC,
             RawMagnetometer::TOPIC,
@@ -791,6 +1037,8 @@ mod tests {
             Truth::TOPIC,
             StepDone::TOPIC,
             Health::TOPIC,
+            AttitudeCheckpoint::TOPIC,
+            OrbitCheckpoint::TOPIC,
         ]
     }
 
@@ -815,6 +1063,9 @@ mod tests {
             type_name_of::<Truth>(),
             type_name_of::<StepDone>(),
             type_name_of::<Health>(),
+            type_name_of::<CheckpointOrbitOutput>(),
+            type_name_of::<AttitudeCheckpoint>(),
+            type_name_of::<OrbitCheckpoint>(),
         ];
         for (i, a) in names.iter().enumerate() {
             assert!(a.starts_with("aods::"), "{a}");
@@ -869,6 +1120,19 @@ mod tests {
         let mut estimate = AttitudeEstimate::default();
         estimate.covariance[80] = f64::NAN;
         assert!(!estimate.all_finite());
+    }
+
+    #[test]
+    fn start_kinds_round_trip() {
+        for kind in [
+            StartKind::Stateless,
+            StartKind::ColdNoCheckpoint,
+            StartKind::ColdCheckpointRefused,
+            StartKind::Warm,
+        ] {
+            assert_eq!(StartKind::from_code(kind.code()), Some(kind));
+        }
+        assert_eq!(StartKind::from_code(4), None);
     }
 
     #[test]

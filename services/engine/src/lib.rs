@@ -62,6 +62,9 @@ pub enum EngineError {
     /// The initial attitude offset is out of range.
     #[error("initial attitude offset: {0}")]
     InitialOffset(String),
+    /// A stage refused its own checkpoint on a warm restart ([`Engine::warm_restart`]).
+    #[error("warm restart: {0}")]
+    WarmRestart(#[from] mission::Refusal),
     /// The step CSV could not be written.
     #[error("{}: {source}", path.display())]
     Csv {
@@ -530,6 +533,46 @@ impl Engine {
     /// Number of steps of the run (the last lands on or before `duration_s`).
     pub fn step_count(&self) -> u64 {
         (self.spec.duration_s / self.spec.step_s).floor() as u64 + 1
+    }
+
+    /// What a restart of the filter processes does, in process: each filter stage (the
+    /// attitude stage once it has started, and the orbit stage) is replaced by a new one of
+    /// the scenario that resumes from the old one's checkpoint, converted to its bus payload
+    /// and back (`mission::wire`), as `aods-attitude-ukf` and `aods-orbit-ukf` store and
+    /// restore it. `now` is the time of the next step. The run then continues as if nothing
+    /// had happened, to the bit; the tests use it to show that a checkpoint is complete.
+    ///
+    /// # Errors
+    /// [`EngineError::WarmRestart`] if a stage refuses its checkpoint,
+    /// [`EngineError::Mission`] if a new stage cannot be built.
+    pub fn warm_restart(&mut self, now: Epoch) -> Result<(), EngineError> {
+        let scenario = &self.spec.scenario;
+        if let Some(state) = self.attitude.checkpoint() {
+            let payload = mission::wire::attitude_checkpoint(&state);
+            let mut stage = AttitudeStage::new(scenario)?;
+            stage.resume(&mission::wire::attitude_stage_state(&payload)?, now)?;
+            self.attitude = stage;
+        }
+        let payload = mission::wire::orbit_checkpoint(&self.orbit.checkpoint());
+        let mut stage = OrbitStage::new(scenario, self.epoch)?;
+        stage.resume(&mission::wire::orbit_stage_state(&payload)?, now)?;
+        self.orbit = stage;
+        Ok(())
+    }
+
+    /// The orbit stage.
+    pub fn orbit(&self) -> &OrbitStage {
+        &self.orbit
+    }
+
+    /// The attitude stage.
+    pub fn attitude(&self) -> &AttitudeStage {
+        &self.attitude
+    }
+
+    /// The time of step `k`.
+    pub fn step_time(&self, k: u64) -> Epoch {
+        self.epoch.plus_seconds(k as f64 * self.spec.step_s)
     }
 
     /// Runs step `k` (steps must be run in order 0, 1, 2, ...). Every stage is the one the

@@ -263,13 +263,14 @@ impl ForceModel {
     /// Served from the model's [`TimeCache`] (see its documentation for the method and its
     /// error: < 0.05 mas of rotation, < 3.7 m of Moon and < 0.5 m of Sun position); when `t`
     /// leaves the cache's +-[`TimeCache::HALF_SPAN_S`] span and that of the cache before it,
-    /// a new one is built ahead in the direction of travel: the span of 2H
-    /// (H = [`TimeCache::HALF_SPAN_S`]) adjoining the current one if `t` falls in it, else
-    /// (a jump) the span [t, t + 2H] forward or [t - 2H, t] backward; the current one is kept
-    /// as the previous one: RK stage times are not
-    /// monotonic within a step (DP8(7)'s c7 = 0.1475 < c6 = 0.375), so a step across the
-    /// boundary goes back into the previous span. A propagation in either direction thus
-    /// builds the cache once per 2H = 1 hour. Allocation-free.
+    /// the one whose span holds `t` is built: the spans are fixed, [c - H, c + H] around the
+    /// multiples c of 2H (H = [`TimeCache::HALF_SPAN_S`]) since J2000, so the environment at
+    /// `t` is a function of `t` alone, never of the model's history (a model that resumes a
+    /// filter from a checkpoint computes what the model it replaces would have). The current
+    /// cache is kept as the previous one: RK stage times are not monotonic within a step
+    /// (DP8(7)'s c7 = 0.1475 < c6 = 0.375), so a step across a boundary goes back into the
+    /// previous span. A propagation in either direction thus builds the cache once per
+    /// 2H = 1 hour. Allocation-free.
     pub fn environment(&self, t: Epoch) -> Environment {
         let mut cache = self.cache.get();
         if !cache.covers(t) {
@@ -277,17 +278,13 @@ impl ForceModel {
             if previous.covers(t) {
                 cache = previous;
             } else {
-                let h = TimeCache::HALF_SPAN_S;
-                let dt = t.seconds_since(cache.t0);
-                // The span next to the current one when `t` is in it (contiguous spans);
-                // after a jump, the span starting at `t`.
-                let centre = if dt.abs() <= 3.0 * h {
-                    cache.t0.plus_seconds(2.0 * h.copysign(dt))
-                } else {
-                    t.plus_seconds(h.copysign(dt))
-                };
                 self.previous_cache.set(cache);
-                cache = TimeCache::new(centre, self.cfg.eop, self.sun_precision, self.cfg.moon);
+                cache = TimeCache::new(
+                    TimeCache::centre_for(t),
+                    self.cfg.eop,
+                    self.sun_precision,
+                    self.cfg.moon,
+                );
                 self.cache.set(cache);
                 self.cache_builds.set(self.cache_builds.get() + 1);
             }
@@ -468,6 +465,14 @@ impl TimeCache {
             sun: sun.map(|p| fit(sun_position, p)),
             moon: moon.map(|p| fit(moon_position, p)),
         }
+    }
+
+    /// The centre of the fixed span holding `t`: the multiple of 2H since J2000 nearest to it
+    /// (in integer nanoseconds, so the same `t` always gives the same centre).
+    fn centre_for(t: Epoch) -> Epoch {
+        let span_ns = (2.0 * Self::HALF_SPAN_S * 1e9) as i64;
+        let k = (t.tai_ns() - Epoch::J2000.tai_ns() + span_ns / 2).div_euclid(span_ns);
+        Epoch::from_tai_ns(Epoch::J2000.tai_ns() + k * span_ns)
     }
 
     fn covers(&self, t: Epoch) -> bool {
@@ -832,13 +837,11 @@ mod tests {
         }
     }
 
-    /// The cache is centred ahead in the direction of travel: a one-day propagation with
-    /// 30 s RK7(8) steps builds it 24 times forward and 25 backward (once per hour: a build
-    /// covers 2 H = 3600 s; centred at the first uncovered time it covered only the 1800 s
-    /// ahead, 48 builds; without the previous cache, or with spans starting at the first
-    /// uncovered stage time instead of adjoining, steps across a boundary built it more often:
-    /// 28-30 builds), and the environment still matches the full evaluation at the span's
-    /// edges (rotation within 1e-9 rad, as `cached_environment_matches_full_evaluation`).
+    /// The cache spans are fixed hours (around multiples of 2H since J2000): a one-day
+    /// propagation with 30 s RK7(8) steps touches 25 of them and builds the cache 25 times in
+    /// either direction, once per span (without the previous cache, steps across a boundary
+    /// would build it more often), and the environment still matches the full evaluation at
+    /// the span's edges (rotation within 1e-9 rad, as `cached_environment_matches_full_evaluation`).
     #[test]
     fn cache_is_rebuilt_once_per_hour_in_either_direction() {
         use crate::integrators::{Tableau, propagate_fixed};
@@ -863,10 +866,9 @@ mod tests {
                 30.0,
             );
             assert!(x1.is_ok());
-            // Backwards one more: the first build, from the placeholder cache, cannot know the
-            // direction and serves [t0, t0 + 2H].
-            let expected = if direction > 0.0 { 24 } else { 25 };
-            assert_eq!(model.cache_builds(), expected, "direction {direction}");
+            // One build per fixed span the day touches: 24 boundaries crossed, 25 spans (t0
+            // is not on a boundary).
+            assert_eq!(model.cache_builds(), 25, "direction {direction}");
             for dt in [0.0, 1799.0, 1800.0, 3599.0, 3600.0] {
                 let t = t0.plus_seconds(direction * (90_000.0 + dt));
                 let env = model.environment(t);

@@ -213,15 +213,54 @@ struct Running {
 }
 
 /// The last plausible star-tracker sample, for the pair acquisition.
-#[derive(Clone, Copy, Debug)]
-struct TrackerSample {
-    t: Epoch,
-    q: UnitQuaternion<f64>,
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackerSample {
+    /// Its time.
+    pub t: Epoch,
+    /// Its quaternion, `q_body_from_eci`.
+    pub q: UnitQuaternion<f64>,
     /// Its covariance, rad^2 (`None` for the sample of [`AttitudeUkf::initialise`]).
-    r: Option<Matrix3<f64>>,
+    pub r: Option<Matrix3<f64>>,
     /// Whether it was used (initialisation or an accepted update); a gated sample may be an
     /// outlier and pairs only for a recovery, where consecutive gated samples are trusted.
-    accepted: bool,
+    pub accepted: bool,
+}
+
+/// Gate rejections in a row per sensor ([`SensorCounters::consecutive_gated`]): they decide
+/// the re-acquisitions and re-initialisations, so a warm restart carries them over.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GatedRuns {
+    /// Sun sensor.
+    pub sun: u64,
+    /// Magnetometer.
+    pub magnetometer: u64,
+    /// Star tracker.
+    pub star_tracker: u64,
+    /// Sun and magnetometer pair.
+    pub vector_pair: u64,
+}
+
+/// Everything the filter's estimates from now on depend on besides its configuration: what a
+/// warm restart carries over ([`AttitudeUkf::snapshot`], [`AttitudeUkf::resume`]). The
+/// telemetry counters are not part of it (they count since the process started).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterSnapshot {
+    /// Filter time.
+    pub t: Epoch,
+    /// Reference attitude of the error state, `q_body_from_eci`.
+    pub q_ref: UnitQuaternion<f64>,
+    /// Error state: attitude error (GRP, not yet folded into `q_ref`), rate, bias.
+    pub error_state: ErrorState,
+    /// Its covariance.
+    pub covariance: StateCovariance,
+    /// Known torque of the last prediction, N m.
+    pub torque_body_nm: Vector3<f64>,
+    /// Whether the rate has been acquired.
+    pub rate_acquired: bool,
+    /// The last plausible star-tracker sample (the pair acquisition's first half).
+    pub last_tracker: Option<TrackerSample>,
+    /// Gate rejections in a row.
+    pub gated_runs: GatedRuns,
 }
 
 /// Shooting iterations of the pair acquisition: each one divides the miss by about the
@@ -497,6 +536,82 @@ impl AttitudeUkf {
             rate_acquired: true,
         });
         Ok(repair)
+    }
+
+    /// The filter's state for a warm restart (`None` before initialisation):
+    /// [`AttitudeUkf::resume`] on a filter of the same configuration continues from it to
+    /// the bit.
+    pub fn snapshot(&self) -> Option<FilterSnapshot> {
+        let r = self.running.as_ref()?;
+        let c = &self.counters;
+        Some(FilterSnapshot {
+            t: r.t,
+            q_ref: r.q_ref,
+            error_state: *r.engine.state(),
+            covariance: *r.engine.covariance(),
+            torque_body_nm: r.torque_body_nm,
+            rate_acquired: r.rate_acquired,
+            last_tracker: self.last_tracker,
+            gated_runs: GatedRuns {
+                sun: c.sun.consecutive_gated,
+                magnetometer: c.magnetometer.consecutive_gated,
+                star_tracker: c.star_tracker.consecutive_gated,
+                vector_pair: c.vector_pair.consecutive_gated,
+            },
+        })
+    }
+
+    /// Continues from `snapshot` (a warm restart), whether or not the filter was running: the
+    /// state, covariance, reference, pair-acquisition sample and gate runs are taken as they
+    /// are, bit for bit ([`ukf::Ukf::resume`]), so the estimates from now on are those the
+    /// snapshotted filter would give.
+    ///
+    /// Errors, with the filter unchanged: [`AttitudeError::NonFinite`] for NaN/Inf anywhere,
+    /// [`AttitudeError::OutOfRange`] for a reference quaternion whose norm is not 1 within
+    /// 1e-9, [`AttitudeError::Engine`] for a covariance without a Cholesky factor (refused,
+    /// not repaired).
+    pub fn resume(&mut self, snapshot: &FilterSnapshot) -> Result<(), AttitudeError> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let tracker_finite = snapshot.last_tracker.is_none_or(|s| {
+            finite(s.q.coords.as_slice()) && s.r.is_none_or(|r| finite(r.as_slice()))
+        });
+        if !(finite(snapshot.q_ref.coords.as_slice())
+            && finite(snapshot.error_state.as_slice())
+            && finite(snapshot.torque_body_nm.as_slice())
+            && tracker_finite)
+        {
+            return Err(AttitudeError::NonFinite("resumed filter state"));
+        }
+        let norm = snapshot.q_ref.coords.norm();
+        if (norm - 1.0).abs() > 1e-9 {
+            return Err(AttitudeError::OutOfRange {
+                what: "resumed reference quaternion norm",
+                value: norm,
+                min: 1.0 - 1e-9,
+                max: 1.0 + 1e-9,
+            });
+        }
+        let mut engine = Ukf::new(
+            self.points.clone(),
+            ErrorState::zeros(),
+            StateCovariance::identity(),
+        )?;
+        engine.resume(snapshot.error_state, snapshot.covariance)?;
+        self.running = Some(Running {
+            engine,
+            q_ref: snapshot.q_ref,
+            t: snapshot.t,
+            torque_body_nm: snapshot.torque_body_nm,
+            rate_acquired: snapshot.rate_acquired,
+        });
+        self.last_tracker = snapshot.last_tracker;
+        let runs = snapshot.gated_runs;
+        let c = &mut self.counters;
+        c.sun.consecutive_gated = runs.sun;
+        c.magnetometer.consecutive_gated = runs.magnetometer;
+        c.star_tracker.consecutive_gated = runs.star_tracker;
+        c.vector_pair.consecutive_gated = runs.vector_pair;
+        Ok(())
     }
 
     /// Initialises from whatever is available: the star tracker if it gave a valid sample,

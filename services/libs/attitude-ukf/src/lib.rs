@@ -53,7 +53,7 @@ pub mod reference;
 pub use config::AttitudeConfig;
 pub use error::AttitudeError;
 pub use filter::{
-    AttitudeEstimate, AttitudeUkf, FilterCounters, InitSource, Measurements, Sensor,
-    SensorCounters, StepReport, UpdateOutcome,
+    AttitudeEstimate, AttitudeUkf, FilterCounters, FilterSnapshot, GatedRuns, InitSource,
+    Measurements, Sensor, SensorCounters, StepReport, TrackerSample, UpdateOutcome,
 };
 pub use reference::{ReferenceModel, ReferenceVectors};

@@ -24,10 +24,13 @@
 use astro::gravity::Geopotential;
 use astro::time::Epoch;
 use attitude_ukf::reference::ReferenceModel;
-use attitude_ukf::{AttitudeEstimate, AttitudeUkf, InitSource, Measurements, StepReport};
+use attitude_ukf::{
+    AttitudeEstimate, AttitudeUkf, FilterSnapshot, InitSource, Measurements, StepReport,
+};
 use ipc_types::{MagVector, OrbitEstimate, StarTrackerQuat, SunVector};
 use nalgebra::{Matrix3, Quaternion, Vector3};
 
+use crate::checkpoint::{self, Refusal};
 use crate::config::{
     KnownTorqueModel, REFERENCE_IGRF_DEGREE, attitude_config, boom_tracker_covariance,
 };
@@ -121,6 +124,22 @@ pub struct AttitudeStep {
     pub fresh: bool,
 }
 
+/// What the attitude stage carries over a warm restart ([`AttitudeStage::checkpoint`],
+/// [`AttitudeStage::resume`]): the filter's state, the latest orbit output (so that the
+/// restarted stage has its reference vectors at once, without waiting up to 10 s for the
+/// next orbit estimate), the time of the last accepted update and the stage's counters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AttitudeStageState {
+    /// The filter.
+    pub filter: FilterSnapshot,
+    /// The latest orbit output and whether its producer called it fresh.
+    pub last_orbit: Option<(OrbitOutput, bool)>,
+    /// Time of the last step with an accepted update (or a start).
+    pub last_update: Option<Epoch>,
+    /// The stage's counters.
+    pub counters: AttitudeStageCounters,
+}
+
 /// The attitude stage (see the module documentation).
 #[derive(Debug)]
 pub struct AttitudeStage {
@@ -175,6 +194,45 @@ impl AttitudeStage {
     /// What the stage has done since start.
     pub fn counters(&self) -> &AttitudeStageCounters {
         &self.counters
+    }
+
+    /// The state a warm restart needs, after a step (`None` before the filter started: then
+    /// there is nothing to carry over). [`AttitudeStage::resume`] on a stage of the same
+    /// scenario continues from it to the bit.
+    pub fn checkpoint(&self) -> Option<AttitudeStageState> {
+        Some(AttitudeStageState {
+            filter: self.filter.snapshot()?,
+            last_orbit: self.last_orbit,
+            last_update: self.last_update,
+            counters: self.counters,
+        })
+    }
+
+    /// Continues from `state` (a warm restart) if it passes its checks at the restart's first
+    /// step `now`: at most `max_predict_interval_s` old (one prediction bridges it), not
+    /// from the future, every covariance symmetric positive definite, and accepted by the
+    /// filter. The next [`AttitudeStage::step`] propagates it to its time. Returns the
+    /// checkpoint's age, s.
+    ///
+    /// # Errors
+    /// The [`Refusal`]; the stage is left as it was.
+    pub fn resume(&mut self, state: &AttitudeStageState, now: Epoch) -> Result<f64, Refusal> {
+        let age = checkpoint::age_s(
+            state.filter.t,
+            now,
+            self.filter.config().max_predict_interval_s,
+        )?;
+        checkpoint::positive_definite(&state.filter.covariance, "attitude error-state")?;
+        if let Some((orbit, _)) = &state.last_orbit {
+            checkpoint::positive_definite(&orbit.covariance, "orbit output")?;
+        }
+        self.filter
+            .resume(&state.filter)
+            .map_err(Refusal::Attitude)?;
+        self.last_orbit = state.last_orbit;
+        self.last_update = state.last_update;
+        self.counters = state.counters;
+        Ok(age)
     }
 
     /// Takes a new orbit output (the latest one is used) and whether its producer called it

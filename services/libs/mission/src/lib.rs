@@ -31,6 +31,7 @@
 //! ```
 
 pub mod attitude;
+pub mod checkpoint;
 pub mod config;
 pub mod error;
 pub mod measurements;
@@ -39,7 +40,8 @@ pub mod scenario;
 pub mod telemetry;
 pub mod wire;
 
-pub use attitude::{AttitudeInputs, AttitudeStage, AttitudeStep};
+pub use attitude::{AttitudeInputs, AttitudeStage, AttitudeStageState, AttitudeStep};
+pub use checkpoint::Refusal;
 pub use config::{
     KnownTorqueModel, REFERENCE_IGRF_DEGREE, attitude_config, boom_tracker_covariance,
     gravity_gradient_torque, inertia_matrix, known_torque_nm, magnetic_torque, orbit_config,
@@ -47,7 +49,7 @@ pub use config::{
 };
 pub use error::MissionError;
 pub use measurements::{PrefilterOutputs, PrefilterStage};
-pub use orbit::{OrbitOutput, OrbitStage, OrbitStep};
+pub use orbit::{OrbitFilterState, OrbitOutput, OrbitStage, OrbitStageState, OrbitStep};
 pub use scenario::{DEFAULT_SCENARIO, Scenario};
 
 /// The step of both runs, s: step k is at `t_k = epoch + k * STEP_S`, in the in-process engine

@@ -28,10 +28,11 @@ use astro::integrators::{Tableau, propagate_fixed};
 use astro::time::Epoch;
 use nalgebra::{Matrix6, SVector, Vector3};
 use orbit_ukf::{
-    GpsMeasurement, GpsScheduler, OrbitError, OrbitUkf, OrbitUkfConfig, PowerCommand, PowerPolicy,
-    position_sigma_3d_m,
+    GpsMeasurement, GpsScheduler, OrbitCovariance, OrbitError, OrbitState, OrbitUkf,
+    OrbitUkfConfig, PowerCommand, PowerPolicy, SchedulerState, position_sigma_3d_m,
 };
 
+use crate::checkpoint::{self, Refusal};
 use crate::config::{orbit_config, scheduler_config};
 use crate::error::MissionError;
 use crate::scenario::Scenario;
@@ -128,12 +129,47 @@ pub struct FixCounts {
     pub skipped: u64,
 }
 
+/// The orbit filter's state in a checkpoint: its epoch, state and covariance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrbitFilterState {
+    /// Filter epoch.
+    pub epoch: Epoch,
+    /// State [r, v], GCRF.
+    pub x: OrbitState,
+    /// Its covariance.
+    pub p: OrbitCovariance,
+}
+
+/// What the orbit stage carries over a warm restart ([`OrbitStage::checkpoint`],
+/// [`OrbitStage::resume`]): the filter, the GPS scheduler's duty accounting and window
+/// timing, the latest output, the fix spacing and the counters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrbitStageState {
+    /// Time of the stage's last step (the checkpoint's epoch).
+    pub t: Epoch,
+    /// The filter (`None` before the first fix).
+    pub filter: Option<OrbitFilterState>,
+    /// The scheduler.
+    pub scheduler: SchedulerState,
+    /// The latest output.
+    pub last_output: Option<OrbitOutput>,
+    /// Fix counts.
+    pub fixes: FixCounts,
+    /// GPS time tag of the last fix taken.
+    pub last_fix_taken: Option<Epoch>,
+    /// Steps refused.
+    pub steps_refused: u64,
+    /// Stale steps.
+    pub stale_steps: u64,
+}
+
 /// The orbit stage (see the module documentation).
 #[derive(Debug)]
 pub struct OrbitStage {
     config: OrbitUkfConfig,
     filter: Option<OrbitUkf>,
     scheduler: GpsScheduler,
+    scheduler_config: orbit_ukf::SchedulerConfig,
     covariance_policy: bool,
     last_output: Option<OrbitOutput>,
     fixes: FixCounts,
@@ -186,6 +222,7 @@ impl OrbitStage {
                     error,
                 }
             })?,
+            scheduler_config,
             covariance_policy: matches!(
                 scheduler_config.policy,
                 PowerPolicy::CovarianceDriven { .. }
@@ -197,6 +234,59 @@ impl OrbitStage {
             steps_refused: 0,
             stale_steps: 0,
         })
+    }
+
+    /// The state a warm restart needs, after a step: [`OrbitStage::resume`] on a stage of the
+    /// same scenario continues from it to the bit.
+    pub fn checkpoint(&self) -> OrbitStageState {
+        let scheduler = self.scheduler.state();
+        OrbitStageState {
+            t: scheduler.last,
+            filter: self.filter.as_ref().map(|f| OrbitFilterState {
+                epoch: f.epoch(),
+                x: *f.state(),
+                p: *f.covariance(),
+            }),
+            scheduler,
+            last_output: self.last_output,
+            fixes: self.fixes,
+            last_fix_taken: self.last_fix_taken,
+            steps_refused: self.steps_refused,
+            stale_steps: self.stale_steps,
+        }
+    }
+
+    /// Continues from `state` (a warm restart) if it passes its checks at the restart's first
+    /// step `now`: at most the filter's `max_time_jump_s` old, not from the future, every
+    /// covariance symmetric positive definite, a plausible filter state and a scheduler state
+    /// that the scenario's scheduler can be in. The scheduler resumes its duty accounting;
+    /// the next [`OrbitStage::step`] propagates the filter to its time. Returns the
+    /// checkpoint's age, s.
+    ///
+    /// # Errors
+    /// The [`Refusal`]; the stage is left as it was.
+    pub fn resume(&mut self, state: &OrbitStageState, now: Epoch) -> Result<f64, Refusal> {
+        let age = checkpoint::age_s(state.t, now, self.config.max_time_jump_s)?;
+        let filter = match &state.filter {
+            Some(f) => {
+                checkpoint::positive_definite(&f.p, "orbit filter")?;
+                Some(OrbitUkf::resume(&self.config, f.epoch, &f.x, &f.p).map_err(Refusal::Orbit)?)
+            }
+            None => None,
+        };
+        if let Some(output) = &state.last_output {
+            checkpoint::positive_definite(&output.covariance, "orbit output")?;
+        }
+        let scheduler = GpsScheduler::resume(self.scheduler_config, &state.scheduler)
+            .map_err(Refusal::Orbit)?;
+        self.filter = filter;
+        self.scheduler = scheduler;
+        self.last_output = state.last_output;
+        self.fixes = state.fixes;
+        self.last_fix_taken = state.last_fix_taken;
+        self.steps_refused = state.steps_refused;
+        self.stale_steps = state.stale_steps;
+        Ok(age)
     }
 
     /// The scheduler's duty figures so far.

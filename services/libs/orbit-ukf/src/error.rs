@@ -64,6 +64,12 @@ pub enum OrbitError {
         /// Configured budget.
         budget: f64,
     },
+    /// A state handed to a constructor (a checkpoint to resume from) that no filter or
+    /// scheduler of this configuration can be in; nothing was built.
+    InvalidState {
+        /// What is wrong.
+        what: &'static str,
+    },
     /// Policy (b) needed the predicted position sigma at a decision tick and got none.
     MissingPrediction,
     /// The engine refused or rolled back a step.
@@ -116,6 +122,7 @@ impl fmt::Display for OrbitError {
                 write!(f, "GPS duty {duty:.4} exceeds the budget {budget:.4}")
             }
             Self::MissingPrediction => write!(f, "scheduler needs the predicted position sigma"),
+            Self::InvalidState { what } => write!(f, "invalid state to resume from: {what}"),
             Self::Ukf(e) => write!(f, "filter: {e}"),
             Self::Astro(e) => write!(f, "astro: {e}"),
         }

@@ -319,6 +319,28 @@ impl OrbitUkf {
         })
     }
 
+    /// A filter continuing from the epoch, state and covariance of a filter of `config` (a
+    /// warm restart from a checkpoint): they are taken bit for bit, so the new filter goes on
+    /// exactly as that one would have. Errors: those of [`OrbitUkf::new`],
+    /// [`OrbitError::ImplausibleFix`] for an implausible state, and
+    /// `OrbitError::Ukf(UkfError::CovarianceNotPositiveDefinite)` for a covariance without a
+    /// Cholesky factor (refused, not repaired).
+    pub fn resume(
+        config: &OrbitUkfConfig,
+        epoch: Epoch,
+        x: &OrbitState,
+        p: &OrbitCovariance,
+    ) -> Result<Self, OrbitError> {
+        let mut filter = Self::new(config, epoch, *x, *p)?;
+        check_plausible(
+            config,
+            &x.fixed_rows::<3>(0).into_owned(),
+            &x.fixed_rows::<3>(3).into_owned(),
+        )?;
+        filter.filter.resume(*x, *p)?;
+        Ok(filter)
+    }
+
     /// A filter initialised from a first GPS fix: `x0` is the fix in GCRF and `P0` its own
     /// covariance `R` scaled by `inflation` (>= 1, e.g. 10) so the first fixes still count.
     pub fn from_first_fix(

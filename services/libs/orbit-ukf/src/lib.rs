@@ -82,4 +82,5 @@ pub use filter::{
 };
 pub use scheduler::{
     DutyReport, GpsScheduler, PowerCommand, PowerPolicy, ReceiverConfig, SchedulerConfig,
+    SchedulerState,
 };

@@ -90,6 +90,27 @@ pub struct DutyReport {
     pub windows: u64,
 }
 
+/// Everything the scheduler's future depends on besides its configuration: what a warm
+/// restart carries over (a checkpoint), so the duty accounting and the window timing resume
+/// where they were. Times are epochs, durations seconds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SchedulerState {
+    /// Time of construction (the duty figures count from it).
+    pub start: Epoch,
+    /// Time of the last [`GpsScheduler::step`].
+    pub last: Epoch,
+    /// Start of the current window, while the receiver is on.
+    pub on_since: Option<Epoch>,
+    /// Policy (a): start of the next window; policy (b): time of the next decision.
+    pub next_decision: Epoch,
+    /// On-time credit of the token bucket (s, 0 to one window).
+    pub credit_s: f64,
+    /// Time the receiver was commanded on since `start` (s).
+    pub on_time_s: f64,
+    /// Windows started since `start`.
+    pub windows: u64,
+}
+
 /// The scheduler state machine. Allocation-free; every method is O(1).
 #[derive(Clone, Debug)]
 pub struct GpsScheduler {
@@ -184,6 +205,56 @@ impl GpsScheduler {
             on_time_s: 0.0,
             windows: 0,
         })
+    }
+
+    /// The state a warm restart needs ([`GpsScheduler::resume`] continues from it exactly).
+    pub fn state(&self) -> SchedulerState {
+        SchedulerState {
+            start: self.start,
+            last: self.last,
+            on_since: self.on_since,
+            next_decision: self.next_decision,
+            credit_s: self.credit_s,
+            on_time_s: self.on_time_s,
+            windows: self.windows,
+        }
+    }
+
+    /// A scheduler with `config` (validated as by [`GpsScheduler::new`]) continuing from
+    /// `state`: the same commands, duty figures and window times as the scheduler that made
+    /// `state` would give from then on. Errors: the configuration's, or
+    /// [`OrbitError::InvalidState`] naming the first field that no scheduler of this
+    /// configuration can have (times out of order, a credit outside `0..=window`, an on-time
+    /// longer than the time elapsed, non-finite numbers).
+    pub fn resume(config: SchedulerConfig, state: &SchedulerState) -> Result<Self, OrbitError> {
+        let mut scheduler = Self::new(config, state.start)?;
+        let invalid = |what| Err(OrbitError::InvalidState { what });
+        let elapsed_s = state.last.seconds_since(state.start);
+        if elapsed_s < 0.0 {
+            return invalid("scheduler last step before its start");
+        }
+        if let Some(since) = state.on_since
+            && !(since >= state.start && since <= state.last)
+        {
+            return invalid("scheduler window start outside its life");
+        }
+        if state.next_decision < state.start {
+            return invalid("scheduler next decision before its start");
+        }
+        if !(state.credit_s >= 0.0 && state.credit_s <= scheduler.window_s) {
+            return invalid("scheduler credit outside 0..=window");
+        }
+        // On-time is a sum of the same differences as `elapsed_s`: allow its rounding.
+        if !(state.on_time_s >= 0.0 && state.on_time_s <= elapsed_s + 1e-6) {
+            return invalid("scheduler on-time outside 0..=elapsed");
+        }
+        scheduler.last = state.last;
+        scheduler.on_since = state.on_since;
+        scheduler.next_decision = state.next_decision;
+        scheduler.credit_s = state.credit_s;
+        scheduler.on_time_s = state.on_time_s;
+        scheduler.windows = state.windows;
+        Ok(scheduler)
     }
 
     /// Length of one on-window, `ttff_s + fixes_per_window * fix_interval_s` (s).

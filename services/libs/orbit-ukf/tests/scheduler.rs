@@ -243,3 +243,92 @@ fn catch_up_is_constant_time_however_many_periods_were_skipped() {
     // Exactly on the grid: a whole number of 100 000 ns periods after t0.
     assert_eq!((next.tai_ns() - t0().tai_ns()) % 100_000, 0);
 }
+
+/// A warm restart: a scheduler resumed from another's state at any moment (mid-window, between
+/// windows, at a decision tick) gives the same commands and duty figures from then on, to the
+/// bit, under both policies; a state no scheduler can be in is refused, naming the field.
+#[test]
+fn resumed_scheduler_continues_exactly_and_impossible_states_are_refused() {
+    use orbit_ukf::SchedulerState;
+    let policies = [
+        PowerPolicy::FixedInterval {
+            period_s: 900.0,
+            fixes_per_window: 50,
+        },
+        PowerPolicy::CovarianceDriven {
+            sigma_threshold_m: 50.0,
+            fixes_per_window: 30,
+            decision_interval_s: 60.0,
+        },
+    ];
+    // A sigma that crosses the threshold now and then, a deterministic function of time.
+    let sigma_at = |t: Epoch| 40.0 + 20.0 * (t.seconds_since(t0()) / 700.0).sin();
+    for policy in policies {
+        let mut original = GpsScheduler::new(config(policy), t0()).expect("valid");
+        let mut resumed: Option<GpsScheduler> = None;
+        for k in 0..7_200u32 {
+            let t = t0().plus_seconds(f64::from(k));
+            let sigma = Some(sigma_at(t));
+            let a = original.step(t, sigma).expect("step");
+            if let Some(r) = resumed.as_mut() {
+                assert_eq!(r.step(t, sigma).expect("step"), a, "{policy:?} at {k} s");
+                assert_eq!(r.report(), original.report(), "{policy:?} at {k} s");
+                assert_eq!(r.next_event(), original.next_event());
+            }
+            // Resume at every 997th second: mid-window and off-window moments both occur.
+            if k % 997 == 0 {
+                resumed =
+                    Some(GpsScheduler::resume(config(policy), &original.state()).expect("resumes"));
+            }
+        }
+        assert!(original.report().windows > 2, "{:?}", original.report());
+    }
+
+    let policy = policies[0];
+    let mut s = GpsScheduler::new(config(policy), t0()).expect("valid");
+    s.step(t0().plus_seconds(100.0), None).expect("step");
+    let good = s.state();
+    let bad: [(SchedulerState, &str); 5] = [
+        (
+            SchedulerState {
+                last: t0().plus_seconds(-1.0),
+                ..good
+            },
+            "last step",
+        ),
+        (
+            SchedulerState {
+                credit_s: f64::NAN,
+                ..good
+            },
+            "credit",
+        ),
+        (
+            SchedulerState {
+                credit_s: 1e9,
+                ..good
+            },
+            "credit",
+        ),
+        (
+            SchedulerState {
+                on_time_s: 1e9,
+                ..good
+            },
+            "on-time",
+        ),
+        (
+            SchedulerState {
+                on_since: Some(t0().plus_seconds(1e6)),
+                ..good
+            },
+            "window start",
+        ),
+    ];
+    for (state, field) in bad {
+        match GpsScheduler::resume(config(policy), &state) {
+            Err(OrbitError::InvalidState { what }) => assert!(what.contains(field), "{what}"),
+            other => panic!("{state:?}: expected a refusal naming {field}, got {other:?}"),
+        }
+    }
+}

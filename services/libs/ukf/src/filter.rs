@@ -117,6 +117,26 @@ impl<const L: usize, const P: usize> Ukf<L, P> {
         Ok(repair)
     }
 
+    /// Continues from a state and covariance that a filter of this point set had (a warm
+    /// restart from a checkpoint), taken as they are, bit for bit, so that this filter goes on
+    /// exactly as that one would have. Unlike [`Ukf::set_state`] nothing is repaired: a
+    /// covariance without a Cholesky factor is refused. Errors (nothing changes): non-finite
+    /// input, [`UkfError::CovarianceNotPositiveDefinite`].
+    pub fn resume(&mut self, x: SVector<f64, L>, p: SMatrix<f64, L, L>) -> Result<(), UkfError> {
+        if !all_finite(&x) {
+            return Err(UkfError::NonFiniteInput { what: "state" });
+        }
+        if !all_finite(&p) {
+            return Err(UkfError::NonFiniteInput { what: "covariance" });
+        }
+        if cholesky_lower(&p).is_none() {
+            return Err(UkfError::CovarianceNotPositiveDefinite);
+        }
+        self.x = x;
+        self.p = p;
+        Ok(())
+    }
+
     /// Sigma points of the current `(x, P)`, column `i` = point `i`.
     pub fn draw(&self) -> Result<SMatrix<f64, L, P>, UkfError> {
         self.points.draw(&self.x, &self.p)
