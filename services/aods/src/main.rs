@@ -3,6 +3,7 @@
 //! Each subcommand lives in its own module; this file only parses and dispatches.
 
 mod campaign;
+mod chaos;
 mod flags;
 mod model;
 mod run;
@@ -33,6 +34,8 @@ enum Command {
     Run(run::RunArgs),
     /// Monte Carlo campaign reproducing the thesis's studies.
     Campaign(campaign::CampaignArgs),
+    /// Fault-injection campaign against `aods run`: kills, stops, crash loops, the supervisor.
+    Chaos(chaos::ChaosArgs),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +48,7 @@ fn main() -> ExitCode {
         Command::Sim(args) => sim_cmd::main(args),
         Command::Run(args) => run::main(args),
         Command::Campaign(args) => campaign::main(args),
+        Command::Chaos(args) => chaos::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

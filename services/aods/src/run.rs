@@ -142,17 +142,15 @@ impl Plan {
                 stage_timeout: Duration::from_millis(args.stage_timeout_ms),
             }
         };
-        let service_args = ServiceArgs {
-            domain: domain_name,
-            timing,
-            scenario: Some(PathBuf::from(&args.run.scenario)),
-            seed: Some(seed),
-            duration_s: Some(duration_s),
-            replay: None,
-            // The services die with this process, even when it is SIGKILLed.
-            supervisor_pid: Some(std::process::id()),
-            rt: false,
-        };
+        // The services' defaults (no replay, no --rt, ...), then what this run sets.
+        let mut service_args = ServiceArgs::parse(&[], None, None)?;
+        service_args.domain = domain_name;
+        service_args.timing = timing;
+        service_args.scenario = Some(PathBuf::from(&args.run.scenario));
+        service_args.seed = Some(seed);
+        service_args.duration_s = Some(duration_s);
+        // The services die with this process, even when it is SIGKILLed.
+        service_args.supervisor_pid = Some(std::process::id());
         if let Some(dir) = &args.run.out {
             std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
         }
