@@ -58,7 +58,7 @@ impl<T> Transport for T {}
 
 /// The user header every sample on every AODS service carries (docs/design.md "Every sample carries
 /// a header"). Staleness, restarts and latency are read from it.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
@@ -514,7 +514,8 @@ pub struct Health {
     /// Notifications the service's run loop found by its sweep rather than by the WaitSet
     /// (lost wake-ups; see `bus::runloop::run`).
     pub swept_notifications: u64,
-    /// How a filter service started ([`StartKind::code`]; 0 for a service without state).
+    /// How a filter service started ([`StartKind::code`]; 0 for a service without state, and
+    /// for a filter until its first step decides).
     pub start: u8,
     /// Checkpoints stored since start.
     pub checkpoints_saved: u64,
@@ -525,7 +526,7 @@ pub struct Health {
 /// How a service with state started: what its health reports and its log says.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StartKind {
-    /// A service without state (nothing to restore).
+    /// A service without state (nothing to restore), or a filter before its first step.
     Stateless,
     /// No checkpoint was found: a first start, or the store is empty.
     ColdNoCheckpoint,
@@ -612,6 +613,8 @@ pub mod attitude_checkpoint_flags {
     pub const ORBIT_FRESH: u64 = 32;
     /// `last_update_ns` is the time of the last accepted update.
     pub const HAS_LAST_UPDATE: u64 = 64;
+    /// `last_step_ns` is the time of the stage's last step.
+    pub const HAS_LAST_STEP: u64 = 128;
 }
 
 /// The attitude stage's checkpoint: everything its estimates from now on depend on
@@ -650,6 +653,8 @@ pub struct AttitudeCheckpoint {
     pub gated_runs: [u64; 4],
     /// Time of the last accepted update, TAI ns.
     pub last_update_ns: i64,
+    /// Time of the stage's last step, TAI ns (a restarted stage does not do it again).
+    pub last_step_ns: i64,
     /// The stage's counters: re-initialisations, steps refused, steps without reference,
     /// stale steps.
     pub counters: [u64; 4],
@@ -673,6 +678,8 @@ pub mod orbit_checkpoint_flags {
     pub const HAS_LAST_FIX: u64 = 4;
     /// The receiver is on: `scheduler_on_since_ns` is its window's start.
     pub const SCHEDULER_ON: u64 = 8;
+    /// The stage made a step at `t_ns` (a restarted stage does not do it again).
+    pub const STEPPED: u64 = 16;
 }
 
 /// The orbit stage's checkpoint: the filter, the GPS scheduler's duty accounting and the

@@ -1204,6 +1204,9 @@ fn health_json(h: &Health) -> Value {
         "upstream_restarts": h.upstream_restarts,
         "stale_steps": h.stale_steps,
         "swept_notifications": h.swept_notifications,
+        "start": ipc_types::StartKind::from_code(h.start).map(ipc_types::StartKind::name),
+        "checkpoints_saved": h.checkpoints_saved,
+        "checkpoint_failures": h.checkpoint_failures,
     })
 }
 

@@ -47,6 +47,9 @@ pub struct ServiceArgs {
     /// Ask for memory locking and `SCHED_FIFO` at the end of start-up (`--rt`;
     /// [`crate::realtime`]).
     pub rt: bool,
+    /// Directory of the filters' checkpoint store (`--state-dir DIR`; default:
+    /// [`crate::checkpoint::store_dir`]).
+    pub state_dir: Option<PathBuf>,
 }
 
 impl ServiceArgs {
@@ -75,6 +78,7 @@ impl ServiceArgs {
             replay: None,
             supervisor_pid: None,
             rt: false,
+            state_dir: None,
         };
         let mut realtime = false;
         let mut speed: f64 = 1.0;
@@ -100,6 +104,7 @@ impl ServiceArgs {
                 "--replay" => parsed.replay = Some(PathBuf::from(value()?)),
                 "--supervisor-pid" => parsed.supervisor_pid = Some(number(flag, &value()?)?),
                 "--rt" => parsed.rt = true,
+                "--state-dir" => parsed.state_dir = Some(PathBuf::from(value()?)),
                 other => {
                     return Err(BusError::InvalidArgument {
                         argument: other.to_string(),
@@ -168,6 +173,10 @@ impl ServiceArgs {
         if self.rt {
             out.push("--rt".to_string());
         }
+        if let Some(dir) = &self.state_dir {
+            out.push("--state-dir".to_string());
+            out.push(dir.display().to_string());
+        }
         out
     }
 }
@@ -214,6 +223,8 @@ mod tests {
                 "60",
                 "--scenario",
                 "x.toml",
+                "--state-dir",
+                "/run/aods",
             ]),
             Some("env".to_string()),
             Some("env.toml".to_string()),
@@ -223,6 +234,7 @@ mod tests {
         assert_eq!(a.timing, Timing::Realtime { speed: 10.0 });
         assert_eq!(a.seed, Some(3));
         assert_eq!(a.scenario, Some(PathBuf::from("x.toml")));
+        assert_eq!(a.state_dir, Some(PathBuf::from("/run/aods")));
         let again = ServiceArgs::parse(&a.to_args(), None, None).expect("round trip");
         assert_eq!(again, a);
     }

@@ -39,6 +39,7 @@
 //! ```
 
 mod args;
+pub mod checkpoint;
 mod error;
 mod guard;
 mod lockstep;
@@ -51,6 +52,7 @@ pub mod supervision;
 pub mod systemd;
 
 pub use args::{DEFAULT_STAGE_TIMEOUT, ServiceArgs, Timing};
+pub use checkpoint::{Checkpoints, StateReport, StoreError, Stored};
 pub use error::BusError;
 pub use guard::{GuardCounts, InputGuard, Rejection};
 pub use lockstep::{DeclaredAbsent, LockstepGate};

@@ -86,6 +86,15 @@ impl Domain {
         Ok(config)
     }
 
+    /// iceoryx2's root directory (`/tmp/iceoryx2/` by default), where the domain's
+    /// non-shared-memory files live.
+    pub fn root_dir(&self) -> Result<PathBuf, BusError> {
+        let config = self.config()?;
+        Ok(PathBuf::from(
+            String::from_utf8_lossy(config.global.root_path().as_bytes()).to_string(),
+        ))
+    }
+
     /// Files of this domain left in `/dev/shm` and under iceoryx2's root directory (empty
     /// after a clean shutdown of every process of the domain).
     pub fn leftover_files(&self) -> Result<Vec<PathBuf>, BusError> {
@@ -102,8 +111,9 @@ impl Domain {
 impl Domain {
     /// Retires a per-run domain after its last process ended: removes the one file iceoryx2
     /// keeps per domain by design (the persistent node-id counter, `*.global_mgmt`), so a run
-    /// leaves nothing in `/dev/shm`. Refuses (and removes nothing) while any node of the
-    /// domain, alive or dead, is still registered. Returns whether the file existed.
+    /// leaves nothing in `/dev/shm`, and the domain's checkpoints in its default store
+    /// ([`crate::checkpoint`]). Refuses (and removes nothing) while any node of the domain,
+    /// alive or dead, is still registered. Returns whether the node counter existed.
     #[allow(unsafe_code)]
     pub fn retire(&self) -> Result<bool, BusError> {
         let census = crate::process::node_census(self)?;
@@ -113,6 +123,7 @@ impl Domain {
                 self.name
             )));
         }
+        crate::checkpoint::remove_default_store(self);
         let config = self.config()?;
         // SAFETY: the precondition of iceoryx2's removal is that no process uses the domain;
         // the census above found no node, and every AODS process opens a node before it

@@ -6,7 +6,7 @@ use crate::lockstep::{HUNG_FACTOR, HUNG_FACTOR_AT_THE_ENDS};
 use crate::runloop::{self, Flow, LoopExit, LoopStats, Wake};
 use crate::{
     Bus, BusError, DeclaredAbsent, Domain, GuardCounts, LockstepGate, Publisher, ServiceArgs,
-    Subscriber, Timing, WakeSource,
+    StateReport, Subscriber, Timing, WakeSource,
 };
 use ipc_types::{Health, Stage, StepDone};
 use std::time::{Duration, Instant};
@@ -21,6 +21,8 @@ pub struct StepReport {
     pub inputs: GuardCounts,
     /// Steps processed so far with a needed input missing or stale.
     pub stale_steps: u64,
+    /// A filter's start and checkpoints ([`crate::Checkpoints::report`]).
+    pub state: StateReport,
     /// Leave the run loop once this step is marked (the recorder after the final step; flight
     /// services never set it and run until SIGTERM).
     pub finished: bool,
@@ -127,6 +129,9 @@ impl StageShell {
         self.health.upstream_restarts = report.inputs.restarts;
         self.health.stale_steps = report.stale_steps;
         self.health.swept_notifications = loop_stats.swept_notifications();
+        self.health.start = report.state.start.map_or(0, |kind| kind.code());
+        self.health.checkpoints_saved = report.state.checkpoints_saved;
+        self.health.checkpoint_failures = report.state.checkpoint_failures;
         let t = self.last_step.map_or(0, |m| m.t_ns);
         let published = self.publication_time(t);
         let health = self.health;

@@ -115,6 +115,10 @@ pub struct AttitudeStep {
     pub restored: bool,
     /// Why the step did nothing, when it was refused (see the module's error policy).
     pub refused: Option<MissionError>,
+    /// The step's time was not after the stage's last step: the step had been done already
+    /// (a warm restart from the checkpoint made after it), so nothing was done again and
+    /// nothing is to be published.
+    pub repeated: bool,
     /// The latest orbit output moved to the step's time, with that output's covariance (`None`
     /// before the first orbit output or when the extrapolation failed).
     pub orbit_now: Option<OrbitOutput>,
@@ -136,6 +140,8 @@ pub struct AttitudeStageState {
     pub last_orbit: Option<(OrbitOutput, bool)>,
     /// Time of the last step with an accepted update (or a start).
     pub last_update: Option<Epoch>,
+    /// Time of the stage's last step.
+    pub last_step: Option<Epoch>,
     /// The stage's counters.
     pub counters: AttitudeStageCounters,
 }
@@ -150,6 +156,7 @@ pub struct AttitudeStage {
     extrapolation_gravity: Geopotential,
     last_orbit: Option<(OrbitOutput, bool)>,
     last_update: Option<Epoch>,
+    last_step: Option<Epoch>,
     counters: AttitudeStageCounters,
 }
 
@@ -177,6 +184,7 @@ impl AttitudeStage {
             extrapolation_gravity: Geopotential::j2_only(),
             last_orbit: None,
             last_update: None,
+            last_step: None,
             counters: AttitudeStageCounters::default(),
         })
     }
@@ -204,6 +212,7 @@ impl AttitudeStage {
             filter: self.filter.snapshot()?,
             last_orbit: self.last_orbit,
             last_update: self.last_update,
+            last_step: self.last_step,
             counters: self.counters,
         })
     }
@@ -231,6 +240,7 @@ impl AttitudeStage {
             .map_err(Refusal::Attitude)?;
         self.last_orbit = state.last_orbit;
         self.last_update = state.last_update;
+        self.last_step = state.last_step;
         self.counters = state.counters;
         Ok(age)
     }
@@ -248,7 +258,8 @@ impl AttitudeStage {
     }
 
     /// One step at `t` with `inputs`; `start` (if given) is the estimate to start from instead
-    /// of the measurements while the filter has not started.
+    /// of the measurements while the filter has not started. A step at or before the last
+    /// step's time does nothing ([`AttitudeStep::repeated`]).
     pub fn step(
         &mut self,
         t: Epoch,
@@ -256,6 +267,11 @@ impl AttitudeStage {
         start: Option<&AttitudeEstimate>,
     ) -> AttitudeStep {
         let mut out = AttitudeStep::default();
+        if self.last_step.is_some_and(|last| t <= last) {
+            out.repeated = true;
+            return out;
+        }
+        self.last_step = Some(t);
         let mut restarted = false;
         if let Some((orbit, _)) = self.last_orbit {
             match orbit.moved_to(t, &self.extrapolation_gravity) {

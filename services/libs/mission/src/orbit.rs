@@ -145,8 +145,11 @@ pub struct OrbitFilterState {
 /// timing, the latest output, the fix spacing and the counters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OrbitStageState {
-    /// Time of the stage's last step (the checkpoint's epoch).
+    /// Time of the stage's last step (the checkpoint's epoch; the scheduler's start before
+    /// the first step).
     pub t: Epoch,
+    /// Whether a step was made at `t`.
+    pub stepped: bool,
     /// The filter (`None` before the first fix).
     pub filter: Option<OrbitFilterState>,
     /// The scheduler.
@@ -175,6 +178,7 @@ pub struct OrbitStage {
     fixes: FixCounts,
     min_fix_spacing_s: f64,
     last_fix_taken: Option<Epoch>,
+    last_step: Option<Epoch>,
     steps_refused: u64,
     stale_steps: u64,
 }
@@ -202,6 +206,10 @@ pub struct OrbitStep {
     /// left as it was, no output is made, and the receiver is powered so that fixes can bring
     /// the estimate back.
     pub refused: Option<MissionError>,
+    /// The step's time was not after the stage's last step: it had been done already (a warm
+    /// restart from the checkpoint made after it), so nothing was done again; `power_on` is
+    /// the scheduler's current command.
+    pub repeated: bool,
 }
 
 impl OrbitStage {
@@ -231,6 +239,7 @@ impl OrbitStage {
             fixes: FixCounts::default(),
             min_fix_spacing_s: scenario.filter.orbit.min_fix_spacing_s,
             last_fix_taken: None,
+            last_step: None,
             steps_refused: 0,
             stale_steps: 0,
         })
@@ -241,7 +250,8 @@ impl OrbitStage {
     pub fn checkpoint(&self) -> OrbitStageState {
         let scheduler = self.scheduler.state();
         OrbitStageState {
-            t: scheduler.last,
+            t: self.last_step.unwrap_or(scheduler.start),
+            stepped: self.last_step.is_some(),
             filter: self.filter.as_ref().map(|f| OrbitFilterState {
                 epoch: f.epoch(),
                 x: *f.state(),
@@ -284,6 +294,7 @@ impl OrbitStage {
         self.last_output = state.last_output;
         self.fixes = state.fixes;
         self.last_fix_taken = state.last_fix_taken;
+        self.last_step = state.stepped.then_some(state.t);
         self.steps_refused = state.steps_refused;
         self.stale_steps = state.stale_steps;
         Ok(age)
@@ -329,8 +340,23 @@ impl OrbitStage {
     /// One step at `t`: the fix (if any, and if spaced enough from the last one taken) into
     /// the filter, an output if one is due, and the power command from `t` to the next step.
     /// A step never fails: a refusal is reported in [`OrbitStep::refused`] and counted in
-    /// [`OrbitStage::steps_refused`].
+    /// [`OrbitStage::steps_refused`]. A step at or before the last step's time does nothing
+    /// ([`OrbitStep::repeated`]).
     pub fn step(&mut self, t: Epoch, fix: Option<&GpsMeasurement>) -> OrbitStep {
+        if self.last_step.is_some_and(|last| t <= last) {
+            return OrbitStep {
+                output: None,
+                nis: None,
+                innovation_position_m: None,
+                power_on: self.scheduler.command() == PowerCommand::On,
+                fresh: self
+                    .last_fix_taken
+                    .is_some_and(|f| t.seconds_since(f) <= STALE_AFTER_S),
+                refused: None,
+                repeated: true,
+            };
+        }
+        self.last_step = Some(t);
         let mut step = match self.try_step(t, fix) {
             Ok(step) => step,
             Err(error) => {
@@ -342,6 +368,7 @@ impl OrbitStage {
                     power_on: true,
                     fresh: false,
                     refused: Some(error),
+                    repeated: false,
                 }
             }
         };
@@ -445,6 +472,7 @@ impl OrbitStage {
             power_on: command == PowerCommand::On,
             fresh: false,
             refused: None,
+            repeated: false,
         })
     }
 }

@@ -262,6 +262,7 @@ pub fn attitude_checkpoint(state: &AttitudeStageState) -> AttitudeCheckpoint {
         bit::ORBIT_FRESH,
     );
     set(state.last_update.is_some(), bit::HAS_LAST_UPDATE);
+    set(state.last_step.is_some(), bit::HAS_LAST_STEP);
     let tracker = f.last_tracker;
     let c = &state.counters;
     AttitudeCheckpoint {
@@ -284,6 +285,7 @@ pub fn attitude_checkpoint(state: &AttitudeStageState) -> AttitudeCheckpoint {
             f.gated_runs.vector_pair,
         ],
         last_update_ns: state.last_update.map_or(0, Epoch::tai_ns),
+        last_step_ns: state.last_step.map_or(0, Epoch::tai_ns),
         counters: [
             c.reinitialisations,
             c.steps_refused,
@@ -305,7 +307,7 @@ pub fn attitude_checkpoint(state: &AttitudeStageState) -> AttitudeCheckpoint {
 /// [`Refusal::Version`] or [`Refusal::Invalid`].
 pub fn attitude_stage_state(c: &AttitudeCheckpoint) -> Result<AttitudeStageState, Refusal> {
     use ipc_types::attitude_checkpoint_flags as bit;
-    check_payload(c.format_version, c.flags, 0x7f, c.all_finite())?;
+    check_payload(c.format_version, c.flags, 0xff, c.all_finite())?;
     let has = |b: u64| c.flags & b != 0;
     let tracker = has(bit::HAS_TRACKER).then(|| TrackerSample {
         t: Epoch::from_tai_ns(c.tracker_t_ns),
@@ -338,6 +340,7 @@ pub fn attitude_stage_state(c: &AttitudeCheckpoint) -> Result<AttitudeStageState
         },
         last_orbit: has(bit::HAS_ORBIT).then(|| (orbit_output_of(&c.orbit), has(bit::ORBIT_FRESH))),
         last_update: has(bit::HAS_LAST_UPDATE).then(|| Epoch::from_tai_ns(c.last_update_ns)),
+        last_step: has(bit::HAS_LAST_STEP).then(|| Epoch::from_tai_ns(c.last_step_ns)),
         counters: AttitudeStageCounters {
             reinitialisations,
             steps_refused,
@@ -356,6 +359,7 @@ pub fn orbit_checkpoint(state: &OrbitStageState) -> OrbitCheckpoint {
     set(state.last_output.is_some(), bit::HAS_LAST_OUTPUT);
     set(state.last_fix_taken.is_some(), bit::HAS_LAST_FIX);
     set(state.scheduler.on_since.is_some(), bit::SCHEDULER_ON);
+    set(state.stepped, bit::STEPPED);
     let s = &state.scheduler;
     let fx = &state.fixes;
     OrbitCheckpoint {
@@ -394,12 +398,13 @@ pub fn orbit_checkpoint(state: &OrbitStageState) -> OrbitCheckpoint {
 /// [`Refusal::Version`] or [`Refusal::Invalid`].
 pub fn orbit_stage_state(c: &OrbitCheckpoint) -> Result<OrbitStageState, Refusal> {
     use ipc_types::orbit_checkpoint_flags as bit;
-    check_payload(c.format_version, c.flags, 0xf, c.all_finite())?;
+    check_payload(c.format_version, c.flags, 0x1f, c.all_finite())?;
     let has = |b: u64| c.flags & b != 0;
     let [used, gated, refused, skipped] = c.fixes;
     let [steps_refused, stale_steps] = c.counters;
     Ok(OrbitStageState {
         t: Epoch::from_tai_ns(c.t_ns),
+        stepped: has(bit::STEPPED),
         filter: has(bit::HAS_FILTER).then(|| OrbitFilterState {
             epoch: Epoch::from_tai_ns(c.filter_t_ns),
             x: OrbitState::from(c.filter_state),

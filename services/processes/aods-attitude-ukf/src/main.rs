@@ -9,10 +9,18 @@
 //! Missing inputs (a dead prefilter, no new orbit estimate) do not stop the filter: it
 //! propagates without a measurement and flags its estimate stale (`mission::attitude`). A
 //! refused step is logged and counted, and the next step tries again.
+//!
+//! Warm restart: after every step the stage's checkpoint is published and stored
+//! (`bus::Checkpoints`); at its first step a restarted process resumes from the stored one if
+//! it passes the stage's checks (`mission::AttitudeStage::resume`) and starts cold otherwise,
+//! saying which on its health topic and in the log.
 
 use astro::time::Epoch;
-use bus::{InputGuard, Publisher, ServiceArgs, StageShell, StepReport, Subscriber};
-use ipc_types::{AttitudeEstimate, MagVector, OrbitEstimate, Stage, StarTrackerQuat, SunVector};
+use bus::{Checkpoints, InputGuard, Publisher, ServiceArgs, StageShell, StepReport, Subscriber};
+use ipc_types::{
+    AttitudeCheckpoint, AttitudeEstimate, MagVector, OrbitEstimate, Stage, StarTrackerQuat,
+    SunVector,
+};
 use mission::{AttitudeInputs, AttitudeStage, wire};
 use std::process::ExitCode;
 
@@ -39,6 +47,9 @@ fn run() -> Result<(), Error> {
     let star_tracker: Subscriber<StarTrackerQuat> = bus.subscriber()?;
     let orbit: Subscriber<OrbitEstimate> = bus.subscriber()?;
     let mut estimate_out: Publisher<AttitudeEstimate> = bus.publisher()?;
+    let store = bus::checkpoint::store_dir(args.state_dir.as_deref(), bus.domain())?;
+    let mut checkpoints: Checkpoints<AttitudeCheckpoint> =
+        Checkpoints::open(bus, Stage::AttitudeUkf, &store)?;
     let mut guards: [InputGuard; 4] = Default::default();
     tracing::info!("attitude UKF ready");
 
@@ -46,6 +57,12 @@ fn run() -> Result<(), Error> {
         &[Stage::Prefilter, Stage::OrbitUkf],
         &[&sun, &mag, &star_tracker, &orbit],
         |shell, step| {
+            let t = Epoch::from_tai_ns(step.t_ns);
+            // First step: resume from the stored checkpoint, before this step's inputs (a
+            // newer orbit estimate replaces the checkpoint's).
+            checkpoints.start(step.t_ns, |payload| {
+                stage.resume(&wire::attitude_stage_state(payload)?, t)
+            });
             let [g_sun, g_mag, g_st, g_orbit] = &mut guards;
             let reject = |what: &str, reason| tracing::warn!(what, ?reason, "input rejected");
             let mut inputs = AttitudeInputs::default();
@@ -70,7 +87,7 @@ fn run() -> Result<(), Error> {
                 Err(e) => reject("orbit estimate", e),
             })?;
 
-            let result = stage.step(Epoch::from_tai_ns(step.t_ns), &inputs, None);
+            let result = stage.step(t, &inputs, None);
             if let Some(source) = result.started {
                 tracing::info!(?source, t_ns = step.t_ns, "attitude initialised");
             }
@@ -80,9 +97,15 @@ fn run() -> Result<(), Error> {
             if let Some(e) = &result.refused {
                 tracing::warn!(%e, t_ns = step.t_ns, "attitude step refused");
             }
-            if let Some(estimate) = stage.estimate() {
+            // A repeated step (the restart's checkpoint was made after it) was published by
+            // the predecessor.
+            if let Some(estimate) = stage.estimate().filter(|_| !result.repeated) {
                 let payload = wire::attitude_estimate(&estimate, &result.updates, result.fresh);
                 estimate_out.send(step.t_ns, shell.published_ns(step.t_ns), &payload)?;
+            }
+            if let Some(state) = stage.checkpoint().filter(|_| !result.repeated) {
+                let payload = wire::attitude_checkpoint(&state);
+                checkpoints.save(step.t_ns, shell.published_ns(step.t_ns), &payload)?;
             }
             let inputs = guards
                 .iter()
@@ -90,6 +113,7 @@ fn run() -> Result<(), Error> {
             Ok(StepReport {
                 inputs,
                 stale_steps: stage.counters().stale_steps,
+                state: checkpoints.report(),
                 finished: false,
             })
         },

@@ -9,12 +9,18 @@
 //! Missing fixes (a dead acquisition, the receiver off) do not stop the stage: it propagates
 //! at the output cadence and flags its outputs stale (`mission::orbit::STALE_AFTER_S`). A
 //! refused step is logged and counted, and powers the receiver. A restarted upstream is a new
-//! producer instance to the guard; a restart of this process starts the filter again from the
-//! next fix.
+//! producer instance to the guard.
+//!
+//! Warm restart: after every step the stage's checkpoint (filter, GPS scheduler, fix spacing,
+//! counters) is published and stored (`bus::Checkpoints`); at its first step a restarted
+//! process resumes from the stored one if it passes the stage's checks
+//! (`mission::OrbitStage::resume`): the filter carries on without waiting for the next GPS
+//! window and the scheduler resumes its duty accounting. Otherwise it starts cold (the filter
+//! from the next fix), saying which on its health topic and in the log.
 
 use astro::time::Epoch;
-use bus::{InputGuard, Publisher, ServiceArgs, StageShell, StepReport, Subscriber};
-use ipc_types::{GpsFix, GpsPowerCommand, OrbitEstimate, Stage};
+use bus::{Checkpoints, InputGuard, Publisher, ServiceArgs, StageShell, StepReport, Subscriber};
+use ipc_types::{GpsFix, GpsPowerCommand, OrbitCheckpoint, OrbitEstimate, Stage};
 use mission::{OrbitStage, wire};
 use orbit_ukf::GpsMeasurement;
 use std::process::ExitCode;
@@ -40,11 +46,18 @@ fn run() -> Result<(), Error> {
     let fixes: Subscriber<GpsFix> = shell.bus().subscriber()?;
     let mut estimate_out: Publisher<OrbitEstimate> = shell.bus().publisher()?;
     let mut power_out: Publisher<GpsPowerCommand> = shell.bus().publisher()?;
+    let store = bus::checkpoint::store_dir(args.state_dir.as_deref(), shell.bus().domain())?;
+    let mut checkpoints: Checkpoints<OrbitCheckpoint> =
+        Checkpoints::open(shell.bus(), Stage::OrbitUkf, &store)?;
     let mut guard = InputGuard::new();
     let mut fixes_dropped = 0u64;
     tracing::info!("orbit determination ready");
 
     let exit = shell.run_consumer::<Error>(&[Stage::Acquisition], &[&fixes], |shell, step| {
+        let t = Epoch::from_tai_ns(step.t_ns);
+        checkpoints.start(step.t_ns, |payload| {
+            stage.resume(&wire::orbit_stage_state(payload)?, t)
+        });
         // At 1 Hz and one step per second there is at most one fix per step; should more
         // arrive (a backlog after a stall), the latest is taken and the others counted.
         let mut fix: Option<GpsMeasurement> = None;
@@ -55,25 +68,31 @@ fn run() -> Result<(), Error> {
             }
             Err(reason) => tracing::warn!(?reason, "GPS fix rejected"),
         })?;
-        let t = Epoch::from_tai_ns(step.t_ns);
         let published = shell.published_ns(step.t_ns);
         let result = stage.step(t, fix.as_ref());
         if let Some(e) = &result.refused {
             tracing::warn!(%e, t_ns = step.t_ns, "orbit step refused");
         }
-        if let Some((t_valid_ns, estimate)) = wire::orbit_estimate(&result) {
-            estimate_out.send(t_valid_ns, published, &estimate)?;
+        // A repeated step (the restart's checkpoint was made after it) was published by the
+        // predecessor: its output, its power command and its checkpoint.
+        if !result.repeated {
+            if let Some((t_valid_ns, estimate)) = wire::orbit_estimate(&result) {
+                estimate_out.send(t_valid_ns, published, &estimate)?;
+            }
+            power_out.send(
+                step.t_ns,
+                published,
+                &GpsPowerCommand {
+                    power_on: u8::from(result.power_on),
+                },
+            )?;
+            let checkpoint = wire::orbit_checkpoint(&stage.checkpoint());
+            checkpoints.save(step.t_ns, published, &checkpoint)?;
         }
-        power_out.send(
-            step.t_ns,
-            published,
-            &GpsPowerCommand {
-                power_on: u8::from(result.power_on),
-            },
-        )?;
         Ok(StepReport {
             inputs: guard.counts(),
             stale_steps: stage.stale_steps(),
+            state: checkpoints.report(),
             finished: false,
         })
     })?;

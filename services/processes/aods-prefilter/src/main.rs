@@ -86,6 +86,7 @@ fn run() -> Result<(), Error> {
         Ok(StepReport {
             inputs: guard.counts(),
             stale_steps,
+            state: bus::StateReport::default(),
             finished: false,
         })
     })?;

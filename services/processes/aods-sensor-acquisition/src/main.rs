@@ -88,6 +88,7 @@ fn run() -> Result<(), Error> {
         Ok(StepReport {
             inputs: driver.input_counts().plus(command_guard.counts()),
             stale_steps,
+            state: bus::StateReport::default(),
             finished: false,
         })
     })?;
