@@ -193,3 +193,38 @@ fn a_killed_orbit_filter_restarts_warm_and_its_scheduler_resumes_its_duty_accoun
         let _ = std::fs::remove_dir_all(dir);
     }
 }
+
+/// Issue 13 item 3, the simulator restart end to end: a restarted simulator finds the run in
+/// progress from the consumers' markers, rebuilds the same world from its rail journal (the
+/// seed, the epoch and the power-rail command of every step) and drives on, and the flight
+/// services take its samples (a new producer instance may start from any time): the run is the
+/// uninterrupted run, bit for bit.
+#[test]
+fn a_killed_simulator_rebuilds_the_same_world_and_the_run_is_unchanged() {
+    let _serial = serial();
+    let (a_dir, b_dir) = (out_dir("sa"), out_dir("sb"));
+    let (a, _) = run("warmsa", &a_dir, None);
+    let (b, stderr) = run("warmsb", &b_dir, Some("aods-sim"));
+    let resumed = stderr
+        .iter()
+        .find(|l| l.contains("world rebuilt from the rail journal"))
+        .unwrap_or_else(|| panic!("no rebuilt world: {stderr:#?}"));
+    eprintln!("{resumed}");
+    assert_eq!(b["restarts"].as_u64(), Some(1));
+    let read = |dir: &Path| std::fs::read(dir.join("timeseries.csv")).expect("timeseries.csv");
+    assert!(
+        read(&a_dir) == read(&b_dir),
+        "the time series differ from the uninterrupted run's"
+    );
+    for key in [
+        "attitude_error_deg",
+        "position_error_m",
+        "gps_duty",
+        "attitude_nees",
+    ] {
+        assert_eq!(a[key], b[key], "{key}");
+    }
+    for dir in [a_dir, b_dir] {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

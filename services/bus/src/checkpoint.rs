@@ -80,8 +80,8 @@ pub fn store_dir(state_dir: Option<&Path>, domain: &Domain) -> Result<PathBuf, B
     domain.root_dir()
 }
 
-/// Removes the domain's checkpoints from its default store (iceoryx2's root directory), as the
-/// domain is retired; returns how many were removed. An explicit store (`--state-dir`,
+/// Removes the domain's checkpoints (and the simulator's rail journal) from its default store
+/// (iceoryx2's root directory), as the domain is retired; returns how many were removed. An explicit store (`--state-dir`,
 /// `AODS_STATE_DIR`, systemd's runtime directory) is the operator's and is left alone.
 pub(crate) fn remove_default_store(domain: &Domain) -> usize {
     let Ok(dir) = domain.root_dir() else { return 0 };
@@ -93,7 +93,7 @@ pub(crate) fn remove_default_store(domain: &Domain) -> usize {
     for entry in entries.flatten() {
         let name = entry.file_name();
         let name = name.to_string_lossy();
-        if name.starts_with(&prefix) && name.ends_with(SUFFIX) {
+        if name.starts_with(&prefix) && (name.ends_with(SUFFIX) || name.ends_with(".journal")) {
             removed += usize::from(std::fs::remove_file(entry.path()).is_ok());
         }
     }

@@ -80,6 +80,17 @@ impl LockstepGate {
         }
     }
 
+    /// The step a restarted driver resumes at: one after the least advanced upstream stage
+    /// that has marked any step (0 when none has: a first start).
+    pub fn resume_step(&self) -> u64 {
+        (0..STAGES)
+            .filter(|&i| self.upstream[i])
+            .filter_map(|i| self.latest[i])
+            .map(|m| m.step + 1)
+            .min()
+            .unwrap_or(0)
+    }
+
     fn present(&self) -> impl Iterator<Item = usize> + '_ {
         (0..STAGES).filter(|&i| self.upstream[i] && !self.absent[i])
     }

@@ -283,8 +283,10 @@ impl StageShell {
     }
 
     /// Runs the simulator (the driver of the lockstep; `inputs` are its own subscribers, drained
-    /// by `produce`): waits until every stage of `consumers` reported ready (bounded by `startup_timeout`; a stage still missing then is
-    /// an error), then for step 0, 1, ... calls `produce(step)` (which publishes the step's
+    /// by `produce`): waits until every stage of `consumers` reported ready twice (bounded by
+    /// `startup_timeout`; a stage still missing then is an error), then for step 0, 1, ... (or,
+    /// for a restarted driver that finds a run in progress, from the step after the one every
+    /// consumer has marked) calls `produce(step)` (which publishes the step's
     /// samples and returns the step's marker, `None` after the last step), marks it, and
     /// waits for every present consumer to mark it (lockstep) or for the next tick on the
     /// absolute grid of `step_period / speed` (real time). After the last step it idles until
@@ -299,7 +301,10 @@ impl StageShell {
     ) -> Result<LoopExit, E> {
         let markers: Subscriber<StepDone> = self.bus.subscriber()?;
         let health_in: Subscriber<Health> = self.bus.subscriber()?;
-        let mut ready = vec![false; consumers.len()];
+        // Two reports from each consumer: the second one comes after the consumer connected
+        // this driver's marker subscriber, so its marker history (a run in progress, this
+        // driver a restarted one) is in by then.
+        let mut ready = vec![0u8; consumers.len()];
         let started = Instant::now();
         let loop_stats = LoopStats::default();
         let exit = runloop::run::<E>(
@@ -311,18 +316,18 @@ impl StageShell {
                 health_in.drain(|h| {
                     for (i, c) in consumers.iter().enumerate() {
                         if c.host().code() == h.payload.stage {
-                            ready[i] = true;
+                            ready[i] = ready[i].saturating_add(1);
                         }
                     }
                 })?;
-                if ready.iter().all(|&r| r) {
+                if ready.iter().all(|&r| r >= 2) {
                     return Ok(Flow::Stop);
                 }
                 if started.elapsed() > startup_timeout {
                     let missing: Vec<Stage> = consumers
                         .iter()
                         .zip(&ready)
-                        .filter(|(_, r)| !**r)
+                        .filter(|(_, r)| **r == 0)
                         .map(|(c, _)| *c)
                         .collect();
                     return Err(BusError::InvalidArgument {
@@ -341,8 +346,17 @@ impl StageShell {
         tracing::info!(stage = ?self.stage, "all consumers ready");
 
         let mut gate = LockstepGate::new(consumers, self.stage_timeout(), HUNG_FACTOR_AT_THE_ENDS);
+        markers.drain(|m| gate.observe(m.payload))?;
+        // A run in progress (this driver restarted): go on after the step every consumer
+        // has marked; `produce` rebuilds its world up to there.
+        let mut next_step = gate.resume_step();
+        if next_step > 0 {
+            tracing::warn!(
+                step = next_step,
+                "driver restarted: resuming the run in progress"
+            );
+        }
         let mut absent = Vec::new();
-        let mut next_step: u64 = 0;
         let mut finished = false;
         let lockstep = matches!(self.timing, Timing::Lockstep { .. });
         let tick = match self.timing {

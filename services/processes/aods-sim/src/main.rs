@@ -5,6 +5,11 @@
 //! Step k at `t_k = epoch + k * STEP_S` (the in-process engine's sequence): apply the GPS power
 //! rail as relayed for step k - 1, move `sim::World` to `t_k`, publish every sample that fell
 //! due (each stamped with its own sample time), then the truth at `t_k`, then the step marker.
+//!
+//! A restarted simulator finds the run in progress (the consumers' markers) and rebuilds its
+//! world from the rail journal (`journal`) before it drives on.
+
+mod journal;
 
 use bus::{InputGuard, Publisher, ServiceArgs, StageShell, Subscriber};
 use ipc_types::{
@@ -28,6 +33,9 @@ enum Error {
     /// The world (truth dynamics or a sensor model) failed.
     #[error("world: {0}")]
     World(#[from] sim::SimError),
+    /// The rail journal cannot be written, or cannot rebuild the world of a run in progress.
+    #[error("rail journal: {0}")]
+    Journal(#[from] journal::JournalError),
 }
 
 /// How long the consumers may take to report ready at start-up (process start and node and
@@ -101,6 +109,11 @@ fn run() -> Result<(), Error> {
     let power_rail: Subscriber<GpsPowerRail> = bus.subscriber()?;
     let mut rail_guard = InputGuard::new();
     let mut world = World::new(&scenario)?;
+    let journal_path = bus::checkpoint::store_dir(args.state_dir.as_deref(), bus.domain())?
+        .join(format!("{}aods-sim.journal", bus.domain().prefix()));
+    let mut journal: Option<journal::Journal> = None;
+    // The step the world is ready for.
+    let mut world_step: u64 = 0;
     tracing::info!(
         scenario = scenario.name,
         duration_s,
@@ -118,6 +131,28 @@ fn run() -> Result<(), Error> {
                 return Ok(None);
             }
             let t = epoch.plus_seconds(step as f64 * STEP_S);
+            if journal.is_none() {
+                journal = Some(if step == 0 {
+                    journal::Journal::create(&journal_path, scenario.seed, epoch.tai_ns())?
+                } else {
+                    // A restart: the same world, replayed through the journal to `step`.
+                    let (rails, j) = journal::Journal::resume(
+                        &journal_path,
+                        scenario.seed,
+                        epoch.tai_ns(),
+                        step,
+                    )?;
+                    for (k, rail) in rails.iter().enumerate().skip(world_step as usize) {
+                        if let Some(on) = rail {
+                            world.set_gps_power(*on);
+                        }
+                        world.step(epoch.plus_seconds(k as f64 * STEP_S))?;
+                    }
+                    tracing::warn!(step, "world rebuilt from the rail journal");
+                    world_step = step;
+                    j
+                });
+            }
             let mut rail = None;
             power_rail.drain(
                 |r| match rail_guard.check(&r.header, &r.payload, t.tai_ns()) {
@@ -125,10 +160,14 @@ fn run() -> Result<(), Error> {
                     Err(reason) => tracing::warn!(?reason, "power rail command rejected"),
                 },
             )?;
+            if let Some(j) = journal.as_mut() {
+                j.append(rail)?;
+            }
             if let Some(on) = rail {
                 world.set_gps_power(on);
             }
             let samples = world.step(t)?;
+            world_step = step + 1;
             // Stamped when the samples leave the hardware stand-in, after the world's own
             // computation: the start of the latency that `aods run --realtime` reports.
             let published = shell.published_ns(t.tai_ns());
