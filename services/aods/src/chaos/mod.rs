@@ -376,9 +376,11 @@ impl Segment {
     /// Moves what arrived into the segment.
     fn pump(&mut self) {
         while let Ok(line) = self.run.lines.try_recv() {
+            // A supervisor line may follow a progress line (which ends in nothing until the
+            // next '\r') on the same line.
             for word in ["aods run: started ", "aods run: restarted "] {
-                if let Some(rest) = line.text.strip_prefix(word)
-                    && let Some((name, pid)) = rest.split_once(" pid ")
+                if let Some(at) = line.text.find(word)
+                    && let Some((name, pid)) = line.text[at + word.len()..].split_once(" pid ")
                     && let Some(stage) = SERVICES.iter().find(|s| s.binary_name() == name)
                     && let Ok(pid) = pid.trim().parse()
                 {
@@ -569,7 +571,7 @@ impl Chaos<'_> {
                 let restarted = format!("aods run: restarted {} ", target.binary_name());
                 record.restarts = segment.lines[lines_from.min(segment.lines.len())..]
                     .iter()
-                    .filter(|l| l.text.starts_with(&restarted))
+                    .filter(|l| l.text.contains(&restarted))
                     .count() as u64;
             }
             record.index = index;
@@ -886,19 +888,30 @@ impl Chaos<'_> {
             record.note = Some(note);
             record
         };
+        // A signal that cannot be sent (the process is gone) is this fault's failure, not the
+        // campaign's.
+        let signalled = |sent: Result<(), bus::BusError>| sent.map_err(|e| format!("{e}"));
         // Inject.
         let mut resumed_ns = None;
+        let injected = match fault.kind {
+            FaultKind::Sigkill | FaultKind::StartupKill | FaultKind::CrashLoop => {
+                signalled(send_kill(pid))
+            }
+            FaultKind::Sigterm => signalled(send_terminate(pid)),
+            FaultKind::SigstopSigcont => signalled(send_stop(pid)),
+            FaultKind::SupervisorKill => unreachable!("handled by supervisor_kill"),
+        };
+        if let Err(e) = injected {
+            return Ok(fail(record, e));
+        }
         match fault.kind {
-            FaultKind::Sigkill | FaultKind::StartupKill | FaultKind::CrashLoop => send_kill(pid)?,
-            FaultKind::Sigterm => send_terminate(pid)?,
             FaultKind::SigstopSigcont => {
-                send_stop(pid)?;
                 record.hold_ms = Some(fault.hold_s * 1e3);
                 segment.idle(Duration::from_secs_f64(fault.hold_s));
                 let _ = send_continue(pid);
                 resumed_ns = Some(now_ns());
             }
-            FaultKind::SupervisorKill => unreachable!("handled by supervisor_kill"),
+            _ => {}
         }
         let exited = format!("{name} (pid {pid}) exited");
         match fault.kind {
@@ -916,7 +929,9 @@ impl Chaos<'_> {
                 else {
                     return Ok(fail(record, format!("no pid in {:?}", line.text)));
                 };
-                send_kill(new_pid)?;
+                if let Err(e) = signalled(send_kill(new_pid)) {
+                    return Ok(fail(record, e));
+                }
                 record.startup_kill_after_spawn_ms = Some(ms(now_ns(), line.at_ns));
                 // Should it have reported before the kill, that instance is not the one back.
                 let second = format!("{name} (pid {new_pid}) exited");
@@ -934,7 +949,9 @@ impl Chaos<'_> {
                 if new_pid == pid {
                     return Ok(fail(record, "no new pid after the first kill".to_string()));
                 }
-                send_kill(new_pid)?;
+                if let Err(e) = signalled(send_kill(new_pid)) {
+                    return Ok(fail(record, e));
+                }
             }
             _ => {}
         }
