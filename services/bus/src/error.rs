@@ -31,6 +31,21 @@ pub enum BusError {
         /// Why it was refused.
         reason: String,
     },
+    /// Too little free space in the shared-memory file system to start: iceoryx2 maps its
+    /// segments from a tmpfs that allocates on first touch, so running out later would kill
+    /// the process with SIGBUS rather than fail a call.
+    #[error(
+        "{path}: {available_bytes} bytes free, a service needs {needed_bytes} (free some, or \
+         enlarge the tmpfs)"
+    )]
+    SharedMemoryFull {
+        /// The file system, `/dev/shm`.
+        path: &'static str,
+        /// Bytes available to this user.
+        available_bytes: u64,
+        /// Bytes a service refuses to start without ([`crate::node::SHM_NEEDED_BYTES`]).
+        needed_bytes: u64,
+    },
     /// The domain's files could not be managed (a retirement refused while nodes remain, or
     /// iceoryx2's removal of the node counter failed).
     #[error("iceoryx2 domain: {0}")]

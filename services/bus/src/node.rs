@@ -211,10 +211,48 @@ fn retry<T, E: Transient + core::fmt::Debug>(
     }
 }
 
+/// Free space of `/dev/shm` below which a process refuses to open its node: a whole run's
+/// domain holds 2.6 MB in 144 files (measured, six processes, `du -b`); 8 MiB leaves three
+/// times that for restarts (a restarted process's segments exist beside its dead
+/// predecessor's until the clean-up) and for another domain.
+pub const SHM_NEEDED_BYTES: u64 = 8 << 20;
+
+/// Bytes of `/dev/shm` available to this user (`statvfs`), `None` if it cannot be asked.
+#[allow(unsafe_code)]
+fn shm_available_bytes() -> Option<u64> {
+    let path = c"/dev/shm";
+    let mut stat = core::mem::MaybeUninit::<libc::statvfs>::uninit();
+    // SAFETY: `path` is a NUL-terminated string and `stat` points to writable memory of the
+    // size statvfs writes; it is read only after statvfs reported success.
+    let stat = unsafe {
+        if libc::statvfs(path.as_ptr(), stat.as_mut_ptr()) != 0 {
+            return None;
+        }
+        stat.assume_init()
+    };
+    Some(u64::from(stat.f_bavail).saturating_mul(u64::from(stat.f_frsize)))
+}
+
+/// Refuses to start when `/dev/shm` is nearly full ([`BusError::SharedMemoryFull`]).
+fn check_shared_memory_space() -> Result<(), BusError> {
+    match shm_available_bytes() {
+        Some(available_bytes) if available_bytes < SHM_NEEDED_BYTES => {
+            Err(BusError::SharedMemoryFull {
+                path: "/dev/shm",
+                available_bytes,
+                needed_bytes: SHM_NEEDED_BYTES,
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
 impl Bus {
     /// Creates the process's node `name` in `domain` (bounded retry) and removes the resources
-    /// of dead nodes of the domain (a SIGKILLed predecessor).
+    /// of dead nodes of the domain (a SIGKILLed predecessor). Refuses to start when
+    /// `/dev/shm` has less than [`SHM_NEEDED_BYTES`] free.
     pub fn open(name: &str, domain: &Domain) -> Result<Bus, BusError> {
+        check_shared_memory_space()?;
         let config = domain.config()?;
         let node_name = NodeName::new(name).map_err(|source| BusError::NodeName {
             name: name.to_string(),
