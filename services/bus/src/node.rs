@@ -219,6 +219,9 @@ pub const SHM_NEEDED_BYTES: u64 = 8 << 20;
 
 /// Bytes of `/dev/shm` available to this user (`statvfs`), `None` if it cannot be asked.
 #[allow(unsafe_code)]
+// `fsblkcnt_t` and `c_ulong` are 32-bit on 32-bit targets (an armhf OBC): not the same type
+// everywhere.
+#[allow(clippy::useless_conversion)]
 fn shm_available_bytes() -> Option<u64> {
     let path = c"/dev/shm";
     let mut stat = core::mem::MaybeUninit::<libc::statvfs>::uninit();
