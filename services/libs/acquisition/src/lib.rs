@@ -101,7 +101,8 @@ pub struct RangeCounts {
     pub sun: u64,
     /// Magnetometer readings out of range.
     pub mag: u64,
-    /// Star-tracker quaternions not unit (or non-finite).
+    /// Star-tracker quaternions not unit (or non-finite), or from a tracker index that does
+    /// not exist.
     pub star_tracker: u64,
     /// GPS fixes out of range or with an inconsistent time tag.
     pub gps: u64,
@@ -176,7 +177,12 @@ impl Acquisition {
                 }
                 RawReading::StarTracker(_, raw) => {
                     let i = usize::from(raw.tracker_index);
-                    if raw.valid == 0 || i >= STAR_TRACKER_COUNT {
+                    if raw.valid == 0 {
+                        continue;
+                    }
+                    // A solution from a tracker that does not exist is a corrupt reading.
+                    if i >= STAR_TRACKER_COUNT {
+                        self.rejected.star_tracker += 1;
                         continue;
                     }
                     let q = raw.q_body_from_eci_wxyz;
@@ -357,6 +363,23 @@ mod tests {
         ]);
         assert_eq!(cycle, Cycle::default());
         assert_eq!(acq.rejected(), RangeCounts::default());
+    }
+
+    /// Found by the fuzzed-input test (services/bus/tests/fuzz_inputs.rs): a valid solution
+    /// from a tracker index >= 2 used to vanish without any counter.
+    #[test]
+    fn a_solution_from_an_unknown_tracker_is_rejected_and_counted() {
+        let mut acq = Acquisition::new(limits()).expect("valid limits");
+        let cycle = acq.assemble(&[RawReading::StarTracker(
+            T0,
+            RawStarTracker {
+                tracker_index: 2,
+                valid: 1,
+                q_body_from_eci_wxyz: [1.0, 0.0, 0.0, 0.0],
+            },
+        )]);
+        assert_eq!(cycle, Cycle::default());
+        assert_eq!(acq.rejected().star_tracker, 1);
     }
 
     #[test]

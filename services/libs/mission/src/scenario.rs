@@ -165,6 +165,13 @@ pub struct SensorsConfig {
 /// Number of coarse sun sensors on SEAM (thesis sec. 3.1.2.1).
 pub const SUN_SENSOR_COUNT: usize = 9;
 
+/// Shortest sensor sampling period and truth step accepted, s. The simulator's schedules
+/// count samples on the nanosecond grid of `Epoch`, so a period that rounds to 0 ns (anything
+/// below 0.5 ns was accepted before) never advances and `sim::World::step` never returned
+/// (found by `services/bus/tests/fuzz_scenario.rs`); 1 ms (1 kHz) is far beyond any sensor of
+/// the mission.
+pub const MIN_PERIOD_S: f64 = 1e-3;
+
 /// Coarse sun sensors: photodiodes in short-circuit mode, cosine law plus Earth albedo.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -575,7 +582,7 @@ impl Scenario {
         closed("truth.f107_sfu", t.f107_sfu, 65.0, 300.0)?;
         open_closed("truth.rel_tol", t.rel_tol, 1e-15, 1e-6)?;
         open_closed("truth.abs_tol", t.abs_tol, 1e-15, 1e-3)?;
-        open_closed("truth.max_step_s", t.max_step_s, 0.0, 300.0)
+        closed("truth.max_step_s", t.max_step_s, MIN_PERIOD_S, 300.0)
     }
 
     fn validate_sensors(&self) -> Result<(), MissionError> {
@@ -703,7 +710,7 @@ pub fn sun_synchronous_inclination_deg(a_m: f64, e: f64) -> f64 {
 
 fn validate_sun_sensors(s: &SunSensorConfig) -> Result<(), MissionError> {
     let p = "sensors.sun";
-    open_closed(&format!("{p}.period_s"), s.period_s, 0.0, 3600.0)?;
+    closed(&format!("{p}.period_s"), s.period_s, MIN_PERIOD_S, 3600.0)?;
     open_closed(&format!("{p}.i_max_ma"), s.i_max_ma, 0.0, 1000.0)?;
     non_negative(&format!("{p}.noise_sigma_ma"), s.noise_sigma_ma)?;
     closed(&format!("{p}.bias_ma"), s.bias_ma, -s.i_max_ma, s.i_max_ma)?;
@@ -727,7 +734,7 @@ fn validate_sun_sensors(s: &SunSensorConfig) -> Result<(), MissionError> {
 
 fn validate_magnetometer(m: &MagnetometerConfig) -> Result<(), MissionError> {
     let p = "sensors.magnetometer";
-    open_closed(&format!("{p}.period_s"), m.period_s, 0.0, 3600.0)?;
+    closed(&format!("{p}.period_s"), m.period_s, MIN_PERIOD_S, 3600.0)?;
     non_negative(&format!("{p}.noise_sigma_nt"), m.noise_sigma_nt)?;
     vector_within(&format!("{p}.bias_nt"), &m.bias_nt, 10_000.0)?;
     open_closed(&format!("{p}.range_nt"), m.range_nt, 0.0, 1e6)?;
@@ -740,7 +747,7 @@ fn validate_magnetometer(m: &MagnetometerConfig) -> Result<(), MissionError> {
 }
 
 fn validate_star_tracker(p: &str, s: &StarTrackerConfig) -> Result<(), MissionError> {
-    open_closed(&format!("{p}.period_s"), s.period_s, 0.0, 3600.0)?;
+    closed(&format!("{p}.period_s"), s.period_s, MIN_PERIOD_S, 3600.0)?;
     unit_quaternion(&format!("{p}.q_sensor_from_body"), &s.q_sensor_from_body)?;
     non_negative(&format!("{p}.cross_sigma_arcsec"), s.cross_sigma_arcsec)?;
     non_negative(&format!("{p}.roll_sigma_arcsec"), s.roll_sigma_arcsec)?;
@@ -769,7 +776,7 @@ fn validate_star_tracker(p: &str, s: &StarTrackerConfig) -> Result<(), MissionEr
 
 fn validate_gps(g: &GpsConfig) -> Result<(), MissionError> {
     let p = "sensors.gps";
-    open_closed(&format!("{p}.period_s"), g.period_s, 0.0, 3600.0)?;
+    closed(&format!("{p}.period_s"), g.period_s, MIN_PERIOD_S, 3600.0)?;
     closed(&format!("{p}.ttff_min_s"), g.ttff_min_s, 0.0, 3600.0)?;
     closed(
         &format!("{p}.ttff_max_s"),

@@ -238,3 +238,26 @@ fn tumble_rate_scales_the_initial_rate_and_keeps_its_direction() {
         );
     }
 }
+
+/// Found by the scenario fuzzer (`services/bus/tests/fuzz_scenario.rs`): a sampling period or
+/// a truth step that rounds to 0 ns on the time grid was accepted, and the simulator's
+/// schedules then never advanced (`sim::World::step` did not return).
+#[test]
+fn periods_below_a_millisecond_are_refused() {
+    for (from, to, field) in [
+        (
+            "period_s = 1.0\nnoise_sigma_nt",
+            "period_s = 2.4e-295\nnoise_sigma_nt",
+            "sensors.magnetometer.period_s",
+        ),
+        (
+            "max_step_s = 10.0",
+            "max_step_s = 5e-324",
+            "truth.max_step_s",
+        ),
+    ] {
+        let (got, reason) = invalid_field(&seam_with(from, to));
+        assert_eq!(got, field);
+        assert!(reason.contains("0.001"), "{reason}");
+    }
+}
