@@ -17,9 +17,11 @@
 //! store across a processor reset; 1 Hz of fsync would wear the flash).
 //!
 //! Where the store is: `--state-dir DIR`, else `AODS_STATE_DIR`, else systemd's
-//! `RUNTIME_DIRECTORY` (the units' `RuntimeDirectory=aods`), else iceoryx2's root directory
-//! of the domain (`/tmp/iceoryx2/`), where the files carry the domain's prefix and go with the
-//! domain when it is retired ([`crate::Domain::retire`]).
+//! `RUNTIME_DIRECTORY` (the units' `RuntimeDirectory=aods`), else `/dev/shm`, beside the
+//! domain's iceoryx2 segments, where the files carry the domain's prefix and go with the
+//! domain when it is retired ([`crate::Domain::retire`]). Every store should be a tmpfs: a
+//! save is a file creation and a rename, 0.9 ms on a disk file system against microseconds on
+//! a tmpfs (measured, `cargo bench -p bus --bench checkpoint`).
 
 use crate::{Bus, BusError, Domain, Publisher};
 use ipc_types::{SampleHeader, Stage, StartKind, TopicPayload};
@@ -77,23 +79,31 @@ pub fn store_dir(state_dir: Option<&Path>, domain: &Domain) -> Result<PathBuf, B
             return Ok(PathBuf::from(dir));
         }
     }
-    domain.root_dir()
+    let _ = domain;
+    Ok(PathBuf::from(DEFAULT_STORE))
 }
 
-/// Removes the domain's checkpoints (and the simulator's rail journal) from its default store
-/// (iceoryx2's root directory), as the domain is retired; returns how many were removed. An explicit store (`--state-dir`,
+/// The default store: the shared-memory tmpfs itself, where a checkpoint costs what a small
+/// file on a tmpfs costs (a save measured 0.9 ms on the disk under `/tmp` against tens of
+/// microseconds here; `cargo bench -p bus --bench checkpoint`), and where the domain's files
+/// already live.
+const DEFAULT_STORE: &str = "/dev/shm";
+
+/// Removes the domain's checkpoints (and the simulator's rail journal) from the default store
+/// (`/dev/shm`), as the domain is retired; returns how many were removed. An explicit store (`--state-dir`,
 /// `AODS_STATE_DIR`, systemd's runtime directory) is the operator's and is left alone.
 pub(crate) fn remove_default_store(domain: &Domain) -> usize {
-    let Ok(dir) = domain.root_dir() else { return 0 };
     let prefix = domain.prefix();
-    let Ok(entries) = std::fs::read_dir(&dir) else {
+    let Ok(entries) = std::fs::read_dir(DEFAULT_STORE) else {
         return 0;
     };
     let mut removed = 0;
     for entry in entries.flatten() {
         let name = entry.file_name();
         let name = name.to_string_lossy();
-        if name.starts_with(&prefix) && (name.ends_with(SUFFIX) || name.ends_with(".journal")) {
+        // A save killed between its write and its rename leaves its temporary file.
+        let ours = [SUFFIX, ".checkpoint.tmp", ".journal"];
+        if name.starts_with(&prefix) && ours.iter().any(|s| name.ends_with(s)) {
             removed += usize::from(std::fs::remove_file(entry.path()).is_ok());
         }
     }

@@ -86,15 +86,6 @@ impl Domain {
         Ok(config)
     }
 
-    /// iceoryx2's root directory (`/tmp/iceoryx2/` by default), where the domain's
-    /// non-shared-memory files live.
-    pub fn root_dir(&self) -> Result<PathBuf, BusError> {
-        let config = self.config()?;
-        Ok(PathBuf::from(
-            String::from_utf8_lossy(config.global.root_path().as_bytes()).to_string(),
-        ))
-    }
-
     /// Files of this domain left in `/dev/shm` and under iceoryx2's root directory (empty
     /// after a clean shutdown of every process of the domain).
     pub fn leftover_files(&self) -> Result<Vec<PathBuf>, BusError> {
