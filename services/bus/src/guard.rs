@@ -59,19 +59,19 @@ const TRACKED_PRODUCERS: usize = 4;
 /// 3. a time tag too far ahead: later than the receiver's own time by more than
 ///    [`InputGuard::MAX_AHEAD_NS`];
 /// 4. time going backwards: earlier than the last accepted sample (equal times are allowed for
-///    samples of one epoch); a producer instance never seen before (a restart) may start again
-///    from an earlier time, so the time reference restarts with its first sample.
+///    samples of one epoch); a producer instance none of whose samples was accepted yet (a
+///    restart) may start again from an earlier time, so the time reference restarts with its
+///    first accepted sample.
 ///
-/// A rejected sample leaves the guard's time unchanged, so one bad sample cannot poison the
-/// next.
+/// A rejected sample leaves the guard's state unchanged (its time and the producer's sequence
+/// number), so one bad sample cannot poison the next: not a time tag far ahead, not a
+/// corrupted sequence number.
 #[derive(Debug, Clone, Default)]
 pub struct InputGuard {
-    /// `(producer instance id, last sequence number)`, most recently seen first.
-    producers: [Option<(u64, u64)>; TRACKED_PRODUCERS],
+    /// `(producer instance id, sequence number of its last accepted sample)`, most recently
+    /// seen first.
+    producers: [Option<(u64, Option<u64>)>; TRACKED_PRODUCERS],
     last_t_valid_ns: Option<i64>,
-    /// A new producer instance none of whose samples was accepted yet: its samples may be
-    /// earlier than the guard's time (a restart from an earlier epoch).
-    restarting: Option<u64>,
     counts: GuardCounts,
 }
 
@@ -87,8 +87,9 @@ impl InputGuard {
     }
 
     /// Moves the producer's entry to the front (inserting it, and evicting the least recently
-    /// seen one, if new) and returns its last sequence number, `None` for a new producer (whose
-    /// first sample restarts the time reference).
+    /// seen one, if new) and returns the sequence number of its last accepted sample, `None`
+    /// for a producer none of whose samples was accepted (whose first accepted sample restarts
+    /// the time reference).
     fn producer_entry(&mut self, producer: u64) -> Option<u64> {
         let found = self
             .producers
@@ -97,14 +98,14 @@ impl InputGuard {
         match found {
             Some(i) => {
                 self.producers[..=i].rotate_right(1);
-                self.producers[0].map(|(_, seq)| seq)
+                self.producers[0].and_then(|(_, seq)| seq)
             }
             None => {
                 if self.producers[0].is_some() {
                     self.counts.restarts += 1;
                 }
                 self.producers.rotate_right(1);
-                self.producers[0] = None;
+                self.producers[0] = Some((producer, None));
                 None
             }
         }
@@ -124,11 +125,8 @@ impl InputGuard {
             self.counts.duplicate += 1;
             return Err(Rejection::DuplicateSequence);
         }
-        if last_sequence.is_none() {
-            self.restarting = Some(header.producer_instance_id);
-        }
-        let restarting = self.restarting == Some(header.producer_instance_id);
-        self.producers[0] = Some((header.producer_instance_id, header.sequence));
+        // A producer none of whose samples was accepted yet may start from an earlier time.
+        let restarting = last_sequence.is_none();
         // A non-finite value is named as such whatever its time tag says.
         if !payload.all_finite() {
             self.counts.non_finite += 1;
@@ -146,9 +144,7 @@ impl InputGuard {
             self.counts.time_backwards += 1;
             return Err(Rejection::TimeBackwards);
         }
-        if restarting {
-            self.restarting = None;
-        }
+        self.producers[0] = Some((header.producer_instance_id, Some(header.sequence)));
         self.last_t_valid_ns = Some(header.t_valid_ns);
         self.counts.accepted += 1;
         Ok(())

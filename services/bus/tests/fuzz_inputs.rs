@@ -1528,18 +1528,14 @@ fn write_seed_corpus() {
     let _ = recording;
 }
 
-/// Finding: the guard moves a producer's sequence number on with every sample that is not a
-/// duplicate, rejected ones included (`services/bus/src/guard.rs` `check`, the
-/// `self.producers[0] = ...` before the value and time checks), so one sample of the live
-/// producer with a corrupted sequence number (here `u64::MAX`, with a NaN that gets it
-/// rejected) makes every later genuine sample a "duplicate": the input stays silent until
-/// the producer restarts with a new instance id. docs/bus-contract.md says "a refused sample
-/// leaves the guard's state unchanged"; `tests/guard_properties.rs` models the current rule.
-/// The same holds for an accepted sample with a corrupted sequence number (no sequence-only
-/// rule can tell it from a long gap). Wanted here: the rejected sample does not silence the
-/// input.
+/// Found by this fuzzing: the guard moved a producer's sequence number on with every sample
+/// that was not a duplicate, rejected ones included, so one sample of the live producer with a
+/// corrupted sequence number (here `u64::MAX`, with a NaN that gets it rejected) made every
+/// later genuine sample a "duplicate" until the producer restarted. Now only an accepted
+/// sample changes the guard's state (docs/bus-contract.md). An *accepted* sample with a
+/// corrupted sequence number still silences the producer: no sequence-only rule can tell it
+/// from a long gap (docs/limitations.md).
 #[test]
-#[ignore = "finding: a rejected sample with a corrupted sequence number silences the input (bus/src/guard.rs check); the guard's sequence rule is a design decision"]
 fn a_rejected_sample_with_a_corrupted_sequence_number_does_not_silence_the_input() {
     let mut guard = InputGuard::new();
     let header = |sequence, t_valid_ns| SampleHeader {

@@ -133,27 +133,26 @@ fn samples(steps: &[Step], first_sequence: u64) -> Vec<(SampleHeader, MagVector,
 /// The guard's documented rules with unbounded memory.
 #[derive(Default)]
 struct Model {
+    /// Sequence number of each producer's last accepted sample.
     last_sequence: HashMap<u64, u64>,
     last_accepted_t_valid_ns: Option<i64>,
-    restarting: Option<u64>,
 }
 
 impl Model {
     fn check(&mut self, header: &SampleHeader, finite: bool, now_ns: i64) -> Result<(), Rejection> {
         let producer = header.producer_instance_id;
-        match self.last_sequence.get(&producer) {
-            Some(&last) if header.sequence <= last => return Err(Rejection::DuplicateSequence),
-            Some(_) => {}
-            None => self.restarting = Some(producer),
+        let last = self.last_sequence.get(&producer).copied();
+        if last.is_some_and(|last| header.sequence <= last) {
+            return Err(Rejection::DuplicateSequence);
         }
-        self.last_sequence.insert(producer, header.sequence);
         if !finite {
             return Err(Rejection::NonFinite);
         }
         if header.t_valid_ns > now_ns.saturating_add(InputGuard::MAX_AHEAD_NS) {
             return Err(Rejection::TimeAhead);
         }
-        let restarting = self.restarting == Some(producer);
+        // A producer none of whose samples was accepted may start from an earlier time.
+        let restarting = last.is_none();
         if !restarting
             && self
                 .last_accepted_t_valid_ns
@@ -161,9 +160,8 @@ impl Model {
         {
             return Err(Rejection::TimeBackwards);
         }
-        if restarting {
-            self.restarting = None;
-        }
+        // Only an accepted sample changes the state.
+        self.last_sequence.insert(producer, header.sequence);
         self.last_accepted_t_valid_ns = Some(header.t_valid_ns);
         Ok(())
     }
@@ -184,7 +182,11 @@ proptest! {
         let mut last_accepted_sequence: HashMap<u64, u64> = HashMap::new();
         let mut last_accepted_t_valid_ns: Option<i64> = None;
         let mut producers_accepted: Vec<u64> = Vec::new();
+        let mut producers_seen: Vec<u64> = Vec::new();
         for (k, (header, payload, now_ns)) in samples.iter().enumerate() {
+            if !producers_seen.contains(&header.producer_instance_id) {
+                producers_seen.push(header.producer_instance_id);
+            }
             let finite = payload.b_body_nT.iter().all(|v| v.is_finite());
             let before = guard.last_accepted_t_valid_ns();
             let decision = guard.check(header, payload, *now_ns);
@@ -231,8 +233,8 @@ proptest! {
             }
             prop_assert_eq!(guard.last_accepted_t_valid_ns(), last_accepted_t_valid_ns);
         }
-        let producers_seen = model.last_sequence.len() as u64;
-        expected.restarts = producers_seen.saturating_sub(1);
+        // A restart is counted when a new instance id is first seen, accepted or not.
+        expected.restarts = (producers_seen.len() as u64).saturating_sub(1);
         let counts = guard.counts();
         prop_assert_eq!(counts, expected);
         prop_assert_eq!(

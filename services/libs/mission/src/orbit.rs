@@ -39,6 +39,9 @@ use crate::scenario::Scenario;
 
 /// Interval between orbit outputs without a fix, s.
 pub const OUTPUT_INTERVAL_S: f64 = 10.0;
+/// How far a fix's GPS time tag may lie after the step that delivers it, s: the bus's own
+/// bound on a time tag ahead (`bus::InputGuard::MAX_AHEAD_NS`, one step).
+pub const FIX_AHEAD_TOLERANCE_S: f64 = 1.0;
 /// Inflation of the first fix's covariance for the initial filter covariance: the first fix is
 /// as good as any, the factor only keeps the next fixes from being over-weighted.
 pub const FIRST_FIX_INFLATION: f64 = 10.0;
@@ -322,11 +325,23 @@ impl OrbitStage {
         self.last_fix_taken
     }
 
-    /// The fix if the filter is to take it: none closer than `min_fix_spacing_s` to the last
-    /// fix taken (by GPS time tag; see the module documentation).
-    fn spaced<'a>(&mut self, fix: Option<&'a GpsMeasurement>) -> Option<&'a GpsMeasurement> {
+    /// The fix if the filter is to take it at the step time `t`: none tagged more than
+    /// [`FIX_AHEAD_TOLERANCE_S`] after `t` (refused and counted: a fix is latched before the
+    /// step that delivers it, and one tagged ahead would move the filter into the future and
+    /// wedge the stage until the clock caught up, found by the fuzzed-input tests), none
+    /// closer than `min_fix_spacing_s` to the last fix taken (by GPS time tag; see the module
+    /// documentation).
+    fn spaced<'a>(
+        &mut self,
+        t: Epoch,
+        fix: Option<&'a GpsMeasurement>,
+    ) -> Option<&'a GpsMeasurement> {
         let fix = fix?;
         let tag = Epoch::from_gps_seconds(fix.gps_time_s);
+        if !(tag.seconds_since(t) <= FIX_AHEAD_TOLERANCE_S) {
+            self.fixes.refused += 1;
+            return None;
+        }
         if let Some(last) = self.last_fix_taken
             && tag.seconds_since(last) < self.min_fix_spacing_s
         {
@@ -396,7 +411,7 @@ impl OrbitStage {
     ) -> Result<OrbitStep, MissionError> {
         let mut nis = None;
         let mut innovation_position_m = None;
-        let fix = self.spaced(fix);
+        let fix = self.spaced(t, fix);
         if let Some(fix) = fix {
             match self.filter.as_mut() {
                 None => match OrbitUkf::from_first_fix(&self.config, fix, FIRST_FIX_INFLATION) {

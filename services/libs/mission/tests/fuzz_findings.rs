@@ -1,7 +1,5 @@
 //! Findings of the fuzzed-input tests (`services/bus/tests/fuzz_inputs.rs`) in the stages of
-//! this crate, each as the failing test of the behaviour that is wanted. They are ignored
-//! until the stage is changed (the files are another engineer's work in progress); run them
-//! with `cargo test -p mission --test fuzz_findings -- --ignored`.
+//! this crate, each as the test of the behaviour that is wanted (fixed since).
 
 use astro::frames::state_gcrf_to_itrf;
 use astro::time::Epoch;
@@ -26,7 +24,8 @@ fn fix(scenario: &Scenario, epoch: Epoch, state_t: Epoch, tag_t: Epoch) -> GpsMe
     }
 }
 
-/// Finding (fuzz_inputs, orbit-ukf): the orbit stage trusts a fix's GPS time tag without
+/// Finding (fuzz_inputs, orbit-ukf), fixed by `FIX_AHEAD_TOLERANCE_S`: the orbit stage trusted
+/// a fix's GPS time tag without
 /// comparing it with the step time. A plausible first fix whose tag is 900 s ahead of the
 /// step (a fix of the next GPS window delivered now: acquisition checks the tag against the
 /// latch time, but nothing on the orbit service's own input path does) starts the filter 900 s
@@ -37,15 +36,14 @@ fn fix(scenario: &Scenario, epoch: Epoch, state_t: Epoch, tag_t: Epoch) -> GpsMe
 /// finite tag error up to `max_time_jump_s`. Wanted: such a fix is refused and counted, and
 /// the genuine fixes that follow start the filter.
 #[test]
-#[ignore = "finding: a first fix dated ahead wedges the orbit stage (mission/src/orbit.rs try_step); orbit.rs is being changed by another engineer"]
 fn a_first_fix_dated_ahead_does_not_wedge_the_orbit_stage() {
     let scenario = Scenario::default_seam().expect("seam");
     let epoch = scenario.epoch().expect("epoch");
     let mut stage = OrbitStage::new(&scenario, epoch).expect("stage");
     let t0 = epoch.plus_seconds(100.0);
     let ahead = t0.plus_seconds(900.0);
-    // Today this step is already refused: the filter starts at `ahead`, and the output of
-    // the step is a prediction back to `t0`.
+    // Before the fix this step was already refused: the filter started at `ahead`, and the
+    // output of the step was a prediction back to `t0`.
     stage.step(t0, Some(&fix(&scenario, epoch, ahead, ahead)));
     let mut refused = 0;
     for k in 1..=120 {
@@ -53,11 +51,18 @@ fn a_first_fix_dated_ahead_does_not_wedge_the_orbit_stage() {
         let step = stage.step(t, Some(&fix(&scenario, epoch, t, t)));
         refused += u32::from(step.refused.is_some());
     }
-    let last = stage.last_output().map(|o| o.t);
+    // The bad fix refused and counted, the next genuine one starts the filter, which then
+    // outputs at its 10 s cadence up to the last step.
+    let last = stage.last_output().map(|o| o.t).expect("an output");
+    let fixes = stage.fixes();
     assert_eq!(
-        (refused, last),
-        (0, Some(t0.plus_seconds(120.0))),
-        "steps refused after the bad fix, and the time of the last output; fixes {:?}",
-        stage.fixes()
+        refused, 0,
+        "steps refused after the bad fix; fixes {fixes:?}"
+    );
+    assert_eq!((fixes.refused, fixes.used), (1, 1), "{fixes:?}");
+    let behind = t0.plus_seconds(120.0).seconds_since(last);
+    assert!(
+        (0.0..mission::orbit::OUTPUT_INTERVAL_S).contains(&behind),
+        "last output {behind} s before the last step"
     );
 }
