@@ -12,12 +12,10 @@ use std::time::{Duration, Instant};
 /// machine.
 const CAMPAIGN_TIMEOUT: Duration = Duration::from_secs(240);
 
-/// The flight services: a restarted simulator starts its world again at the epoch, so the
-/// pipeline waits until it is back at the step it had reached (as long as the run had lasted)
-/// and the campaign counts it unrecovered (docs/results.md, "Chaos campaign"); this test
-/// keeps to the services that recover.
-const FLIGHT_SERVICES: &str =
-    "aods-sensor-acquisition,aods-prefilter,aods-orbit-ukf,aods-attitude-ukf";
+/// Every service is a target, the simulator included (a restarted simulator rebuilds its world
+/// and the run goes on).
+const SERVICES: &str =
+    "aods-sensor-acquisition,aods-prefilter,aods-orbit-ukf,aods-attitude-ukf,aods-sim";
 
 /// Runs `aods chaos ARGS`; returns its status, its JSON report, its stderr and its pid.
 fn run_chaos(args: &[&str]) -> (std::process::ExitStatus, Value, String, u32) {
@@ -69,7 +67,7 @@ fn a_short_chaos_campaign_recovers_from_every_fault_and_leaves_nothing() {
         "--speed",
         "10",
         "--services",
-        FLIGHT_SERVICES,
+        SERVICES,
         "--json",
     ]);
     let records = r["records"].as_array().expect("per-fault records");
@@ -95,7 +93,7 @@ fn a_short_chaos_campaign_recovers_from_every_fault_and_leaves_nothing() {
             "no {kind} fault: {r}"
         );
     }
-    for service in FLIGHT_SERVICES.split(',') {
+    for service in SERVICES.split(',') {
         assert!(
             records.iter().any(|f| f["target"] == service),
             "{service} never hit: {r}"
