@@ -904,14 +904,11 @@ impl Chaos<'_> {
         if let Err(e) = injected {
             return Ok(fail(record, e));
         }
-        match fault.kind {
-            FaultKind::SigstopSigcont => {
-                record.hold_ms = Some(fault.hold_s * 1e3);
-                segment.idle(Duration::from_secs_f64(fault.hold_s));
-                let _ = send_continue(pid);
-                resumed_ns = Some(now_ns());
-            }
-            _ => {}
+        if fault.kind == FaultKind::SigstopSigcont {
+            record.hold_ms = Some(fault.hold_s * 1e3);
+            segment.idle(Duration::from_secs_f64(fault.hold_s));
+            let _ = send_continue(pid);
+            resumed_ns = Some(now_ns());
         }
         let exited = format!("{name} (pid {pid}) exited");
         match fault.kind {
