@@ -102,9 +102,10 @@ impl Domain {
 impl Domain {
     /// Retires a per-run domain after its last process ended: removes the one file iceoryx2
     /// keeps per domain by design (the persistent node-id counter, `*.global_mgmt`), so a run
-    /// leaves nothing in `/dev/shm`, and the domain's checkpoints in its default store
-    /// ([`crate::checkpoint`]). Refuses (and removes nothing) while any node of the domain,
-    /// alive or dead, is still registered. Returns whether the node counter existed.
+    /// leaves nothing in `/dev/shm`, the domain's checkpoints in its default store
+    /// ([`crate::checkpoint`]), and any file of a node that died before it was registered
+    /// ([`Domain::remove_remains`]). Refuses (and removes nothing) while any node of the
+    /// domain, alive or dead, is still registered. Returns whether the node counter existed.
     #[allow(unsafe_code)]
     pub fn retire(&self) -> Result<bool, BusError> {
         let census = crate::process::node_census(self)?;
@@ -119,8 +120,42 @@ impl Domain {
         // SAFETY: the precondition of iceoryx2's removal is that no process uses the domain;
         // the census above found no node, and every AODS process opens a node before it
         // touches any other resource of the domain.
-        unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }
-            .map_err(|e| BusError::Config(format!("removing the node counter: {e:?}")))
+        let existed =
+            unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }
+                .map_err(|e| BusError::Config(format!("removing the node counter: {e:?}")))?;
+        self.remove_remains()?;
+        Ok(existed)
+    }
+
+    /// Removes the files of the domain that no node owns any more: a process SIGKILLed while
+    /// iceoryx2 was creating its node leaves that node's `node.details` under
+    /// `<root>/nodes/<id>/` before the node is registered, so neither a peer's dead-node
+    /// clean-up nor the census sees it (found by `aods chaos`: start-up kills of
+    /// `aods-orbit-ukf`, `aods-sim` and `aods-attitude-ukf` 0.1-1 ms after their spawn).
+    /// Called by [`Domain::retire`] only, once the census found no node at all.
+    fn remove_remains(&self) -> Result<(), BusError> {
+        for path in self.leftover_files()? {
+            match std::fs::remove_file(&path) {
+                Ok(()) => {
+                    tracing::info!(path = %path.display(), "removed a remain of the domain");
+                    // The node's own directory (`nodes/<id>/`), if that was its last file.
+                    if let Some(dir) = path
+                        .parent()
+                        .filter(|d| d.parent().is_some_and(|n| n.ends_with("nodes")))
+                    {
+                        let _ = std::fs::remove_dir(dir);
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => {
+                    return Err(BusError::Config(format!(
+                        "removing {}: {e}",
+                        path.display()
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -572,4 +607,34 @@ impl<T: TopicPayload> WakeSource for Subscriber<T> {
 /// Whether an event id read from a listener reports a dead producer.
 pub(crate) fn is_notifier_dead(id: EventId) -> bool {
     id == NOTIFIER_DEAD_EVENT
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A node killed while iceoryx2 created it leaves `nodes/<id>/<prefix>node.details`, which
+    /// no census sees: retiring the (empty) domain removes it and its directory.
+    #[test]
+    fn retiring_an_empty_domain_removes_the_remains_of_a_node_killed_in_its_creation() {
+        let domain = Domain::new(&format!("remains{}", std::process::id())).expect("domain");
+        let config = domain.config().expect("config");
+        let root = PathBuf::from(
+            String::from_utf8_lossy(config.global.root_path().as_bytes()).to_string(),
+        );
+        let node_dir = root
+            .join("nodes")
+            .join(format!("0test{}", std::process::id()));
+        std::fs::create_dir_all(&node_dir).expect("node directory");
+        let details = node_dir.join(format!("{}node.details", domain.prefix()));
+        std::fs::write(&details, b"name = \"killed in its creation\"").expect("details");
+        assert_eq!(
+            domain.leftover_files().expect("files"),
+            vec![details.clone()]
+        );
+        domain.retire().expect("an empty domain retires");
+        assert!(!details.exists(), "the node's details file is removed");
+        assert!(!node_dir.exists(), "and its directory");
+        assert!(domain.leftover_files().expect("files").is_empty());
+    }
 }
