@@ -115,7 +115,7 @@ fn the_deploy_units_pass_systemd_analyze_verify() {
                 "Type=notify",
                 "NotifyAccess=main",
                 "WatchdogSec=",
-                "Restart=on-failure",
+                "Restart=always",
                 "OnFailure=aods-failure@%n.service",
                 "MemoryMax=",
             ] {

@@ -82,7 +82,7 @@ pub fn init_tracing(process_name: &str) {
 }
 
 /// The `main` of every service process: tracing set-up, then `run`; an error is logged
-/// with the process name and becomes exit status 1 (systemd's `Restart=on-failure` sees it).
+/// with the process name and becomes exit status 1 (systemd logs the failure and restarts it).
 pub fn service_main<E: std::fmt::Display>(
     process_name: &str,
     run: impl FnOnce() -> Result<(), E>,
