@@ -152,7 +152,7 @@ impl Plan {
         // The services die with this process, even when it is SIGKILLed.
         service_args.supervisor_pid = Some(std::process::id());
         if let Some(dir) = &args.run.out {
-            std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
+            prepare_out_dir(dir)?;
         }
         Ok(Plan {
             scenario_name: scenario.name,
@@ -1024,9 +1024,10 @@ fn clean_domain(domain: &Domain) -> anyhow::Result<Vec<String>> {
 fn summarise(plan: &Plan, recorded: &Recorded) -> anyhow::Result<()> {
     let summary = summary_json(plan, recorded);
     if let Some(dir) = &plan.args.run.out {
-        let path = dir.join("summary.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
-            .with_context(|| path.display().to_string())?;
+        write_whole(
+            &dir.join("summary.json"),
+            &serde_json::to_string_pretty(&summary)?,
+        )?;
     }
     if plan.args.run.json {
         println!("{}", serde_json::to_string(&summary)?);
@@ -1062,6 +1063,41 @@ fn restarts_line(recorded: &Recorded) -> String {
     } else {
         format!("{} ({}; {limit})", recorded.restarts, each.join(", "))
     }
+}
+
+/// Makes `--out DIR` ready before anything starts: creates it, proves it writable (a probe
+/// file, created and removed), and removes a previous run's `summary.json`, so a run that
+/// fails leaves no result that could be taken for its own.
+fn prepare_out_dir(dir: &std::path::Path) -> anyhow::Result<()> {
+    let flag = || format!("--out {}", dir.display());
+    std::fs::create_dir_all(dir).with_context(flag)?;
+    let probe = dir.join(".aods-write-probe");
+    std::fs::write(&probe, b"").with_context(|| format!("{}: not writable", flag()))?;
+    std::fs::remove_file(&probe).with_context(flag)?;
+    match std::fs::remove_file(dir.join("summary.json")) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(e).with_context(|| format!("{}: an old summary.json", flag()))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Writes `text` to `path` whole or not at all: to `<path>.partial`, synced, renamed over
+/// `path` (a full or read-only file system leaves no half-written result; the partial file is
+/// removed).
+fn write_whole(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    let mut partial = path.as_os_str().to_owned();
+    partial.push(".partial");
+    let partial = PathBuf::from(partial);
+    let written = std::fs::File::create(&partial)
+        .and_then(|mut f| f.write_all(text.as_bytes()).and_then(|()| f.sync_all()))
+        .with_context(|| partial.display().to_string())
+        .and_then(|()| std::fs::rename(&partial, path).with_context(|| path.display().to_string()));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    written
 }
 
 /// The short summary without `--json`.

@@ -361,35 +361,70 @@ impl StepRecord {
     }
 }
 
-/// Writes [`StepRecord`]s as CSV with a header line.
+/// Writes [`StepRecord`]s as CSV with a header line, to `<path>.partial` until
+/// [`CsvWriter::finish`] renames it to `path`: a run that fails (a full or read-only file
+/// system, an interrupted run) leaves no file at `path` that could be taken for its result,
+/// and dropping an unfinished writer removes the partial file.
 #[derive(Debug)]
 pub struct CsvWriter {
-    out: BufWriter<File>,
+    out: Option<BufWriter<File>>,
     path: PathBuf,
+    partial: PathBuf,
 }
 
 impl CsvWriter {
-    /// Creates (truncates) `path` and writes the header.
+    /// Creates (truncates) `<path>.partial`, writes the header, and removes an older file at
+    /// `path` (a previous run's result).
     ///
     /// # Errors
     /// [`EngineError::Csv`] naming the file.
     pub fn create(path: &Path) -> Result<Self, EngineError> {
+        let mut partial = path.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
         let io = |source| EngineError::Csv {
-            path: path.to_path_buf(),
+            path: partial.clone(),
             source,
         };
-        let file = File::create(path).map_err(io)?;
+        let file = File::create(&partial).map_err(io)?;
         let mut writer = Self {
-            out: BufWriter::new(file),
+            out: Some(BufWriter::new(file)),
             path: path.to_path_buf(),
+            partial: partial.clone(),
         };
+        match std::fs::remove_file(path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => {
+                return Err(EngineError::Csv {
+                    path: path.to_path_buf(),
+                    source,
+                });
+            }
+        }
         let header: Vec<&str> = StepRecord::default()
             .columns()
             .iter()
             .map(|(n, _)| *n)
             .collect();
-        writeln!(writer.out, "{}", header.join(",")).map_err(io)?;
+        let line = format!("{}\n", header.join(","));
+        writer.write_str(&line)?;
         Ok(writer)
+    }
+
+    fn write_str(&mut self, text: &str) -> Result<(), EngineError> {
+        self.write_fmt_checked(format_args!("{text}"))
+    }
+
+    fn write_fmt_checked(&mut self, args: std::fmt::Arguments<'_>) -> Result<(), EngineError> {
+        let result = match self.out.as_mut() {
+            Some(out) => out.write_fmt(args),
+            None => Ok(()),
+        };
+        result.map_err(|source| EngineError::Csv {
+            path: self.partial.clone(),
+            source,
+        })
     }
 
     /// Appends one row.
@@ -404,29 +439,77 @@ impl CsvWriter {
             } else {
                 ","
             };
-            write!(self.out, "{value}{separator}").map_err(|source| EngineError::Csv {
-                path: self.path.clone(),
-                source,
-            })?;
+            self.write_fmt_checked(format_args!("{value}{separator}"))?;
         }
         Ok(())
     }
 
-    /// Flushes the file.
+    /// Flushes the partial file to disk and renames it to its final name.
     ///
     /// # Errors
-    /// [`EngineError::Csv`] naming the file.
+    /// [`EngineError::Csv`] naming the file; the partial file is then removed.
     pub fn finish(mut self) -> Result<(), EngineError> {
-        self.out.flush().map_err(|source| EngineError::Csv {
-            path: self.path,
-            source,
-        })
+        let result = self.publish();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+        result
+    }
+
+    fn publish(&mut self) -> Result<(), EngineError> {
+        let partial = self.partial.clone();
+        let io = |path: PathBuf| move |source| EngineError::Csv { path, source };
+        if let Some(out) = self.out.take() {
+            let file = out.into_inner().map_err(|e| EngineError::Csv {
+                path: partial.clone(),
+                source: e.into_error(),
+            })?;
+            file.sync_all().map_err(io(partial.clone()))?;
+        }
+        std::fs::rename(&partial, &self.path).map_err(io(self.path.clone()))
+    }
+}
+
+impl Drop for CsvWriter {
+    /// An unfinished writer (a failed or interrupted run) removes its partial file.
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The time series is published whole: under its final name only once finished; an
+    /// unfinished writer (a failed run) leaves nothing, and a finished one replaces an older
+    /// file.
+    #[test]
+    fn the_csv_appears_only_when_finished_and_an_unfinished_one_leaves_nothing() {
+        let dir = std::env::temp_dir().join(format!("aods-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("timeseries.csv");
+        let partial = dir.join("timeseries.csv.partial");
+        std::fs::write(&path, "an older run's result").expect("older file");
+        let mut writer = CsvWriter::create(&path).expect("create");
+        assert!(!path.exists(), "the older result is gone at the start");
+        writer.write(&StepRecord::default()).expect("row");
+        assert!(partial.exists() && !path.exists());
+        drop(writer);
+        assert!(
+            !partial.exists() && !path.exists(),
+            "an unfinished run leaves nothing"
+        );
+        let mut writer = CsvWriter::create(&path).expect("create");
+        writer.write(&StepRecord::default()).expect("row");
+        writer.finish().expect("finish");
+        let text = std::fs::read_to_string(&path).expect("published");
+        assert_eq!(text.lines().count(), 2, "header and one row");
+        assert!(!partial.exists());
+        std::fs::remove_dir_all(&dir).expect("clean up");
+    }
 
     #[test]
     fn column_names_are_unique_and_values_follow_them() {
