@@ -43,7 +43,7 @@ pub enum BusError {
         path: &'static str,
         /// Bytes available to this user.
         available_bytes: u64,
-        /// Bytes a service refuses to start without ([`crate::node::SHM_NEEDED_BYTES`]).
+        /// Bytes a service refuses to start without ([`crate::SHM_NEEDED_BYTES`]).
         needed_bytes: u64,
     },
     /// The domain's files could not be managed (a retirement refused while nodes remain, or

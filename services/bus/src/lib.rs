@@ -56,7 +56,7 @@ pub use checkpoint::{Checkpoints, StateReport, StoreError, Stored};
 pub use error::BusError;
 pub use guard::{GuardCounts, InputGuard, Rejection};
 pub use lockstep::{DeclaredAbsent, LockstepGate};
-pub use node::{Bus, Domain, Publisher, Received, Subscriber, WakeSource};
+pub use node::{Bus, Domain, Publisher, Received, SHM_NEEDED_BYTES, Subscriber, WakeSource};
 pub use runloop::{Flow, LoopExit, Wake};
 pub use stage::{Phase, StageShell, StepReport};
 

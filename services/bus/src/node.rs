@@ -103,8 +103,8 @@ impl Domain {
     /// Retires a per-run domain after its last process ended: removes the one file iceoryx2
     /// keeps per domain by design (the persistent node-id counter, `*.global_mgmt`), so a run
     /// leaves nothing in `/dev/shm`, the domain's checkpoints in its default store
-    /// ([`crate::checkpoint`]), and any file of a node that died before it was registered
-    /// ([`Domain::remove_remains`]). Refuses (and removes nothing) while any node of the
+    /// ([`crate::checkpoint`]), and any file of a node that died before it was registered (a
+    /// kill during iceoryx2's node creation). Refuses (and removes nothing) while any node of the
     /// domain, alive or dead, is still registered. Returns whether the node counter existed.
     #[allow(unsafe_code)]
     pub fn retire(&self) -> Result<bool, BusError> {
