@@ -450,13 +450,15 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
         };
         raw.send_with_header(header, &good)
             .expect("plausible frame");
+        // The same sample again: a duplicate of an accepted sample. (A refused sample leaves
+        // the guard as it was, so a repeat of a refused one is judged on its own again.)
+        raw.send_with_header(header, &good)
+            .expect("duplicate sequence number");
         let nan_header = SampleHeader {
             sequence: 5,
             ..header
         };
         raw.send_with_header(nan_header, &nan).expect("NaN frame");
-        raw.send_with_header(nan_header, &nan)
-            .expect("duplicate sequence number");
         // A finite sample dated 11.6 days ahead: before the guard bounded the time ahead, it
         // was accepted and every later genuine sample was refused as time backwards, which
         // silenced the magnetometer for the rest of the run.
