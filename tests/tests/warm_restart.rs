@@ -22,8 +22,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// Run length, orbits: about 1740 simulated s, 2 to 4 s of wall time here.
-const ORBITS: &str = "0.3";
+/// Run length, orbits: 5802 simulated s, 3.4 to 5.5 s of wall time here (tests/system.rs),
+/// so that the kill at the first progress line (after one wall second) lands mid-run on an
+/// idle machine too (with 0.3 orbit the run had ended before the kill in a clean-clone CI).
+const ORBITS: &str = "1";
 /// Bound on a whole run (see tests/system.rs: 1 orbit takes 3.4 to 5.5 s here).
 const RUN_TIMEOUT: Duration = Duration::from_secs(60);
 /// Bound on each event a test waits for (see tests/system.rs).
