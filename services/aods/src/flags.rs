@@ -125,3 +125,20 @@ mod tests {
         assert_eq!(sensor_set("sun,mag,st1,st2"), Ok(engine::SensorSet::ALL));
     }
 }
+
+/// Pacing flags of the commands that run the processes (`run`, `chaos`).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct Pacing {
+    /// Real-time pacing instead of the deterministic lockstep.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Speed-up of real time (simulated seconds per wall-clock second).
+    #[arg(
+        long,
+        requires = "realtime",
+        default_value_t = 1.0,
+        value_parser = positive_number,
+        allow_negative_numbers = true
+    )]
+    pub speed: f64,
+}

@@ -70,18 +70,8 @@ const LATENCY_HORIZON_NS: i64 = 60_000_000_000;
 pub struct RunArgs {
     #[command(flatten)]
     pub run: RunFlags,
-    /// Real-time pacing instead of the deterministic lockstep.
-    #[arg(long)]
-    pub realtime: bool,
-    /// Speed-up of real time (simulated seconds per wall-clock second).
-    #[arg(
-        long,
-        requires = "realtime",
-        default_value_t = 1.0,
-        value_parser = flags::positive_number,
-        allow_negative_numbers = true
-    )]
-    pub speed: f64,
+    #[command(flatten)]
+    pub pacing: flags::Pacing,
     /// iceoryx2 domain of the run (default: `run<pid>`, unique per run).
     #[arg(long)]
     pub domain: Option<String>,
@@ -135,8 +125,10 @@ impl Plan {
             .iter()
             .map(|stage| Ok((*stage, sibling_binary(stage.binary_name())?)))
             .collect::<Result<Vec<_>, BusError>>()?;
-        let timing = if args.realtime {
-            Timing::Realtime { speed: args.speed }
+        let timing = if args.pacing.realtime {
+            Timing::Realtime {
+                speed: args.pacing.speed,
+            }
         } else {
             Timing::Lockstep {
                 stage_timeout: Duration::from_millis(args.stage_timeout_ms),
@@ -172,8 +164,8 @@ impl Plan {
     }
 
     fn timing_label(&self) -> String {
-        if self.args.realtime {
-            format!("realtime x{}", self.args.speed)
+        if self.args.pacing.realtime {
+            format!("realtime x{}", self.args.pacing.speed)
         } else {
             "lockstep".to_owned()
         }
@@ -261,7 +253,7 @@ fn launch(plan: &Plan) -> anyhow::Result<Launched> {
         "aods run: domain {}, {} s, {} ({})",
         plan.domain.name(),
         plan.duration_s,
-        if plan.args.realtime {
+        if plan.args.pacing.realtime {
             "real time"
         } else {
             "lockstep"
@@ -1196,7 +1188,7 @@ fn bus_json(plan: &Plan, recorded: &Recorded) -> Value {
         "timing": plan.timing_label(),
         "wall_s": recorded.wall_s,
         // Real time only: in lockstep every stamp is the step's simulated time.
-        "latency_us": plan.args.realtime.then(|| json!({
+        "latency_us": plan.args.pacing.realtime.then(|| json!({
             "attitude": latency_json(&recorder.attitude_latency_us),
             "orbit": latency_json(&recorder.orbit_latency_us),
         })),

@@ -50,18 +50,8 @@ pub struct ChaosArgs {
     /// Seed of the fault schedule (kinds, targets, gaps, hold times).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Run the system in real time instead of the deterministic lockstep.
-    #[arg(long)]
-    pub realtime: bool,
-    /// Speed-up of real time.
-    #[arg(
-        long,
-        requires = "realtime",
-        default_value_t = 1.0,
-        value_parser = flags::positive_number,
-        allow_negative_numbers = true
-    )]
-    pub speed: f64,
+    #[command(flatten)]
+    pub pacing: flags::Pacing,
     /// Services that may be hit, comma-separated binary names (default: all five).
     #[arg(long, value_delimiter = ',')]
     pub services: Option<Vec<String>>,
@@ -262,8 +252,8 @@ pub fn main(args: ChaosArgs) -> anyhow::Result<()> {
         outcome: Campaign {
             command: std::env::args().collect::<Vec<_>>().join(" "),
             seed: args.seed,
-            timing: if args.realtime {
-                format!("realtime x{}", args.speed)
+            timing: if args.pacing.realtime {
+                format!("realtime x{}", args.pacing.speed)
             } else {
                 "lockstep".to_string()
             },
@@ -632,10 +622,10 @@ impl Chaos<'_> {
         // Long enough for the faults left (the campaign ends the run itself).
         let wall_s = 60.0 + self.args.warmup_s + 15.0 * faults_left as f64;
         let mut args = Vec::new();
-        let sim_s = if self.args.realtime {
+        let sim_s = if self.args.pacing.realtime {
             args.extend(["--realtime".to_string(), "--speed".to_string()]);
-            args.push(self.args.speed.to_string());
-            wall_s * self.args.speed
+            args.push(self.args.pacing.speed.to_string());
+            wall_s * self.args.pacing.speed
         } else {
             // Lockstep runs as fast as the machine allows (about 1500 steps/s here); a run
             // that ends before the campaign is replaced by a new segment.
