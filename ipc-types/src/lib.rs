@@ -72,9 +72,10 @@ pub struct SampleHeader {
     /// Time the data is valid for (measurement or estimate epoch), TAI ns since J2000.0
     /// (= `astro::time::Epoch::tai_ns`).
     pub t_valid_ns: i64,
-    /// Time the sample was published. In real-time mode: the producer's clock (TAI ns since
-    /// J2000.0 of the run's timeline); in lockstep mode: equal to the simulated time of the
-    /// step, so a run is reproducible.
+    /// Time the sample was published. In real-time mode: the producer host's `CLOCK_MONOTONIC`
+    /// in ns (a clock that never steps; latency is the difference of two such stamps on one
+    /// machine); in lockstep mode: equal to the simulated time of the step, so a run is
+    /// reproducible.
     pub t_published_ns: i64,
     /// Random id of the producing process instance, drawn at start-up: a restarted producer
     /// has a new id, which tells consumers to restart their sequence tracking.
@@ -491,7 +492,7 @@ pub struct StepDone {
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("aods::HealthV4")
+    type_name("aods::HealthV5")
 )]
 #[repr(C)]
 pub struct Health {
@@ -507,6 +508,11 @@ pub struct Health {
     pub rejected_time_backwards: u64,
     /// Samples rejected because their valid time was too far ahead of the receiver's.
     pub rejected_time_ahead: u64,
+    /// Samples rejected because they came from a second live producer of a one-producer topic.
+    pub rejected_second_producer: u64,
+    /// Samples that never reached the service: gaps in an accepted producer's sequence numbers
+    /// (overwritten in a full queue when the service fell behind or its producer flooded).
+    pub input_lost: u64,
     /// Upstream producer restarts seen (new instance id on an input).
     pub upstream_restarts: u64,
     /// Steps processed with a needed input missing or stale.

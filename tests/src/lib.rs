@@ -94,9 +94,15 @@ pub struct AodsRun {
 impl AodsRun {
     /// Starts `aods run ARGS` with stdout and stderr captured.
     pub fn start(args: &[&str]) -> AodsRun {
+        Self::start_with_env(args, &[])
+    }
+
+    /// [`AodsRun::start`] with `env` added to the environment (which the services inherit).
+    pub fn start_with_env(args: &[&str], env: &[(&str, String)]) -> AodsRun {
         let mut child = Command::new(bin_dir().join("aods"))
             .arg("run")
             .args(args)
+            .envs(env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

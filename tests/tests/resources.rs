@@ -106,3 +106,123 @@ fn a_full_dev_shm_is_refused_with_a_clear_error_before_anything_starts() {
         "no summary from a run that never started"
     );
 }
+
+/// A producer flooding a flight topic at 100x its rate during a real-time run (issue 13
+/// item 6): next to the simulator, a stray publisher sends plausible magnetometer readings
+/// at 1 kHz of wall clock for 4 s (the magnetometer's rate is 1 Hz of simulated time, 10 Hz
+/// of wall clock at x10). Acquisition refuses each of them as a second producer (the topic
+/// has one producer, the simulator), and what overflowed its queue for the stray is counted
+/// as lost, so that every flooded sample is accounted for, exactly. (The stray first sends one
+/// sample and waits until acquisition's health counts it: a gap is only seen after a first
+/// sample, so samples overwritten before acquisition ever read one could not be counted.) The consumers keep their
+/// deadlines (no input silent), lose none of the genuine samples, and the attitude filter
+/// publishes as on a quiet run.
+#[test]
+fn a_producer_flooding_a_topic_at_100x_is_refused_and_counted_and_nothing_else_suffers() {
+    use aods_system_tests::AodsRun;
+    use bus::{Bus, Domain, Publisher, Subscriber};
+    use ipc_types::{Health, RawMagnetometer, Stage, Truth};
+    use std::time::{Duration, Instant};
+
+    let _serial = serial();
+    let domain_name = unique_domain("flood");
+    let mut run = AodsRun::start(&[
+        "--realtime",
+        "--speed",
+        "10",
+        "--duration-orbits",
+        "0.02",
+        "--json",
+        "--domain",
+        &domain_name,
+    ]);
+    run.wait_for_line("%", Duration::from_secs(30))
+        .expect("the run progresses");
+    let sent = {
+        let domain = Domain::new(&domain_name).expect("valid domain");
+        let flooder = Bus::open("flooder", &domain).expect("flooder node");
+        let truth: Subscriber<Truth> = flooder.subscriber().expect("truth subscriber");
+        let mut raw: Publisher<RawMagnetometer> = flooder.publisher().expect("raw publisher");
+        let reading = RawMagnetometer {
+            b_body_nT: [20_000.0, 0.0, 30_000.0],
+        };
+        let health: Subscriber<Health> = flooder.subscriber().expect("health subscriber");
+        let deadline = Instant::now() + Duration::from_secs(20);
+        let now_ns = loop {
+            assert!(Instant::now() < deadline, "no truth sample");
+            if let Some(t) = truth.try_receive().expect("receive truth") {
+                break t.header.t_valid_ns;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        raw.send(now_ns, now_ns, &reading).expect("first sample");
+        let mut heard = false;
+        while !heard {
+            assert!(
+                Instant::now() < deadline,
+                "acquisition never counted the first sample"
+            );
+            health
+                .drain(|h| {
+                    heard |= h.payload.stage == Stage::Acquisition.code()
+                        && h.payload.rejected_second_producer > 0
+                })
+                .expect("receive health");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let start = Instant::now();
+        let mut now_ns = Some(now_ns);
+        let mut sent = 1u64;
+        while start.elapsed() < Duration::from_secs(4) {
+            while let Some(t) = truth.try_receive().expect("receive truth") {
+                now_ns = Some(t.header.t_valid_ns);
+            }
+            if let Some(t) = now_ns {
+                raw.send(t, t, &reading).expect("flooded sample");
+                sent += 1;
+            }
+            // 1 kHz on an absolute grid, so a late wake-up does not lower the rate.
+            let next = start + Duration::from_millis(sent);
+            std::thread::sleep(next.saturating_duration_since(Instant::now()));
+        }
+        sent
+    };
+    let (status, stdout, stderr) = run.finish(Duration::from_secs(60));
+    assert!(status.success(), "aods run failed: {status}; {stderr:#?}");
+    let s: serde_json::Value = serde_json::from_str(stdout.trim()).expect("summary JSON");
+    let health = |service: &str, c: &str| s["health"][service][c].as_u64().unwrap_or(u64::MAX);
+    let acq = "aods-sensor-acquisition";
+    let refused = health(acq, "rejected_second_producer");
+    let lost = health(acq, "input_lost");
+    println!(
+        "flood: {sent} sent, {refused} refused as a second producer, {lost} lost in the queue"
+    );
+    assert!(sent > 3_000, "the flood ran at {sent} samples in 4 s");
+    assert_eq!(refused + lost, sent, "{}", s["health"]);
+    assert!(refused > 0);
+    for service in ["aods-prefilter", "aods-attitude-ukf", "aods-orbit-ukf"] {
+        assert_eq!(
+            health(service, "input_lost"),
+            0,
+            "{service}: {}",
+            s["health"]
+        );
+        assert_eq!(health(service, "rejected_second_producer"), 0, "{service}");
+    }
+    for c in [
+        "rejected_non_finite",
+        "rejected_time_backwards",
+        "rejected_time_ahead",
+    ] {
+        assert_eq!(health(acq, c), 0, "{c}: {}", s["health"]);
+    }
+    let silences: Vec<&String> = stderr
+        .iter()
+        .filter(|l| l.contains("silent past its deadline"))
+        .collect();
+    assert!(silences.is_empty(), "deadlines missed: {silences:#?}");
+    let steps = s["steps"].as_u64().expect("steps");
+    assert!(s["attitude_estimates"].as_u64() > Some(steps / 2), "{s}");
+    assert_eq!(s["restarts"].as_u64(), Some(0));
+    assert_domain_clean(&domain_name);
+}

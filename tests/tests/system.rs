@@ -115,10 +115,14 @@ fn one_orbit_lockstep_run_in_separate_processes_leaves_nothing_behind() {
         "aods-attitude-ukf",
         "aods-orbit-ukf",
     ] {
+        // And nothing was lost on the way: lockstep waits for every sample.
         for counter in [
             "rejected_non_finite",
             "rejected_duplicate",
             "rejected_time_backwards",
+            "rejected_time_ahead",
+            "rejected_second_producer",
+            "input_lost",
         ] {
             assert_eq!(
                 health(&s, service, counter).as_u64(),
@@ -403,8 +407,14 @@ fn hung_acquisition_stalls_the_stages_behind_it_which_all_rejoin_when_it_resumes
     );
 }
 
+/// A second live producer on a flight topic and its bad samples (issue 13 items 3 and 6): a
+/// fault injector next to the simulator publishes on `raw/magnetometer`. Each of its samples
+/// is refused and counted under its own fault when it has one (a NaN, a time tag far ahead)
+/// and as a second producer otherwise (a plausible reading, a repeat of it, a time going
+/// back), so none reaches a filter and none moves the guard's time; the genuine magnetometer
+/// samples go on being used.
 #[test]
-fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
+fn bad_bus_input_and_a_second_producer_are_rejected_and_counted() {
     let _serial = serial();
     let domain_name = unique_domain("bad");
     let mut run = AodsRun::start(&["--duration-orbits", "1", "--json", "--domain", &domain_name]);
@@ -417,7 +427,8 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
         let truth: Subscriber<Truth> = injector.subscriber().expect("truth subscriber");
         let mut raw: Publisher<RawMagnetometer> = injector.publisher().expect("raw publisher");
         // The third truth sample: the simulator published step 2, so acquisition has
-        // accepted magnetometer samples (steps 0 and 1) and a time-0 sample goes backwards.
+        // accepted magnetometer samples (steps 0 and 1) from the simulator's node, the owner
+        // of the input.
         let mut truths = 0;
         let deadline = Instant::now() + EVENT_TIMEOUT;
         let now_ns = loop {
@@ -440,8 +451,7 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
         let good = RawMagnetometer {
             b_body_nT: [20_000.0, 0.0, 30_000.0],
         };
-        // The injector's first sample is a plausible reading at the current step, so that it
-        // is a known producer (a new producer's first sample may restart the time).
+        // A plausible reading at the current step, and the same sample again.
         let header = SampleHeader {
             sequence: 4,
             t_valid_ns: now_ns,
@@ -450,10 +460,7 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
         };
         raw.send_with_header(header, &good)
             .expect("plausible frame");
-        // The same sample again: a duplicate of an accepted sample. (A refused sample leaves
-        // the guard as it was, so a repeat of a refused one is judged on its own again.)
-        raw.send_with_header(header, &good)
-            .expect("duplicate sequence number");
+        raw.send_with_header(header, &good).expect("repeated frame");
         let nan_header = SampleHeader {
             sequence: 5,
             ..header
@@ -485,14 +492,28 @@ fn bad_bus_input_is_rejected_and_counted_and_the_receiver_keeps_running() {
     let s = summary(&stdout);
     let counter = |c: &str| health(&s, "aods-sensor-acquisition", c).as_u64();
     assert_eq!(counter("rejected_non_finite"), Some(1), "{}", s["health"]);
-    assert_eq!(counter("rejected_duplicate"), Some(1), "{}", s["health"]);
+    assert_eq!(counter("rejected_time_ahead"), Some(1), "{}", s["health"]);
     assert_eq!(
-        counter("rejected_time_backwards"),
-        Some(1),
+        counter("rejected_second_producer"),
+        Some(3),
         "{}",
         s["health"]
     );
-    assert_eq!(counter("rejected_time_ahead"), Some(1), "{}", s["health"]);
+    // The injector's samples were never accepted, so neither its repeat is a duplicate nor its
+    // time going back measured against its own; the simulator's samples were all in order.
+    assert_eq!(counter("rejected_duplicate"), Some(0), "{}", s["health"]);
+    assert_eq!(
+        counter("rejected_time_backwards"),
+        Some(0),
+        "{}",
+        s["health"]
+    );
+    assert_eq!(counter("input_lost"), Some(0), "{}", s["health"]);
+    assert_eq!(
+        counter("upstream_restarts"),
+        Some(1),
+        "the injector's instance"
+    );
     // The receiver kept running: every step was processed downstream, and the genuine
     // magnetometer samples after the future-dated one still reached the attitude filter (its
     // magnetometer NIS is averaged over the steps after the 1800 s convergence time: measured

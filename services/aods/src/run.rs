@@ -811,8 +811,8 @@ struct Recorder {
     health: BTreeMap<u8, Health>,
     /// Wall-clock latency of each attitude estimate received, us, whether or not its step is
     /// evaluated: its publication minus the simulator's publication of the step's sensor
-    /// samples (both header `t_published_ns`, the wall clock in real time; zero in lockstep,
-    /// where they are the step time).
+    /// samples (both header `t_published_ns`, `CLOCK_MONOTONIC` in real time; zero in
+    /// lockstep, where they are the step time).
     attitude_latency_us: ErrorSeries,
     /// The same for each orbit estimate.
     orbit_latency_us: ErrorSeries,
@@ -1229,6 +1229,8 @@ fn health_json(h: &Health) -> Value {
         "rejected_duplicate": h.rejected_duplicate,
         "rejected_time_backwards": h.rejected_time_backwards,
         "rejected_time_ahead": h.rejected_time_ahead,
+        "rejected_second_producer": h.rejected_second_producer,
+        "input_lost": h.input_lost,
         "upstream_restarts": h.upstream_restarts,
         "stale_steps": h.stale_steps,
         "swept_notifications": h.swept_notifications,

@@ -227,6 +227,10 @@ impl Transient for PublishSubscribeOpenOrCreateError {
             Self::SystemInFlux => true,
             // Opened while its creator was still writing it, or while the last user's
             // clean-up was removing it (iceoryx2: "should be recreatable" after a delay).
+            // `InternalFailure` too: iceoryx2 0.10 reports it when the static details file
+            // cannot be opened while a peer is creating it (seen with six processes opening
+            // the same services at once under libfaketime, whose slower clock reads widen the
+            // window: tests/tests/clock.rs); a lasting one still fails after the retries.
             Self::PublishSubscribeOpenError(e) => matches!(
                 e,
                 O::Interrupt
@@ -234,6 +238,7 @@ impl Transient for PublishSubscribeOpenOrCreateError {
                     | O::IsMarkedForDestruction
                     | O::HangsInCreation
                     | O::ServiceInCorruptedState
+                    | O::InternalFailure
             ),
             // Created concurrently by a peer: the next attempt opens it.
             Self::PublishSubscribeCreateError(e) => matches!(
@@ -254,6 +259,7 @@ impl Transient for EventOpenOrCreateError {
         use EventOpenError as O;
         match self {
             Self::SystemInFlux => true,
+            // As for publish-subscribe services, `InternalFailure` included.
             Self::EventOpenError(e) => matches!(
                 e,
                 O::Interrupt
@@ -261,6 +267,7 @@ impl Transient for EventOpenOrCreateError {
                     | O::IsMarkedForDestruction
                     | O::HangsInCreation
                     | O::ServiceInCorruptedState
+                    | O::InternalFailure
             ),
             Self::EventCreateError(e) => matches!(
                 e,

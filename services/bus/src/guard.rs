@@ -16,6 +16,12 @@ pub enum Rejection {
     /// a corrupt or mis-set time tag, which would otherwise move the guard's time forward and
     /// make every later genuine sample "time backwards".
     TimeAhead,
+    /// The sample came from a second live producer: another node than the one whose samples
+    /// the input accepts (its *owner*), while the owner's process is alive. Every AODS data
+    /// topic has one producer; a second one (a stray test tool, a mis-started duplicate
+    /// service) is refused whatever it sends. When the owner's process is dead, the new node
+    /// takes the input over: that is a restart.
+    SecondProducer,
 }
 
 /// Counters of one [`InputGuard`] since start.
@@ -31,8 +37,14 @@ pub struct GuardCounts {
     pub time_backwards: u64,
     /// Samples refused as [`Rejection::TimeAhead`].
     pub time_ahead: u64,
+    /// Samples refused as [`Rejection::SecondProducer`].
+    pub second_producer: u64,
     /// Producer restarts seen: a sample from an instance id not seen before (after the first).
     pub restarts: u64,
+    /// Samples lost before they reached the guard: gaps in a producer's sequence numbers
+    /// (overwritten in a full queue, iceoryx2's safe overflow, when the receiver fell behind or
+    /// the producer flooded the topic).
+    pub lost: u64,
 }
 
 impl GuardCounts {
@@ -44,7 +56,9 @@ impl GuardCounts {
             duplicate: self.duplicate + other.duplicate,
             time_backwards: self.time_backwards + other.time_backwards,
             time_ahead: self.time_ahead + other.time_ahead,
+            second_producer: self.second_producer + other.second_producer,
             restarts: self.restarts + other.restarts,
+            lost: self.lost.saturating_add(other.lost),
         }
     }
 }
@@ -53,25 +67,54 @@ impl GuardCounts {
 /// still have samples queued, and a fault injector or test tool.
 const TRACKED_PRODUCERS: usize = 4;
 
+/// One producer instance as the guard remembers it.
+#[derive(Debug, Clone, Copy)]
+struct Producer {
+    /// Its instance id (`SampleHeader::producer_instance_id`).
+    id: u64,
+    /// Sequence number of its last accepted sample; `None` before the first.
+    last_accepted: Option<u64>,
+    /// Highest sequence number of its samples that were not duplicates, accepted or not: a
+    /// sample numbered further on shows the ones in between were lost.
+    last_seen: Option<u64>,
+}
+
+/// Which process sent a sample, as the transport knows it: iceoryx2's id of the sending node,
+/// written by iceoryx2 into its own header of the sample, not by the producer into ours.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Source {
+    /// `UniqueNodeId::value` of the sending node.
+    pub node: u128,
+}
+
 /// Per-input check of the sample header and values, in this order:
 /// 1. duplicates and reordering: the sequence number must grow per producer instance;
 /// 2. non-finite values;
 /// 3. a time tag too far ahead: later than the receiver's own time by more than
 ///    [`InputGuard::MAX_AHEAD_NS`];
-/// 4. time going backwards: earlier than the last accepted sample (equal times are allowed for
+/// 4. a second live producer ([`InputGuard::check_from`] only): a sample from another node
+///    than the input's owner while the owner's process lives;
+/// 5. time going backwards: earlier than the last accepted sample (equal times are allowed for
 ///    samples of one epoch); a producer instance none of whose samples was accepted yet (a
 ///    restart) may start again from an earlier time, so the time reference restarts with its
 ///    first accepted sample.
 ///
-/// A rejected sample leaves the guard's state unchanged (its time and the producer's sequence
-/// number), so one bad sample cannot poison the next: not a time tag far ahead, not a
-/// corrupted sequence number.
+/// A rejected sample leaves the guard's state unchanged (its time, the producer's sequence
+/// number and the input's owner), so one bad sample cannot poison the next: not a time tag
+/// far ahead, not a corrupted sequence number, not a stray producer. A sample that is not a
+/// duplicate and whose sequence number skips some counts the skipped ones as
+/// [`GuardCounts::lost`].
 #[derive(Debug, Clone, Default)]
 pub struct InputGuard {
-    /// `(producer instance id, sequence number of its last accepted sample)`, most recently
-    /// seen first.
-    producers: [Option<(u64, Option<u64>)>; TRACKED_PRODUCERS],
+    /// The producers seen, most recently seen first.
+    producers: [Option<Producer>; TRACKED_PRODUCERS],
     last_t_valid_ns: Option<i64>,
+    /// The node whose samples the input accepts ([`InputGuard::check_from`]).
+    owner: Option<u128>,
+    /// The last node refused as a second producer and the receiver time of the liveness check
+    /// that refused it: its next samples within [`InputGuard::RECHECK_NS`] are refused without
+    /// asking again (a flooding stray producer costs one liveness query per interval).
+    refused: Option<(u128, i64)>,
     counts: GuardCounts,
 }
 
@@ -81,52 +124,117 @@ impl InputGuard {
     /// in real time. Samples of a step are never valid after it.
     pub const MAX_AHEAD_NS: i64 = 1_000_000_000;
 
+    /// How long, in receiver time, the verdict "the owner lives" stands for a node refused as
+    /// a second producer: one step.
+    pub const RECHECK_NS: i64 = 1_000_000_000;
+
     /// A guard that has seen nothing yet.
     pub fn new() -> Self {
         Self::default()
     }
 
     /// Moves the producer's entry to the front (inserting it, and evicting the least recently
-    /// seen one, if new) and returns the sequence number of its last accepted sample, `None`
-    /// for a producer none of whose samples was accepted (whose first accepted sample restarts
-    /// the time reference).
-    fn producer_entry(&mut self, producer: u64) -> Option<u64> {
+    /// seen one, if new) and returns it.
+    fn producer_entry(&mut self, producer: u64) -> Producer {
         let found = self
             .producers
             .iter()
-            .position(|p| p.is_some_and(|(id, _)| id == producer));
+            .position(|p| p.is_some_and(|p| p.id == producer));
         match found {
-            Some(i) => {
-                self.producers[..=i].rotate_right(1);
-                self.producers[0].and_then(|(_, seq)| seq)
-            }
+            Some(i) => self.producers[..=i].rotate_right(1),
             None => {
                 if self.producers[0].is_some() {
                     self.counts.restarts += 1;
                 }
                 self.producers.rotate_right(1);
-                self.producers[0] = Some((producer, None));
-                None
+                self.producers[0] = Some(Producer {
+                    id: producer,
+                    last_accepted: None,
+                    last_seen: None,
+                });
             }
         }
+        self.producers[0].expect("the entry was just put in front")
     }
 
     /// Checks one sample received at the receiver's time `now_ns` (TAI ns since J2000.0: the
-    /// step's time in lockstep, the receiver's clock in real time); on `Ok` the caller may use
-    /// it.
+    /// step's time in lockstep, the receiver's clock in real time), without knowing which
+    /// process sent it (rules 1, 2, 3 and 5); on `Ok` the caller may use it.
     pub fn check<T: AllFinite>(
         &mut self,
         header: &SampleHeader,
         payload: &T,
         now_ns: i64,
     ) -> Result<(), Rejection> {
-        let last_sequence = self.producer_entry(header.producer_instance_id);
-        if last_sequence.is_some_and(|last| header.sequence <= last) {
+        self.check_inner(header, payload, now_ns, None::<(Source, fn(u128) -> bool)>)
+    }
+
+    /// [`InputGuard::check`] with the one-live-producer rule (4): `source` is the node that
+    /// sent the sample, and `alive(node)` says whether a node's process lives (asked only
+    /// when a sample comes from another node than the owner). The first accepted sample makes
+    /// its node the owner; a sample from another node is refused as
+    /// [`Rejection::SecondProducer`] while the owner lives, and makes its node the owner once
+    /// the owner is dead (a restarted producer).
+    pub fn check_from<T: AllFinite>(
+        &mut self,
+        header: &SampleHeader,
+        payload: &T,
+        source: Source,
+        now_ns: i64,
+        alive: impl FnOnce(u128) -> bool,
+    ) -> Result<(), Rejection> {
+        self.check_inner(header, payload, now_ns, Some((source, alive)))
+    }
+
+    fn check_inner<T: AllFinite>(
+        &mut self,
+        header: &SampleHeader,
+        payload: &T,
+        now_ns: i64,
+        source: Option<(Source, impl FnOnce(u128) -> bool)>,
+    ) -> Result<(), Rejection> {
+        let producer = self.producer_entry(header.producer_instance_id);
+        if producer
+            .last_accepted
+            .is_some_and(|last| header.sequence <= last)
+        {
             self.counts.duplicate += 1;
             return Err(Rejection::DuplicateSequence);
         }
-        // A producer none of whose samples was accepted yet may start from an earlier time.
-        let restarting = last_sequence.is_none();
+        if let Some(seen) = producer.last_seen
+            && header.sequence > seen
+        {
+            let skipped = header.sequence - seen - 1;
+            self.counts.lost = self.counts.lost.saturating_add(skipped);
+        }
+        let seen = producer
+            .last_seen
+            .map_or(header.sequence, |s| s.max(header.sequence));
+        let verdict = self.judge(header, payload, now_ns, producer, source);
+        let entry = self.producers[0]
+            .as_mut()
+            .expect("producer_entry put it in front");
+        entry.last_seen = Some(seen);
+        let node = verdict?;
+        entry.last_accepted = Some(header.sequence);
+        if node.is_some() {
+            self.owner = node;
+        }
+        self.last_t_valid_ns = Some(header.t_valid_ns);
+        self.counts.accepted += 1;
+        Ok(())
+    }
+
+    /// Rules 2 to 5 for a sample that is not a duplicate; on acceptance, the node that becomes
+    /// (or stays) the owner.
+    fn judge<T: AllFinite>(
+        &mut self,
+        header: &SampleHeader,
+        payload: &T,
+        now_ns: i64,
+        producer: Producer,
+        source: Option<(Source, impl FnOnce(u128) -> bool)>,
+    ) -> Result<Option<u128>, Rejection> {
         // A non-finite value is named as such whatever its time tag says.
         if !payload.all_finite() {
             self.counts.non_finite += 1;
@@ -136,6 +244,18 @@ impl InputGuard {
             self.counts.time_ahead += 1;
             return Err(Rejection::TimeAhead);
         }
+        let node = match source {
+            None => None,
+            Some((source, alive)) => {
+                if self.second_live_producer(source.node, now_ns, alive) {
+                    self.counts.second_producer += 1;
+                    return Err(Rejection::SecondProducer);
+                }
+                Some(source.node)
+            }
+        };
+        // A producer none of whose samples was accepted yet may start from an earlier time.
+        let restarting = producer.last_accepted.is_none();
         if !restarting
             && self
                 .last_t_valid_ns
@@ -144,10 +264,36 @@ impl InputGuard {
             self.counts.time_backwards += 1;
             return Err(Rejection::TimeBackwards);
         }
-        self.producers[0] = Some((header.producer_instance_id, Some(header.sequence)));
-        self.last_t_valid_ns = Some(header.t_valid_ns);
-        self.counts.accepted += 1;
-        Ok(())
+        Ok(node)
+    }
+
+    /// Whether a sample from `node` comes from a second live producer.
+    fn second_live_producer(
+        &mut self,
+        node: u128,
+        now_ns: i64,
+        alive: impl FnOnce(u128) -> bool,
+    ) -> bool {
+        let Some(owner) = self.owner else {
+            return false;
+        };
+        if owner == node {
+            return false;
+        }
+        if let Some((refused, checked_ns)) = self.refused
+            && refused == node
+            && now_ns >= checked_ns
+            && now_ns - checked_ns < Self::RECHECK_NS
+        {
+            return true;
+        }
+        if alive(owner) {
+            self.refused = Some((node, now_ns));
+            true
+        } else {
+            self.refused = None;
+            false
+        }
     }
 
     /// Valid time of the last accepted sample, TAI ns since J2000.0.
@@ -298,6 +444,92 @@ mod tests {
             "one new instance after the first"
         );
         assert_eq!(guard.counts().duplicate, 1);
+    }
+
+    const LEGIT: Source = Source { node: 0xa };
+    const STRAY: Source = Source { node: 0xb };
+
+    #[test]
+    fn a_second_live_producer_is_refused_until_the_owner_dies() {
+        let mut guard = InputGuard::new();
+        let asked = std::cell::RefCell::new(Vec::new());
+        let check = |guard: &mut InputGuard, src: Source, seq, t: i64, owner_alive: bool| {
+            guard.check_from(&header(src.node as u64, seq, t), &GOOD, src, t, |n| {
+                asked.borrow_mut().push(n);
+                owner_alive
+            })
+        };
+        assert_eq!(check(&mut guard, LEGIT, 0, 100, true), Ok(()));
+        // The stray's samples are refused whatever they carry, and do not move the time.
+        assert_eq!(
+            check(&mut guard, STRAY, 0, 200, true),
+            Err(Rejection::SecondProducer)
+        );
+        assert_eq!(
+            check(&mut guard, STRAY, 1, 300, true),
+            Err(Rejection::SecondProducer)
+        );
+        assert_eq!(guard.last_accepted_t_valid_ns(), Some(100));
+        assert_eq!(
+            check(&mut guard, LEGIT, 1, 150, true),
+            Ok(()),
+            "the owner goes on"
+        );
+        // The owner's liveness was asked once: the refusal stands for RECHECK_NS.
+        assert_eq!(*asked.borrow(), vec![LEGIT.node]);
+        // The owner died: one RECHECK_NS after the last verdict the stray node takes over (a
+        // restarted producer's new node, never refused, takes over at once) and the dead
+        // one's late samples are now the second producer's.
+        let later = 300 + InputGuard::RECHECK_NS;
+        assert_eq!(check(&mut guard, STRAY, 2, later, false), Ok(()));
+        assert_eq!(
+            check(&mut guard, LEGIT, 2, later + 100, true),
+            Err(Rejection::SecondProducer)
+        );
+        assert_eq!(guard.counts().second_producer, 3);
+        assert_eq!(guard.counts().accepted, 3);
+    }
+
+    #[test]
+    fn the_verdict_on_a_stray_producer_is_asked_again_after_recheck_ns() {
+        let mut guard = InputGuard::new();
+        assert!(
+            guard
+                .check_from(&header(1, 0, 0), &GOOD, LEGIT, 0, |_| true)
+                .is_ok()
+        );
+        let mut asked = 0;
+        let mut alive = |_| {
+            asked += 1;
+            true
+        };
+        for k in 0..100 {
+            let now = k * 20_000_000; // 50 samples per RECHECK_NS
+            let r = guard.check_from(&header(2, k as u64, now), &GOOD, STRAY, now, &mut alive);
+            assert_eq!(r, Err(Rejection::SecondProducer));
+        }
+        assert_eq!(asked, 2, "once per RECHECK_NS of receiver time");
+    }
+
+    #[test]
+    fn gaps_in_a_producers_sequence_are_counted_as_lost() {
+        let mut guard = InputGuard::new();
+        assert!(guard.check(&header(1, 0, 100), &GOOD, NOW).is_ok());
+        // Sequence 1 to 3 never arrived (overwritten in a full queue).
+        assert!(guard.check(&header(1, 4, 200), &GOOD, NOW).is_ok());
+        assert_eq!(guard.counts().lost, 3);
+        // 5 arrives and is refused, 6 never arrives: one lost, not two.
+        let nan = MagVector {
+            b_body_nT: [f64::NAN, 0.0, 0.0],
+        };
+        assert!(guard.check(&header(1, 5, 300), &nan, NOW).is_err());
+        assert!(guard.check(&header(1, 7, 400), &GOOD, NOW).is_ok());
+        assert_eq!(guard.counts().lost, 4);
+        // A duplicate explains nothing; a new producer starts without a gap.
+        assert!(guard.check(&header(1, 7, 400), &GOOD, NOW).is_err());
+        assert!(guard.check(&header(2, 1_000, 500), &GOOD, NOW).is_ok());
+        assert!(guard.check(&header(1, 8, 600), &GOOD, NOW).is_ok());
+        assert_eq!(guard.counts().lost, 4);
     }
 
     #[test]

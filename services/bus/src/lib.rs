@@ -54,7 +54,7 @@ pub mod systemd;
 pub use args::{DEFAULT_STAGE_TIMEOUT, ServiceArgs, Timing};
 pub use checkpoint::{Checkpoints, StateReport, StoreError, Stored};
 pub use error::BusError;
-pub use guard::{GuardCounts, InputGuard, Rejection};
+pub use guard::{GuardCounts, InputGuard, Rejection, Source};
 pub use lockstep::{DeclaredAbsent, LockstepGate};
 pub use node::{Bus, Domain, Publisher, Received, SHM_NEEDED_BYTES, Subscriber, WakeSource};
 pub use runloop::{Flow, LoopExit, Wake};
@@ -103,14 +103,25 @@ pub fn service_main<E: std::fmt::Display>(
     }
 }
 
-/// The wall clock as TAI ns since J2000.0, for `t_published_ns` in real-time mode (latency is
-/// the difference of two such stamps on one machine); UTC to TAI by astro's leap-second table.
-pub fn wall_clock_tai_ns() -> i64 {
-    let unix_ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
-        .unwrap_or_default();
-    astro::time::Epoch::from_unix_ns(unix_ns).tai_ns()
+/// `CLOCK_MONOTONIC`, ns: the stamp `t_published_ns` carries in real time, and the clock of
+/// every latency and wall-clock difference the system reports (the latency of an estimate is
+/// the difference of two such stamps on one machine). Unlike the wall clock
+/// (`CLOCK_REALTIME`), it never steps: an NTP correction or a GPS time-set during a run moves
+/// neither the stamps nor the figures (tests/tests/clock.rs). Its origin (the boot) means
+/// nothing outside this machine.
+#[allow(unsafe_code)]
+pub fn monotonic_ns() -> i64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `clock_gettime` writes one `timespec` into the valid, exclusively borrowed `ts`;
+    // CLOCK_MONOTONIC exists on every Linux, so it cannot fail (EINVAL/EFAULT are excluded).
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    debug_assert_eq!(rc, 0, "clock_gettime(CLOCK_MONOTONIC)");
+    ts.tv_sec
+        .saturating_mul(1_000_000_000)
+        .saturating_add(ts.tv_nsec)
 }
 
 #[cfg(test)]
@@ -118,8 +129,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn wall_clock_is_after_2025_in_tai_since_j2000() {
-        // 2025-01-01 is 25 years (9132 days) after J2000.0: > 7.89e17 ns.
-        assert!(wall_clock_tai_ns() > 9_132 * 86_400 * 1_000_000_000 - 43_200 * 1_000_000_000);
+    fn the_monotonic_clock_agrees_with_std_instant_and_never_goes_back() {
+        let (a, start) = (monotonic_ns(), std::time::Instant::now());
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        let (b, elapsed) = (monotonic_ns(), start.elapsed());
+        assert!(a > 0 && b >= a);
+        // std's Instant is CLOCK_MONOTONIC on Linux: the two differences agree to the time
+        // between the two reads of each pair (well under 5 ms here).
+        let diff = (b - a) - i64::try_from(elapsed.as_nanos()).expect("20 ms");
+        assert!(diff.abs() < 5_000_000, "{diff} ns");
     }
 }

@@ -2,6 +2,7 @@
 
 use crate::BusError;
 use crate::error::Transient;
+use crate::guard::{InputGuard, Rejection, Source};
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -461,6 +462,7 @@ impl Bus {
         Ok(Subscriber {
             port,
             listener,
+            config: self.node.config().clone(),
             _payload: PhantomData,
         })
     }
@@ -550,6 +552,8 @@ pub struct Received<T> {
     pub header: SampleHeader,
     /// The payload.
     pub payload: T,
+    /// The node that sent it, from iceoryx2's own header of the sample.
+    pub source: Source,
 }
 
 /// A typed subscriber with the listener that wakes the event loop.
@@ -557,7 +561,31 @@ pub struct Received<T> {
 pub struct Subscriber<T: TopicPayload> {
     port: IoxSubscriber<ipc::Service, T, SampleHeader>,
     listener: Listener<ipc::Service>,
+    /// The domain's configuration, to ask whether a producer's node lives.
+    config: iceoryx2::config::Config,
     _payload: PhantomData<T>,
+}
+
+/// Whether the node whose `UniqueNodeId::value` is `node` belongs to a live process of the
+/// domain of `config` (iceoryx2's `Node::list`; a SIGKILLed process is seen as dead at once,
+/// since its lock dies with it). A failed listing counts as dead: a restarted producer is then
+/// let in rather than refused while the listing fails (availability over the rare stray
+/// producer; docs/design.md "One producer per topic").
+fn node_alive(config: &iceoryx2::config::Config, node: u128) -> bool {
+    let mut alive = false;
+    let listed = Node::<ipc::Service>::list(config, |state| {
+        if let iceoryx2::node::NodeState::Alive(view) = &state
+            && view.id().value() == node
+        {
+            alive = true;
+            return CallbackProgression::Stop;
+        }
+        CallbackProgression::Continue
+    });
+    if let Err(e) = listed {
+        tracing::warn!(error = ?e, "node listing failed: the input's owner is taken as dead");
+    }
+    alive
 }
 
 impl<T: TopicPayload> Subscriber<T> {
@@ -567,6 +595,9 @@ impl<T: TopicPayload> Subscriber<T> {
             Ok(Some(sample)) => Ok(Some(Received {
                 header: *sample.user_header(),
                 payload: *sample.payload(),
+                source: Source {
+                    node: sample.header().node_id().value(),
+                },
             })),
             Ok(None) => Ok(None),
             Err(source) => Err(BusError::Receive {
@@ -584,6 +615,24 @@ impl<T: TopicPayload> Subscriber<T> {
             n += 1;
         }
         Ok(n)
+    }
+
+    /// [`Subscriber::drain`] through `guard` at the receiver's time `now_ns`, with every rule
+    /// of [`InputGuard::check_from`] (a second live producer included): calls `f` with each
+    /// sample and the guard's verdict on it; returns how many samples there were.
+    pub fn drain_checked(
+        &self,
+        guard: &mut InputGuard,
+        now_ns: i64,
+        mut f: impl FnMut(Received<T>, Result<(), Rejection>),
+    ) -> Result<usize, BusError> {
+        let config = &self.config;
+        self.drain(|r| {
+            let verdict = guard.check_from(&r.header, &r.payload, r.source, now_ns, |node| {
+                node_alive(config, node)
+            });
+            f(r, verdict);
+        })
     }
 }
 

@@ -106,12 +106,13 @@ impl StageShell {
     fn publication_time(&self, step_t_ns: i64) -> i64 {
         match self.timing {
             Timing::Lockstep { .. } => step_t_ns,
-            Timing::Realtime { .. } => crate::wall_clock_tai_ns(),
+            Timing::Realtime { .. } => crate::monotonic_ns(),
         }
     }
 
     /// The `t_published_ns` to stamp on a sample produced for a step at `step_t_ns`: the
-    /// step's simulated time in lockstep (reproducible), the wall clock in real time.
+    /// step's simulated time in lockstep (reproducible), `CLOCK_MONOTONIC` in real time
+    /// ([`crate::monotonic_ns`]).
     pub fn published_ns(&self, step_t_ns: i64) -> i64 {
         self.publication_time(step_t_ns)
     }
@@ -126,6 +127,8 @@ impl StageShell {
         self.health.rejected_duplicate = report.inputs.duplicate;
         self.health.rejected_time_backwards = report.inputs.time_backwards;
         self.health.rejected_time_ahead = report.inputs.time_ahead;
+        self.health.rejected_second_producer = report.inputs.second_producer;
+        self.health.input_lost = report.inputs.lost;
         self.health.upstream_restarts = report.inputs.restarts;
         self.health.stale_steps = report.stale_steps;
         self.health.swept_notifications = loop_stats.swept_notifications();

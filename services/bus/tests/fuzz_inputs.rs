@@ -113,6 +113,7 @@ fn rejection_bucket(topic: &str, r: Rejection) -> String {
         Rejection::DuplicateSequence => "duplicate",
         Rejection::TimeBackwards => "time_backwards",
         Rejection::TimeAhead => "time_ahead",
+        Rejection::SecondProducer => "second_producer",
     };
     format!("counted: {topic} guard {why}")
 }
@@ -124,6 +125,7 @@ fn check_guard(ledger: &Ledger, topic: &str, g: &GuardCounts, accepted: u64) -> 
         ("duplicate", g.duplicate),
         ("time_backwards", g.time_backwards),
         ("time_ahead", g.time_ahead),
+        ("second_producer", g.second_producer),
     ];
     for (why, n) in expect {
         let got = ledger

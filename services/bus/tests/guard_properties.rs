@@ -13,7 +13,9 @@
 //!   time, and a sample dated further ahead never moves the guard's time;
 //! - a sample with a non-finite value is never accepted;
 //! - the counters add up: every sample is counted exactly once, as accepted or under its
-//!   rejection, and `restarts` is the number of producers after the first;
+//!   rejection, `restarts` is the number of producers after the first, and `lost` is the sum,
+//!   over each producer's samples other than duplicates, of the sequence numbers skipped since
+//!   the highest one before;
 //! - every decision is the one of a reference model with unbounded memory (last sequence per
 //!   producer, moved on by every sample that is not a duplicate; last accepted time; the new
 //!   producer none of whose samples was accepted yet).
@@ -136,6 +138,10 @@ struct Model {
     /// Sequence number of each producer's last accepted sample.
     last_sequence: HashMap<u64, u64>,
     last_accepted_t_valid_ns: Option<i64>,
+    /// Each producer's highest sequence number of a sample that was not a duplicate.
+    last_seen: HashMap<u64, u64>,
+    /// Sequence numbers skipped.
+    lost: u64,
 }
 
 impl Model {
@@ -145,6 +151,31 @@ impl Model {
         if last.is_some_and(|last| header.sequence <= last) {
             return Err(Rejection::DuplicateSequence);
         }
+        match self.last_seen.get(&producer).copied() {
+            Some(seen) if header.sequence > seen => {
+                self.lost = self.lost.saturating_add(header.sequence - seen - 1);
+                self.last_seen.insert(producer, header.sequence);
+            }
+            Some(_) => {}
+            None => {
+                self.last_seen.insert(producer, header.sequence);
+            }
+        }
+        let decision = self.judge(header, finite, now_ns, last);
+        if decision.is_ok() {
+            self.last_sequence.insert(producer, header.sequence);
+            self.last_accepted_t_valid_ns = Some(header.t_valid_ns);
+        }
+        decision
+    }
+
+    fn judge(
+        &self,
+        header: &SampleHeader,
+        finite: bool,
+        now_ns: i64,
+        last: Option<u64>,
+    ) -> Result<(), Rejection> {
         if !finite {
             return Err(Rejection::NonFinite);
         }
@@ -160,9 +191,6 @@ impl Model {
         {
             return Err(Rejection::TimeBackwards);
         }
-        // Only an accepted sample changes the state.
-        self.last_sequence.insert(producer, header.sequence);
-        self.last_accepted_t_valid_ns = Some(header.t_valid_ns);
         Ok(())
     }
 }
@@ -230,11 +258,15 @@ proptest! {
                     prop_assert_eq!(guard.last_accepted_t_valid_ns(), before, "moved by a sample ahead");
                     expected.time_ahead += 1;
                 }
+                Err(Rejection::SecondProducer) => {
+                    prop_assert!(false, "sample {k}: a transport-blind check knows no producer node");
+                }
             }
             prop_assert_eq!(guard.last_accepted_t_valid_ns(), last_accepted_t_valid_ns);
         }
         // A restart is counted when a new instance id is first seen, accepted or not.
         expected.restarts = (producers_seen.len() as u64).saturating_sub(1);
+        expected.lost = model.lost;
         let counts = guard.counts();
         prop_assert_eq!(counts, expected);
         prop_assert_eq!(

@@ -1,8 +1,8 @@
 //! The system under test: one child `aods run` (a "segment" of the campaign), its stderr read
 //! line by line as it comes, and an observer node of the campaign in the run's domain that
 //! receives the truth, both estimates and every health report. Every event is stamped on
-//! arrival with the wall clock ([`bus::wall_clock_tai_ns`]), so all the campaign's times are
-//! wall-clock differences on one clock, in lockstep as in real time.
+//! arrival on `CLOCK_MONOTONIC` ([`bus::monotonic_ns`]), so all the campaign's times are
+//! differences on one clock that never steps, in lockstep as in real time.
 
 use anyhow::Context as _;
 use bus::{Bus, Domain, Subscriber};
@@ -19,9 +19,9 @@ use std::time::Duration;
 /// How often the observer empties its subscribers (the resolution of the bus-side times).
 const OBSERVER_PERIOD: Duration = Duration::from_millis(2);
 
-/// The wall clock, ns (TAI since J2000.0).
+/// `CLOCK_MONOTONIC`, ns.
 pub fn now_ns() -> i64 {
-    bus::wall_clock_tai_ns()
+    bus::monotonic_ns()
 }
 
 /// One stderr line of the child run, with its arrival time.

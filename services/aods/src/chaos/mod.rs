@@ -4,7 +4,7 @@
 //! in a domain of its own, exactly as an operator starts it. The campaign watches it from the
 //! outside: the child's stderr (the supervisor's `exited` / `restarted` lines, the services'
 //! silence warnings) and a node of its own in the run's domain (`aods-chaos`: the truth, both
-//! estimates and every health report), every event stamped on arrival with the wall clock.
+//! estimates and every health report), every event stamped on arrival on `CLOCK_MONOTONIC`.
 //!
 //! Faults, one at a time, at random (seeded) gaps after the previous one recovered, into random
 //! services, the simulator included: SIGKILL; SIGTERM; SIGSTOP held 0.5-3 s, then SIGCONT; a

@@ -66,15 +66,15 @@ fn run() -> Result<(), Error> {
             let [g_sun, g_mag, g_st, g_orbit] = &mut guards;
             let reject = |what: &str, reason| tracing::warn!(what, ?reason, "input rejected");
             let mut inputs = AttitudeInputs::default();
-            sun.drain(|r| match g_sun.check(&r.header, &r.payload, step.t_ns) {
+            sun.drain_checked(g_sun, step.t_ns, |r, verdict| match verdict {
                 Ok(()) => inputs.add_sun(&r.payload),
                 Err(e) => reject("sun vector", e),
             })?;
-            mag.drain(|r| match g_mag.check(&r.header, &r.payload, step.t_ns) {
+            mag.drain_checked(g_mag, step.t_ns, |r, verdict| match verdict {
                 Ok(()) => inputs.add_mag(&r.payload),
                 Err(e) => reject("magnetometer vector", e),
             })?;
-            star_tracker.drain(|r| match g_st.check(&r.header, &r.payload, step.t_ns) {
+            star_tracker.drain_checked(g_st, step.t_ns, |r, verdict| match verdict {
                 Ok(()) => {
                     if let Err(e) = inputs.add_star_tracker(&r.payload) {
                         tracing::warn!(%e, "star-tracker quaternion not used");
@@ -82,7 +82,7 @@ fn run() -> Result<(), Error> {
                 }
                 Err(e) => reject("star-tracker quaternion", e),
             })?;
-            orbit.drain(|r| match g_orbit.check(&r.header, &r.payload, step.t_ns) {
+            orbit.drain_checked(g_orbit, step.t_ns, |r, verdict| match verdict {
                 Ok(()) => stage.set_orbit_estimate(r.header.t_valid_ns, &r.payload),
                 Err(e) => reject("orbit estimate", e),
             })?;

@@ -61,7 +61,7 @@ fn run() -> Result<(), Error> {
         // At 1 Hz and one step per second there is at most one fix per step; should more
         // arrive (a backlog after a stall), the latest is taken and the others counted.
         let mut fix: Option<GpsMeasurement> = None;
-        fixes.drain(|r| match guard.check(&r.header, &r.payload, step.t_ns) {
+        fixes.drain_checked(&mut guard, step.t_ns, |r, verdict| match verdict {
             Ok(()) => {
                 fixes_dropped += u64::from(fix.is_some());
                 fix = Some(wire::gps_measurement(&r.payload));

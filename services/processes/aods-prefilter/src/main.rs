@@ -46,7 +46,7 @@ fn run() -> Result<(), Error> {
 
     let exit = shell.run_consumer::<Error>(&[Stage::Acquisition], &[&frames], |shell, step| {
         accepted.clear();
-        frames.drain(|r| match guard.check(&r.header, &r.payload, step.t_ns) {
+        frames.drain_checked(&mut guard, step.t_ns, |r, verdict| match verdict {
             Ok(()) => accepted.push(r),
             Err(reason) => tracing::warn!(
                 ?reason,

@@ -81,7 +81,7 @@ fn drain_guarded<T: ipc_types::TopicPayload>(
     out: &mut Vec<RawReading>,
     wrap: impl Fn(i64, T) -> RawReading,
 ) -> Result<(), Error> {
-    subscriber.drain(|r| match guard.check(&r.header, &r.payload, t_ns) {
+    subscriber.drain_checked(guard, t_ns, |r, verdict| match verdict {
         Ok(()) if r.header.t_valid_ns <= t_ns => out.push(wrap(r.header.t_valid_ns, r.payload)),
         Ok(()) => tracing::debug!(
             t = r.header.t_valid_ns,

@@ -58,40 +58,41 @@ fn run() -> Result<(), Error> {
     const ACQUIRE: usize = 0;
     tracing::info!(replay = ?args.replay, "acquisition ready");
 
-    let exit = shell.run_phases::<Error>(&phases, &wake_sources, |shell, phase, step| {
-        if phase == ACQUIRE {
-            readings.clear();
-            driver.read(step.t_ns, &mut readings)?;
-            let cycle = acquisition.assemble(&readings);
-            let published = shell.published_ns(step.t_ns);
-            match cycle.frame {
-                Some(frame) => {
-                    frames_out.send(step.t_ns, published, &frame)?;
+    let exit =
+        shell.run_phases::<Error>(&phases, &wake_sources, |shell, phase, step| {
+            if phase == ACQUIRE {
+                readings.clear();
+                driver.read(step.t_ns, &mut readings)?;
+                let cycle = acquisition.assemble(&readings);
+                let published = shell.published_ns(step.t_ns);
+                match cycle.frame {
+                    Some(frame) => {
+                        frames_out.send(step.t_ns, published, &frame)?;
+                    }
+                    None => stale_steps += 1,
                 }
-                None => stale_steps += 1,
-            }
-            if let Some((t_latch, fix)) = cycle.gps {
-                gps_out.send(t_latch, published, &fix)?;
-            }
-        } else {
-            let mut commanded = None;
-            power_commands.drain(|r| {
-                match command_guard.check(&r.header, &r.payload, step.t_ns) {
-                    Ok(()) => commanded = Some(r.payload.power_on != 0),
-                    Err(reason) => tracing::warn!(?reason, "GPS power command rejected"),
+                if let Some((t_latch, fix)) = cycle.gps {
+                    gps_out.send(t_latch, published, &fix)?;
                 }
-            })?;
-            if let Some(on) = commanded {
-                driver.set_gps_power(step.t_ns, on)?;
+            } else {
+                let mut commanded = None;
+                power_commands.drain_checked(&mut command_guard, step.t_ns, |r, verdict| {
+                    match verdict {
+                        Ok(()) => commanded = Some(r.payload.power_on != 0),
+                        Err(reason) => tracing::warn!(?reason, "GPS power command rejected"),
+                    }
+                })?;
+                if let Some(on) = commanded {
+                    driver.set_gps_power(step.t_ns, on)?;
+                }
             }
-        }
-        Ok(StepReport {
-            inputs: driver.input_counts().plus(command_guard.counts()),
-            stale_steps,
-            state: bus::StateReport::default(),
-            finished: false,
-        })
-    })?;
+            Ok(StepReport {
+                inputs: driver.input_counts().plus(command_guard.counts()),
+                stale_steps,
+                state: bus::StateReport::default(),
+                finished: false,
+            })
+        })?;
     tracing::info!(?exit, rejected = ?acquisition.rejected(), "acquisition stopped");
     Ok(())
 }

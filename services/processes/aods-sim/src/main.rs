@@ -154,12 +154,10 @@ fn run() -> Result<(), Error> {
                 });
             }
             let mut rail = None;
-            power_rail.drain(
-                |r| match rail_guard.check(&r.header, &r.payload, t.tai_ns()) {
-                    Ok(()) => rail = Some(r.payload.power_on != 0),
-                    Err(reason) => tracing::warn!(?reason, "power rail command rejected"),
-                },
-            )?;
+            power_rail.drain_checked(&mut rail_guard, t.tai_ns(), |r, verdict| match verdict {
+                Ok(()) => rail = Some(r.payload.power_on != 0),
+                Err(reason) => tracing::warn!(?reason, "power rail command rejected"),
+            })?;
             if let Some(j) = journal.as_mut() {
                 j.append(rail)?;
             }
