@@ -604,6 +604,8 @@ pub struct CheckpointOrbitOutput {
 }
 
 /// Bits of [`AttitudeCheckpoint::flags`].
+pub mod record;
+
 pub mod attitude_checkpoint_flags {
     /// The filter's rate has been acquired.
     pub const RATE_ACQUIRED: u64 = 1;

@@ -32,6 +32,8 @@ enum Command {
     Sim(sim_cmd::SimArgs),
     /// Run the five services as separate processes over iceoryx2.
     Run(run::RunArgs),
+    /// Drive the flight services from a recording (`aods run --record FILE`), no world.
+    Replay(run::ReplayArgs),
     /// Monte Carlo campaign reproducing the thesis's studies.
     Campaign(campaign::CampaignArgs),
     /// Fault-injection campaign against `aods run`: kills, stops, crash loops, the supervisor.
@@ -47,6 +49,7 @@ fn main() -> ExitCode {
         Command::Model(args) => model::main(args),
         Command::Sim(args) => sim_cmd::main(args),
         Command::Run(args) => run::main(args),
+        Command::Replay(args) => run::replay_main(args),
         Command::Campaign(args) => campaign::main(args),
         Command::Chaos(args) => chaos::main(args),
     };

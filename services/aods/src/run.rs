@@ -78,15 +78,225 @@ pub struct RunArgs {
     /// Lockstep: wall time after which a silent stage is declared absent, ms.
     #[arg(long, default_value_t = 2000)]
     pub stage_timeout_ms: u64,
+    /// Record every bus sample of the run, with its header, into this MCAP file (what
+    /// `aods replay FILE` replays; docs/bus-contract.md "Recordings").
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
 }
 
 /// Entry point; returns a one-line error message on failure.
 pub fn main(args: RunArgs) -> anyhow::Result<()> {
     let plan = Plan::validate(args)?;
-    let recorder = Recorder::new(&plan)?;
-    let launched = launch(&plan)?;
-    let recorded = record(&plan, launched, recorder)?;
-    summarise(&plan, &recorded)
+    execute(&plan)
+}
+
+fn execute(plan: &Plan) -> anyhow::Result<()> {
+    let recorder = Recorder::new(plan)?;
+    let launched = launch(plan)?;
+    let recorded = record(plan, launched, recorder)?;
+    summarise(plan, &recorded)
+}
+
+/// Arguments of `aods replay`.
+#[derive(Debug, clap::Args)]
+pub struct ReplayArgs {
+    /// The recording to replay (`aods run --record FILE`).
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// Scenario for the flight services (a changed filter parameter, say); default: the
+    /// recording's own. Its epoch must be the recording's.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Statistics start this long after the epoch, s (default: the recording's).
+    #[arg(long, value_name = "S", value_parser = flags::non_negative_number, allow_negative_numbers = true)]
+    pub convergence_s: Option<f64>,
+    /// Directory for timeseries.csv and summary.json (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub pacing: flags::Pacing,
+    /// Replay at the recording's own pacing (real time at its speed).
+    #[arg(long, conflicts_with = "realtime")]
+    pub original_timing: bool,
+    /// iceoryx2 domain of the replay (default: `replay<pid>`).
+    #[arg(long)]
+    pub domain: Option<String>,
+    /// Lockstep: wall time after which a silent stage is declared absent, ms.
+    #[arg(long, default_value_t = 2000)]
+    pub stage_timeout_ms: u64,
+}
+
+/// `aods replay FILE`: the flight services driven by a recording instead of the simulated
+/// world (the simulator process in its replay mode publishes the recorded raw samples and
+/// truth, and simulates nothing), with the summary of `aods run` and how the estimates compare
+/// with the recorded ones.
+pub fn replay_main(args: ReplayArgs) -> anyhow::Result<()> {
+    let recording = recording::Recording::read(&args.file)
+        .with_context(|| format!("aods replay {}", args.file.display()))?;
+    let info = &recording.info;
+    let reference = Reference::of(&recording);
+    let Some(last_t_ns) = reference.last_truth_ns else {
+        bail!(
+            "{}: no whole step recorded{}",
+            args.file.display(),
+            recording
+                .damage
+                .as_deref()
+                .map_or(String::new(), |d| format!(" ({d})"))
+        );
+    };
+    let recorded_steps = (last_t_ns - info.epoch_ns) / 1_000_000_000 + 1;
+    if let Some(damage) = &recording.damage {
+        eprintln!("aods replay: {damage}; replaying the {recorded_steps} whole steps before it");
+    }
+    let pacing = if args.original_timing {
+        let Some(speed) = info.speed else {
+            bail!(
+                "--original-timing: {} was recorded in lockstep, which has no timing of its                  own; use --realtime --speed X",
+                args.file.display()
+            );
+        };
+        flags::Pacing {
+            realtime: true,
+            speed,
+        }
+    } else {
+        args.pacing
+    };
+    // The recording's own scenario file, unless another is given.
+    let scenario_file = match (&args.scenario, &info.scenario_toml) {
+        (None, Some(text)) => {
+            let path = std::env::temp_dir()
+                .join(format!("aods-replay-{}-scenario.toml", std::process::id()));
+            std::fs::write(&path, text).with_context(|| path.display().to_string())?;
+            Some(path)
+        }
+        _ => None,
+    };
+    let scenario = args.scenario.clone().unwrap_or_else(|| {
+        scenario_file
+            .as_ref()
+            .map_or_else(|| info.scenario.clone(), |p| p.display().to_string())
+    });
+    let run_args = RunArgs {
+        run: RunFlags {
+            scenario,
+            duration_orbits: None,
+            seed: Some(info.seed),
+            convergence_s: args.convergence_s.unwrap_or(info.convergence_s),
+            out: args.out.clone(),
+            json: args.json,
+        },
+        pacing,
+        domain: Some(
+            args.domain
+                .clone()
+                .unwrap_or_else(|| format!("replay{}", std::process::id())),
+        ),
+        stage_timeout_ms: args.stage_timeout_ms,
+        record: None,
+    };
+    let duration_s = info
+        .duration_s
+        .min((recorded_steps - 1) as f64 * mission::STEP_S);
+    let planned = Plan::validate_with(run_args, Some(duration_s)).and_then(|mut plan| {
+        if plan.epoch_ns != info.epoch_ns {
+            bail!(
+                "--scenario: its epoch ({} ns) is not the recording's ({} ns)",
+                plan.epoch_ns,
+                info.epoch_ns
+            );
+        }
+        plan.service_args.recording = Some(args.file.clone());
+        plan.replay = Some(ReplayOf {
+            file: args.file.clone(),
+            recorded_steps: recorded_steps as u64,
+            damage: recording.damage.clone(),
+            reference,
+        });
+        Ok(plan)
+    });
+    let result = planned.and_then(|plan| execute(&plan));
+    if let Some(path) = scenario_file {
+        let _ = std::fs::remove_file(path);
+    }
+    result
+}
+
+/// What `aods replay` compares the replayed estimates with.
+#[derive(Debug)]
+struct ReplayOf {
+    file: PathBuf,
+    recorded_steps: u64,
+    damage: Option<String>,
+    reference: Reference,
+}
+
+/// The recorded estimates, by valid time.
+#[derive(Debug, Clone, Default)]
+struct Reference {
+    attitude: BTreeMap<i64, AttitudeEstimate>,
+    orbit: BTreeMap<i64, OrbitEstimate>,
+    last_truth_ns: Option<i64>,
+}
+
+impl Reference {
+    fn of(recording: &recording::Recording) -> Reference {
+        let mut reference = Reference::default();
+        for (h, p) in recording.samples::<AttitudeEstimate>().0 {
+            reference.attitude.entry(h.t_valid_ns).or_insert(p);
+        }
+        for (h, p) in recording.samples::<OrbitEstimate>().0 {
+            reference.orbit.entry(h.t_valid_ns).or_insert(p);
+        }
+        reference.last_truth_ns = recording
+            .samples::<Truth>()
+            .0
+            .iter()
+            .map(|(h, _)| h.t_valid_ns)
+            .max();
+        reference
+    }
+}
+
+/// How the replayed estimates compare with the recorded ones.
+#[derive(Debug, Default)]
+struct Comparison {
+    attitude_compared: u64,
+    attitude_identical: u64,
+    attitude_difference_deg: ErrorSeries,
+    orbit_compared: u64,
+    orbit_identical: u64,
+    position_difference_m: ErrorSeries,
+}
+
+impl Comparison {
+    fn attitude(&mut self, replayed: &AttitudeEstimate, recorded: &AttitudeEstimate) {
+        self.attitude_compared += 1;
+        self.attitude_identical += u64::from(replayed == recorded);
+        let (a, b) = (replayed.q_body_from_eci_wxyz, recorded.q_body_from_eci_wxyz);
+        // The rotation between the two, from the vector part of conj(a) * b: exactly 0 for
+        // equal quaternions (no arccos of a rounded 1).
+        let w = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+        // Each term paired with its mirror, so that equal inputs cancel exactly.
+        let x = (a[0] * b[1] - a[1] * b[0]) + (a[3] * b[2] - a[2] * b[3]);
+        let y = (a[0] * b[2] - a[2] * b[0]) + (a[1] * b[3] - a[3] * b[1]);
+        let z = (a[0] * b[3] - a[3] * b[0]) + (a[2] * b[1] - a[1] * b[2]);
+        let angle = 2.0 * (x * x + y * y + z * z).sqrt().atan2(w.abs());
+        self.attitude_difference_deg.push(angle.to_degrees());
+    }
+
+    fn orbit(&mut self, replayed: &OrbitEstimate, recorded: &OrbitEstimate) {
+        self.orbit_compared += 1;
+        self.orbit_identical += u64::from(replayed == recorded);
+        let d: f64 = (0..3)
+            .map(|i| (replayed.r_eci_m[i] - recorded.r_eci_m[i]).powi(2))
+            .sum();
+        self.position_difference_m.push(d.sqrt());
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -105,15 +315,21 @@ struct Plan {
     /// The arguments of every child.
     service_args: ServiceArgs,
     binaries: Vec<(Stage, PathBuf)>,
+    /// `aods replay`: the recording replayed and what it is compared with.
+    replay: Option<ReplayOf>,
 }
 
 impl Plan {
     fn validate(args: RunArgs) -> anyhow::Result<Plan> {
+        Self::validate_with(args, None)
+    }
+
+    /// [`Plan::validate`] with the run's length given (`aods replay`: the recording's).
+    fn validate_with(args: RunArgs, duration_s: Option<f64>) -> anyhow::Result<Plan> {
         let scenario = sim::Scenario::load(&args.run.scenario).context("--scenario")?;
         let epoch = scenario.epoch().context("--scenario")?;
-        let duration_s = args
-            .run
-            .duration_s(&scenario)
+        let duration_s = duration_s
+            .or_else(|| args.run.duration_s(&scenario))
             .unwrap_or(scenario.duration_s);
         let seed = args.run.seed.unwrap_or(scenario.seed);
         let domain_name = args
@@ -154,6 +370,7 @@ impl Plan {
             domain,
             service_args,
             binaries,
+            replay: None,
             args,
         })
     }
@@ -161,6 +378,22 @@ impl Plan {
     /// Steps of the run: the last lands on or before the duration.
     fn steps(&self) -> usize {
         (self.duration_s / mission::STEP_S).floor() as usize + 1
+    }
+
+    /// What a recording of this run says of it.
+    fn run_info(&self) -> recording::RunInfo {
+        let scenario = &self.args.run.scenario;
+        recording::RunInfo {
+            format_version: recording::FORMAT_VERSION,
+            scenario: scenario.clone(),
+            scenario_toml: std::fs::read_to_string(scenario).ok(),
+            seed: self.seed,
+            epoch_ns: self.epoch_ns,
+            duration_s: self.duration_s,
+            convergence_s: self.args.run.convergence_s,
+            timing: self.timing_label(),
+            speed: self.args.pacing.realtime.then_some(self.args.pacing.speed),
+        }
     }
 
     fn timing_label(&self) -> String {
@@ -182,24 +415,115 @@ struct Inputs {
     attitude: Subscriber<AttitudeEstimate>,
     orbit: Subscriber<OrbitEstimate>,
     health: Subscriber<Health>,
+    /// With `--record`: every other topic, recorded and not evaluated.
+    taps: Option<Taps>,
+}
+
+/// The topics the recorder only records.
+#[derive(Debug)]
+struct Taps {
+    sun: Subscriber<ipc_types::RawSunSensors>,
+    mag: Subscriber<ipc_types::RawMagnetometer>,
+    star_tracker: Subscriber<ipc_types::RawStarTracker>,
+    gps: Subscriber<ipc_types::RawGpsFix>,
+    rail: Subscriber<ipc_types::GpsPowerRail>,
+    frame: Subscriber<ipc_types::SensorFrame>,
+    fix: Subscriber<ipc_types::GpsFix>,
+    command: Subscriber<ipc_types::GpsPowerCommand>,
+    sun_vector: Subscriber<ipc_types::SunVector>,
+    mag_vector: Subscriber<ipc_types::MagVector>,
+    quaternion: Subscriber<ipc_types::StarTrackerQuat>,
+    attitude_checkpoint: Subscriber<ipc_types::AttitudeCheckpoint>,
+    orbit_checkpoint: Subscriber<ipc_types::OrbitCheckpoint>,
+    markers: Subscriber<ipc_types::StepDone>,
+}
+
+impl Taps {
+    fn subscribe(bus: &bus::Bus) -> Result<Taps, BusError> {
+        Ok(Taps {
+            sun: bus.subscriber()?,
+            mag: bus.subscriber()?,
+            star_tracker: bus.subscriber()?,
+            gps: bus.subscriber()?,
+            rail: bus.subscriber()?,
+            frame: bus.subscriber()?,
+            fix: bus.subscriber()?,
+            command: bus.subscriber()?,
+            sun_vector: bus.subscriber()?,
+            mag_vector: bus.subscriber()?,
+            quaternion: bus.subscriber()?,
+            attitude_checkpoint: bus.subscriber()?,
+            orbit_checkpoint: bus.subscriber()?,
+            markers: bus.subscriber()?,
+        })
+    }
+
+    /// Records everything received since the last call, the raw topics first.
+    fn drain_into(&self, recorder: &mut Recorder) -> anyhow::Result<()> {
+        tap(&self.sun, recorder)?;
+        tap(&self.mag, recorder)?;
+        tap(&self.star_tracker, recorder)?;
+        tap(&self.gps, recorder)?;
+        tap(&self.rail, recorder)?;
+        tap(&self.frame, recorder)?;
+        tap(&self.fix, recorder)?;
+        tap(&self.command, recorder)?;
+        tap(&self.sun_vector, recorder)?;
+        tap(&self.mag_vector, recorder)?;
+        tap(&self.quaternion, recorder)?;
+        tap(&self.attitude_checkpoint, recorder)?;
+        tap(&self.orbit_checkpoint, recorder)?;
+        tap(&self.markers, recorder)
+    }
+}
+
+/// Records every sample queued on `subscriber`.
+fn tap<T: ipc_types::TopicPayload + ipc_types::record::LeBytes>(
+    subscriber: &Subscriber<T>,
+    recorder: &mut Recorder,
+) -> anyhow::Result<()> {
+    let mut failed = None;
+    subscriber.drain(|r| {
+        if failed.is_none() {
+            failed = recorder.record(&r.header, &r.payload).err();
+        }
+    })?;
+    failed.map_or(Ok(()), Err)
 }
 
 impl Inputs {
-    fn subscribe(shell: &StageShell) -> Result<Inputs, BusError> {
+    fn subscribe(shell: &StageShell, recording: bool) -> Result<Inputs, BusError> {
         let bus = shell.bus();
         Ok(Inputs {
             truth: bus.subscriber()?,
             attitude: bus.subscriber()?,
             orbit: bus.subscriber()?,
             health: bus.subscriber()?,
+            taps: recording.then(|| Taps::subscribe(bus)).transpose()?,
         })
     }
 
-    /// Hands everything received since the last call to `recorder`.
-    fn drain_into(&self, recorder: &mut Recorder) -> Result<(), BusError> {
-        self.truth
-            .drain(|r| recorder.truth(r.header.t_valid_ns, r.header.t_published_ns, r.payload))?;
+    /// Hands everything received since the last call to `recorder`: with `--record`, the
+    /// recorded-only topics first, so that a step whose truth is in the recording has its raw
+    /// samples there too.
+    fn drain_into(&self, recorder: &mut Recorder) -> anyhow::Result<()> {
+        if let Some(taps) = &self.taps {
+            taps.drain_into(recorder)?;
+        }
+        let mut failed: Option<anyhow::Error> = None;
+        let mut keep = |result: anyhow::Result<()>| {
+            if let Err(e) = result
+                && failed.is_none()
+            {
+                failed = Some(e);
+            }
+        };
+        self.truth.drain(|r| {
+            keep(recorder.record(&r.header, &r.payload));
+            recorder.truth(r.header.t_valid_ns, r.header.t_published_ns, r.payload);
+        })?;
         self.attitude.drain(|r| {
+            keep(recorder.record(&r.header, &r.payload));
             let h = r.header;
             recorder.attitude(
                 h.t_valid_ns,
@@ -209,12 +533,14 @@ impl Inputs {
             );
         })?;
         self.orbit.drain(|r| {
+            keep(recorder.record(&r.header, &r.payload));
             recorder.orbit(r.header.t_valid_ns, r.header.t_published_ns, &r.payload);
         })?;
         self.health.drain(|r| {
+            keep(recorder.record(&r.header, &r.payload));
             recorder.health.insert(r.payload.stage, r.payload);
         })?;
-        Ok(())
+        failed.map_or(Ok(()), Err)
     }
 }
 
@@ -243,7 +569,7 @@ fn launch(plan: &Plan) -> anyhow::Result<Launched> {
         );
     }
     let shell = StageShell::open(Stage::Recorder, &plan.service_args)?;
-    let inputs = Inputs::subscribe(&shell)?;
+    let inputs = Inputs::subscribe(&shell, plan.args.record.is_some())?;
     let child_args = plan.service_args.to_args();
     let services = start_services(&plan.binaries, &child_args)?;
     let supervisor = Arc::new(Supervisor::new(services, child_args));
@@ -741,6 +1067,9 @@ fn record_steps(
         ],
         |_, step| {
             inputs.drain_into(recorder)?;
+            if let Some(recording) = recorder.recording.as_mut() {
+                recording.end_step().context("--record")?;
+            }
             recorder.step(step.step, step.t_ns)?;
             completed = step.final_step != 0;
             progress.show(step.t_ns, completed);
@@ -816,6 +1145,13 @@ struct Recorder {
     attitude_latency_us: ErrorSeries,
     /// The same for each orbit estimate.
     orbit_latency_us: ErrorSeries,
+    /// `--record`: the recording being written.
+    recording: Option<recording::RecordingWriter>,
+    /// Samples recorded.
+    recorded_samples: u64,
+    /// `aods replay`: the recorded estimates, and how the replayed ones compare.
+    reference: Option<Reference>,
+    comparison: Comparison,
 }
 
 /// The samples of one step, taken out of the recorder.
@@ -855,7 +1191,30 @@ impl Recorder {
             health: BTreeMap::new(),
             attitude_latency_us: ErrorSeries::with_capacity(steps),
             orbit_latency_us: ErrorSeries::with_capacity(steps),
+            recording: plan
+                .args
+                .record
+                .as_deref()
+                .map(|path| recording::RecordingWriter::create(path, &plan.run_info()))
+                .transpose()
+                .context("--record")?,
+            recorded_samples: 0,
+            reference: plan.replay.as_ref().map(|r| r.reference.clone()),
+            comparison: Comparison::default(),
         })
+    }
+
+    /// With `--record`, appends one sample to the recording.
+    fn record<T: ipc_types::TopicPayload + ipc_types::record::LeBytes>(
+        &mut self,
+        header: &ipc_types::SampleHeader,
+        payload: &T,
+    ) -> anyhow::Result<()> {
+        if let Some(recording) = self.recording.as_mut() {
+            recording.write(header, payload).context("--record")?;
+            self.recorded_samples += 1;
+        }
+        Ok(())
     }
 
     /// The latency of an estimate valid at `t_ns` and published at `published_ns`, us, if the
@@ -880,6 +1239,9 @@ impl Recorder {
         if let Some(latency) = self.latency_us(t_ns, published_ns) {
             self.attitude_latency_us.push(latency);
         }
+        if let Some(recorded) = self.reference.as_ref().and_then(|r| r.attitude.get(&t_ns)) {
+            self.comparison.attitude(payload, recorded);
+        }
         self.attitude_estimates += 1;
         self.attitude_first_t_ns.get_or_insert(t_ns);
         self.attitude_stale += u64::from(payload.stale != 0);
@@ -893,6 +1255,9 @@ impl Recorder {
     fn orbit(&mut self, t_ns: i64, published_ns: i64, payload: &OrbitEstimate) {
         if let Some(latency) = self.latency_us(t_ns, published_ns) {
             self.orbit_latency_us.push(latency);
+        }
+        if let Some(recorded) = self.reference.as_ref().and_then(|r| r.orbit.get(&t_ns)) {
+            self.comparison.orbit(payload, recorded);
         }
         let report = wire::orbit_report(t_ns, payload);
         self.orbit_estimates += 1;
@@ -974,6 +1339,9 @@ impl Recorder {
     fn finish_csv(&mut self) -> anyhow::Result<()> {
         if let Some(csv) = self.csv.take() {
             csv.finish()?;
+        }
+        if let Some(recording) = self.recording.take() {
+            recording.finish().context("--record")?;
         }
         Ok(())
     }
@@ -1114,8 +1482,53 @@ fn human_summary(plan: &Plan, recorded: &Recorded) -> HumanSummary {
     if !recorded.killed.is_empty() {
         extra.push(("killed at shutdown", recorded.killed.join(", ")));
     }
+    if let Some(path) = &plan.args.record {
+        extra.push((
+            "recorded",
+            format!(
+                "{} samples to {}",
+                recorder.recorded_samples,
+                path.display()
+            ),
+        ));
+    }
+    if let Some(replay) = &plan.replay {
+        let c = &recorder.comparison;
+        let max =
+            |q: [Option<f64>; 1]| q[0].map_or_else(|| "-".to_string(), |m| format!("{m:.3e}"));
+        let att_max = max(c.attitude_difference_deg.quantiles([1.0]));
+        let pos_max = max(c.position_difference_m.quantiles([1.0]));
+        extra.push((
+            "replayed",
+            format!(
+                "{} ({} recorded steps{})",
+                replay.file.display(),
+                replay.recorded_steps,
+                replay
+                    .damage
+                    .as_deref()
+                    .map_or(String::new(), |d| format!("; damaged: {d}"))
+            ),
+        ));
+        extra.push((
+            "vs recording",
+            format!(
+                "attitude {} of {} identical, max {} deg; orbit {} of {} identical, max {} m",
+                c.attitude_identical,
+                c.attitude_compared,
+                att_max,
+                c.orbit_identical,
+                c.orbit_compared,
+                pos_max
+            ),
+        ));
+    }
     HumanSummary {
-        command: "aods run",
+        command: if plan.replay.is_some() {
+            "aods replay"
+        } else {
+            "aods run"
+        },
         scenario: plan.scenario_name.clone(),
         seed: plan.seed,
         duration_s: plan.duration_s,
@@ -1193,6 +1606,11 @@ fn bus_json(plan: &Plan, recorded: &Recorded) -> Value {
             "orbit": latency_json(&recorder.orbit_latency_us),
         })),
         "domain": plan.domain.name(),
+        "recording": plan.args.record.as_ref().map(|path| json!({
+            "file": path.display().to_string(),
+            "samples": recorder.recorded_samples,
+        })),
+        "replay": plan.replay.as_ref().map(|r| replay_json(r, &recorder.comparison)),
         "processes": recorded.pids,
         "restarts": recorded.restarts,
         "restarts_by_service": recorded.restarts_by_service,
@@ -1210,6 +1628,27 @@ fn bus_json(plan: &Plan, recorded: &Recorded) -> Value {
         "orbit_estimates_stale": recorder.orbit_stale,
         "health": health,
         "stubs": [],
+    })
+}
+
+/// How a replay compared with its recording.
+fn replay_json(replay: &ReplayOf, c: &Comparison) -> Value {
+    let [p50, max] = c.attitude_difference_deg.quantiles([0.5, 1.0]);
+    let [pos_p50, pos_max] = c.position_difference_m.quantiles([0.5, 1.0]);
+    json!({
+        "file": replay.file.display().to_string(),
+        "recorded_steps": replay.recorded_steps,
+        "damage": replay.damage,
+        "attitude": {
+            "compared": c.attitude_compared,
+            "identical": c.attitude_identical,
+            "difference_deg": { "p50": p50, "max": max },
+        },
+        "orbit": {
+            "compared": c.orbit_compared,
+            "identical": c.orbit_identical,
+            "position_difference_m": { "p50": pos_p50, "max": pos_max },
+        },
     })
 }
 

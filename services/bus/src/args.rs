@@ -41,6 +41,9 @@ pub struct ServiceArgs {
     pub duration_s: Option<f64>,
     /// Replay file for the acquisition's replay backend (`--replay FILE`).
     pub replay: Option<PathBuf>,
+    /// A bus recording the simulator replays instead of simulating its world
+    /// (`--recording FILE`; `aods replay`).
+    pub recording: Option<PathBuf>,
     /// The supervisor's pid (`--supervisor-pid PID`): the service leaves its run loop when
     /// that process is no longer its parent ([`crate::supervision`]).
     pub supervisor_pid: Option<u32>,
@@ -76,6 +79,7 @@ impl ServiceArgs {
             seed: None,
             duration_s: None,
             replay: None,
+            recording: None,
             supervisor_pid: None,
             rt: false,
             state_dir: None,
@@ -102,6 +106,7 @@ impl ServiceArgs {
                 "--seed" => parsed.seed = Some(number(flag, &value()?)?),
                 "--duration-s" => parsed.duration_s = Some(number(flag, &value()?)?),
                 "--replay" => parsed.replay = Some(PathBuf::from(value()?)),
+                "--recording" => parsed.recording = Some(PathBuf::from(value()?)),
                 "--supervisor-pid" => parsed.supervisor_pid = Some(number(flag, &value()?)?),
                 "--rt" => parsed.rt = true,
                 "--state-dir" => parsed.state_dir = Some(PathBuf::from(value()?)),
@@ -164,6 +169,10 @@ impl ServiceArgs {
         }
         if let Some(r) = &self.replay {
             out.push("--replay".to_string());
+            out.push(r.display().to_string());
+        }
+        if let Some(r) = &self.recording {
+            out.push("--recording".to_string());
             out.push(r.display().to_string());
         }
         if let Some(pid) = self.supervisor_pid {

@@ -865,9 +865,16 @@ impl Chaos<'_> {
         let mut known = segment.instances(target);
         let lines_from = segment.lines.len();
         let last_estimate = segment.attitude.last().map(|a| a.t_valid_ns);
+        let attitude_error_before_deg = segment
+            .attitude
+            .iter()
+            .rev()
+            .find(|a| a.valid)
+            .and_then(|a| segment.attitude_error_deg(a.t_valid_ns, a.q_wxyz));
         let mut record = FaultRecord {
             target: name.to_string(),
             pid,
+            attitude_error_before_deg,
             ..FaultRecord::default()
         };
         let t0 = now_ns();

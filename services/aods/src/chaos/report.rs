@@ -44,6 +44,9 @@ pub struct FaultRecord {
     pub next_valid_orbit_estimate_ms: Option<f64>,
     /// Error of that first valid attitude estimate against the truth at its valid time, deg.
     pub attitude_error_deg: Option<f64>,
+    /// Error of the last attitude estimate before the injection, deg: what the filter had
+    /// reached, so that `attitude_error_deg` minus it is what the fault cost.
+    pub attitude_error_before_deg: Option<f64>,
     /// Error of the first orbit estimate after the restart (from the new instance if the
     /// orbit filter was hit, and fresh), m.
     pub position_error_m: Option<f64>,
@@ -195,6 +198,10 @@ impl Campaign {
             "first_estimate_after_restart_attitude_error_deg_attitude_filter_hit": self.of(|r| {
                 (r.target == "aods-attitude-ukf").then_some(r.attitude_error_deg).flatten()
             }),
+            "last_estimate_before_fault_attitude_error_deg": self.of(|r| r.attitude_error_before_deg),
+            "first_estimate_after_restart_attitude_error_increase_deg": self.of(|r| {
+                Some(r.attitude_error_deg? - r.attitude_error_before_deg?)
+            }),
             "first_estimate_after_restart_position_error_m": self.of(|r| r.position_error_m),
             "samples_lost": {
                 "total": lost,
@@ -307,7 +314,8 @@ impl Campaign {
         let mut out = String::from(
             "index,segment,kind,target,pid,injected_s,hold_ms,startup_kill_after_spawn_ms,\
              detected_by,detection_ms,restart_ms,next_valid_estimate_ms,outage_ms,\
-             next_valid_orbit_estimate_ms,attitude_error_deg,position_error_m,samples_lost,\
+             next_valid_orbit_estimate_ms,attitude_error_deg,attitude_error_before_deg,\
+             position_error_m,samples_lost,\
              samples_invalid,restarts,orphans,shm_leftover,recovered,note\n",
         );
         let f = |x: Option<f64>| x.map_or_else(String::new, |x| format!("{x}"));
@@ -315,7 +323,7 @@ impl Campaign {
         for r in &self.records {
             let _ = writeln!(
                 out,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"",
                 r.index,
                 r.segment,
                 r.kind.name(),
@@ -331,6 +339,7 @@ impl Campaign {
                 f(r.outage_ms),
                 f(r.next_valid_orbit_estimate_ms),
                 f(r.attitude_error_deg),
+                f(r.attitude_error_before_deg),
                 f(r.position_error_m),
                 u(r.samples_lost),
                 u(r.samples_invalid),

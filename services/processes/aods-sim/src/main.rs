@@ -10,6 +10,7 @@
 //! world from the rail journal (`journal`) before it drives on.
 
 mod journal;
+mod replay;
 
 use bus::{InputGuard, Publisher, ServiceArgs, StageShell, Subscriber};
 use ipc_types::{
@@ -36,6 +37,9 @@ enum Error {
     /// The rail journal cannot be written, or cannot rebuild the world of a run in progress.
     #[error("rail journal: {0}")]
     Journal(#[from] journal::JournalError),
+    /// The recording to replay cannot be read.
+    #[error("--recording: {0}")]
+    Recording(#[from] recording::RecordingError),
 }
 
 /// How long the consumers may take to report ready at start-up (process start and node and
@@ -59,6 +63,8 @@ const LOCKSTEP_CONSUMERS: [Stage; 6] = [
     Stage::OrbitUkf,
     Stage::Recorder,
 ];
+/// The simulator's publishers.
+#[derive(Debug)]
 struct Ports {
     sun: Publisher<RawSunSensors>,
     mag: Publisher<RawMagnetometer>,
@@ -73,7 +79,16 @@ fn publish_sample(
     sample: &SensorSample,
     published_ns: i64,
 ) -> Result<(), bus::BusError> {
-    match sample.raw_reading() {
+    publish_reading(ports, sample.raw_reading(), published_ns)
+}
+
+/// Publishes one raw reading, valid at its own time.
+fn publish_reading(
+    ports: &mut Ports,
+    reading: RawReading,
+    published_ns: i64,
+) -> Result<(), bus::BusError> {
+    match reading {
         RawReading::Sun(t_ns, raw) => ports.sun.send(t_ns, published_ns, &raw)?,
         RawReading::Mag(t_ns, raw) => ports.mag.send(t_ns, published_ns, &raw)?,
         RawReading::StarTracker(t_ns, raw) => ports.star_tracker.send(t_ns, published_ns, &raw)?,
@@ -107,6 +122,20 @@ fn run() -> Result<(), Error> {
         truth: bus.publisher()?,
     };
     let power_rail: Subscriber<GpsPowerRail> = bus.subscriber()?;
+    if let Some(path) = args.recording.as_deref() {
+        let replay = replay::Replay::load(path, epoch.tai_ns())?;
+        let exit = replay::run(
+            shell,
+            ports,
+            power_rail,
+            consumers,
+            replay,
+            epoch.tai_ns(),
+            last_step,
+        )?;
+        tracing::info!(?exit, "replay stopped");
+        return Ok(());
+    }
     let mut rail_guard = InputGuard::new();
     let mut world = World::new(&scenario)?;
     let journal_path = bus::checkpoint::store_dir(args.state_dir.as_deref(), bus.domain())?
