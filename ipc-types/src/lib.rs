@@ -492,7 +492,7 @@ pub struct StepDone {
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("aods::HealthV5")
+    type_name("aods::HealthV6")
 )]
 #[repr(C)]
 pub struct Health {
@@ -527,6 +527,9 @@ pub struct Health {
     pub checkpoints_saved: u64,
     /// Checkpoints that could not be stored (the service went on).
     pub checkpoint_failures: u64,
+    /// Steps of the wall clock (`CLOCK_REALTIME` against `CLOCK_MONOTONIC`) the service saw:
+    /// an NTP or GPS time-set. Nothing of the system runs on the wall clock; this reports it.
+    pub wall_clock_steps: u64,
 }
 
 /// How a service with state started: what its health reports and its log says.

@@ -7,7 +7,8 @@
 //! forward, mid-run. Nothing of the system may notice:
 //! the pacing, the time-outs and the latency stamps are all on `CLOCK_MONOTONIC`
 //! (`bus::monotonic_ns`). With the latency stamped on the wall clock, as before, the latency
-//! figures hold the steps themselves (a day, or less than zero).
+//! figures hold the steps themselves (a day, or less than zero). Every service sees the steps
+//! and reports them (`Health::wall_clock_steps`, a warning in its log).
 
 use aods_system_tests::{AodsRun, assert_domain_clean, serial, unique_domain};
 use std::path::Path;
@@ -109,6 +110,23 @@ fn a_wall_clock_step_back_and_forward_mid_run_changes_nothing() {
         println!("{stream} latency across the steps: p50 {p50} us, max {max} us");
         assert!(0.0 < p50 && max < 1e6, "{stream}: {latency}");
     }
+    // Seen and reported, by every service at its health reports: at least the hour back and
+    // the day forward (the 2 ms toggling adds more, as many as reports fell in it).
+    for service in [
+        "aods-sim",
+        "aods-sensor-acquisition",
+        "aods-prefilter",
+        "aods-attitude-ukf",
+        "aods-orbit-ukf",
+    ] {
+        let steps = s["health"][service]["wall_clock_steps"].as_u64();
+        println!("{service}: {steps:?} wall-clock steps reported");
+        assert!(steps >= Some(2), "{service}: {}", s["health"]);
+    }
+    assert!(
+        stderr.iter().any(|l| l.contains("the wall clock stepped")),
+        "no service logged the step"
+    );
     for service in [
         "aods-sensor-acquisition",
         "aods-prefilter",

@@ -1676,6 +1676,7 @@ fn health_json(h: &Health) -> Value {
         "start": ipc_types::StartKind::from_code(h.start).map(ipc_types::StartKind::name),
         "checkpoints_saved": h.checkpoints_saved,
         "checkpoint_failures": h.checkpoint_failures,
+        "wall_clock_steps": h.wall_clock_steps,
     })
 }
 

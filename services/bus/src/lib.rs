@@ -124,9 +124,90 @@ pub fn monotonic_ns() -> i64 {
         .saturating_add(ts.tv_nsec)
 }
 
+/// Watches the wall clock for steps: the offset `CLOCK_REALTIME - CLOCK_MONOTONIC` moves only
+/// when the wall clock is set (a slewing NTP moves it by parts per million, microseconds per
+/// health period). Checked at every health report.
+#[derive(Debug, Clone)]
+pub struct WallClockWatch {
+    offset_ns: i64,
+    steps: u64,
+}
+
+impl WallClockWatch {
+    /// A change of the offset larger than this between two checks is a step: far above the
+    /// few microseconds between the two clock reads and an NTP slew, far below a time-set.
+    pub const STEP_THRESHOLD_NS: i64 = 10_000_000;
+
+    /// Starts watching from the clocks' offset now.
+    pub fn new() -> WallClockWatch {
+        WallClockWatch {
+            offset_ns: Self::offset_now(),
+            steps: 0,
+        }
+    }
+
+    fn offset_now() -> i64 {
+        let wall = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX));
+        wall.saturating_sub(monotonic_ns())
+    }
+
+    /// The step since the last check, ns, if the offset moved by more than
+    /// [`WallClockWatch::STEP_THRESHOLD_NS`] (then counted).
+    pub fn check(&mut self) -> Option<i64> {
+        self.observe(Self::offset_now())
+    }
+
+    fn observe(&mut self, offset_ns: i64) -> Option<i64> {
+        let step = offset_ns.saturating_sub(self.offset_ns);
+        self.offset_ns = offset_ns;
+        (step.saturating_abs() > Self::STEP_THRESHOLD_NS).then(|| {
+            self.steps += 1;
+            step
+        })
+    }
+
+    /// Steps seen since start.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+}
+
+impl Default for WallClockWatch {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_step_of_the_wall_clock_is_seen_and_a_slew_is_not() {
+        let mut watch = WallClockWatch::new();
+        let base = watch.offset_ns;
+        assert_eq!(watch.observe(base + 2_000), None, "a 2 us slew");
+        assert_eq!(
+            watch.observe(base - 3_600_000_000_000),
+            Some(-3_600_000_002_000)
+        );
+        assert_eq!(
+            watch.observe(base - 3_600_000_000_000),
+            None,
+            "no further step"
+        );
+        assert_eq!(
+            watch.observe(base + 86_400_000_000_000),
+            Some(90_000_000_000_000)
+        );
+        assert_eq!(watch.steps(), 2);
+        // On a machine whose clock nobody sets, two checks 10 ms apart see no step.
+        let mut live = WallClockWatch::new();
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        assert_eq!(live.check(), None);
+    }
 
     #[test]
     fn the_monotonic_clock_agrees_with_std_instant_and_never_goes_back() {

@@ -52,6 +52,7 @@ pub struct StageShell {
     last_step: Option<StepDone>,
     notified_ready: bool,
     rt: bool,
+    wall_clock: crate::WallClockWatch,
 }
 
 impl StageShell {
@@ -82,6 +83,7 @@ impl StageShell {
             last_step: None,
             notified_ready: false,
             rt: args.rt,
+            wall_clock: crate::WallClockWatch::new(),
         })
     }
 
@@ -135,6 +137,14 @@ impl StageShell {
         self.health.start = report.state.start.map_or(0, |kind| kind.code());
         self.health.checkpoints_saved = report.state.checkpoints_saved;
         self.health.checkpoint_failures = report.state.checkpoint_failures;
+        if let Some(step_ns) = self.wall_clock.check() {
+            tracing::warn!(
+                step_s = step_ns as f64 * 1e-9,
+                "the wall clock stepped (NTP or a time-set): no stamp, pacing or time-out of \
+                 the system reads it"
+            );
+        }
+        self.health.wall_clock_steps = self.wall_clock.steps();
         let t = self.last_step.map_or(0, |m| m.t_ns);
         let published = self.publication_time(t);
         let health = self.health;
