@@ -510,8 +510,9 @@ pub struct Health {
     pub rejected_time_ahead: u64,
     /// Samples rejected because they came from a second live producer of a one-producer topic.
     pub rejected_second_producer: u64,
-    /// Samples that never reached the service: gaps in an accepted producer's sequence numbers
-    /// (overwritten in a full queue when the service fell behind or its producer flooded).
+    /// Samples that never reached the service: gaps in a producer's sequence numbers, refused
+    /// producers included (overwritten in a full queue when the service fell behind or a
+    /// producer flooded).
     pub input_lost: u64,
     /// Upstream producer restarts seen (new instance id on an input).
     pub upstream_restarts: u64,
@@ -606,9 +607,9 @@ pub struct CheckpointOrbitOutput {
     pub covariance_rv: [f64; ORBIT_STATE_DIM * ORBIT_STATE_DIM],
 }
 
-/// Bits of [`AttitudeCheckpoint::flags`].
 pub mod record;
 
+/// Bits of [`AttitudeCheckpoint::flags`].
 pub mod attitude_checkpoint_flags {
     /// The filter's rate has been acquired.
     pub const RATE_ACQUIRED: u64 = 1;

@@ -66,6 +66,8 @@ fn a_lockstep_replay_reproduces_the_recorded_estimates_bit_for_bit() {
     let dir = dir("bit");
     let recorded = record(&dir);
     let samples = recorded["recording"]["samples"].as_u64().expect("samples");
+    // Lockstep: the recorder reads every step before the next, so no queue overwrote any.
+    assert_eq!(recorded["recording"]["lost"].as_u64(), Some(0));
     // 581 steps; per step at least the 4 raw readings, the truth, both filters' outputs and
     // markers: thousands of samples.
     assert!(samples > 5_000, "{samples} samples recorded");
@@ -93,6 +95,11 @@ fn a_lockstep_replay_reproduces_the_recorded_estimates_bit_for_bit() {
     ] {
         let compared = replay[filter]["compared"].as_u64().expect("compared");
         assert!(compared > 50, "{filter}: {compared} compared");
+        assert_eq!(
+            replay[filter]["recorded"].as_u64(),
+            Some(compared),
+            "{replay}"
+        );
         assert_eq!(
             replay[filter]["identical"].as_u64(),
             Some(compared),
@@ -173,6 +180,10 @@ fn a_changed_filter_and_a_damaged_recording_replay_and_say_so() {
     let summary = json(&stdout);
     let replay = &summary["replay"];
     let steps = replay["recorded_steps"].as_u64().expect("steps");
+    assert_eq!(
+        replay["attitude"]["recorded"], replay["attitude"]["compared"],
+        "{replay}"
+    );
     assert!((100..581).contains(&steps), "{steps} steps before the cut");
     assert_eq!(summary["steps"].as_u64(), Some(steps));
     assert_eq!(
@@ -183,6 +194,24 @@ fn a_changed_filter_and_a_damaged_recording_replay_and_say_so() {
         replay["damage"]
             .as_str()
             .is_some_and(|d| d.contains("cut.mcap"))
+    );
+    assert_domain_clean(&domain);
+
+    // One byte flipped in the middle: the chunk's CRC stops the reading there, and nothing of
+    // the damaged chunk is replayed (every estimate compared is identical).
+    let mut flipped = whole.clone();
+    flipped[whole.len() / 2] ^= 0x10;
+    let corrupt = dir.join("corrupt.mcap");
+    std::fs::write(&corrupt, &flipped).expect("corrupt");
+    let domain = unique_domain("crc");
+    let (code, stdout, stderr) = aods(&["replay", &s(&corrupt), "--json", "--domain", &domain]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stderr.contains("CRC"), "{stderr}");
+    let replay = &json(&stdout)["replay"];
+    assert!(replay["recorded_steps"].as_u64() < Some(581), "{replay}");
+    assert_eq!(
+        replay["attitude"]["identical"], replay["attitude"]["compared"],
+        "{replay}"
     );
     assert_domain_clean(&domain);
 

@@ -148,14 +148,24 @@ pub fn replay_main(args: ReplayArgs) -> anyhow::Result<()> {
                 .map_or(String::new(), |d| format!(" ({d})"))
         );
     };
-    let recorded_steps = (last_t_ns - info.epoch_ns) / 1_000_000_000 + 1;
+    let recorded_steps = last_t_ns
+        .checked_sub(info.epoch_ns)
+        .filter(|d| *d >= 0)
+        .map(|d| d / 1_000_000_000 + 1)
+        .with_context(|| {
+            format!(
+                "{}: its last truth is dated before its epoch",
+                args.file.display()
+            )
+        })?;
     if let Some(damage) = &recording.damage {
         eprintln!("aods replay: {damage}; replaying the {recorded_steps} whole steps before it");
     }
     let pacing = if args.original_timing {
         let Some(speed) = info.speed else {
             bail!(
-                "--original-timing: {} was recorded in lockstep, which has no timing of its                  own; use --realtime --speed X",
+                "--original-timing: {} was recorded in lockstep, which has no timing of its own; \
+                 use --realtime --speed X",
                 args.file.display()
             );
         };
@@ -169,9 +179,19 @@ pub fn replay_main(args: ReplayArgs) -> anyhow::Result<()> {
     // The recording's own scenario file, unless another is given.
     let scenario_file = match (&args.scenario, &info.scenario_toml) {
         (None, Some(text)) => {
-            let path = std::env::temp_dir()
-                .join(format!("aods-replay-{}-scenario.toml", std::process::id()));
-            std::fs::write(&path, text).with_context(|| path.display().to_string())?;
+            // A new file of this process's own (never one that already exists, a link
+            // included), removed at the end.
+            let path = std::env::temp_dir().join(format!(
+                "aods-replay-{}-{}-scenario.toml",
+                std::process::id(),
+                bus::monotonic_ns()
+            ));
+            let written = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+                .and_then(|mut f| std::io::Write::write_all(&mut f, text.as_bytes()));
+            written.with_context(|| path.display().to_string())?;
             Some(path)
         }
         _ => None,
@@ -386,7 +406,8 @@ impl Plan {
         recording::RunInfo {
             format_version: recording::FORMAT_VERSION,
             scenario: scenario.clone(),
-            scenario_toml: std::fs::read_to_string(scenario).ok(),
+            scenario_toml: sim::Scenario::text(scenario),
+            aods_version: env!("CARGO_PKG_VERSION").to_string(),
             seed: self.seed,
             epoch_ns: self.epoch_ns,
             duration_s: self.duration_s,
@@ -460,32 +481,37 @@ impl Taps {
 
     /// Records everything received since the last call, the raw topics first.
     fn drain_into(&self, recorder: &mut Recorder) -> anyhow::Result<()> {
-        tap(&self.sun, recorder)?;
-        tap(&self.mag, recorder)?;
-        tap(&self.star_tracker, recorder)?;
-        tap(&self.gps, recorder)?;
-        tap(&self.rail, recorder)?;
-        tap(&self.frame, recorder)?;
-        tap(&self.fix, recorder)?;
-        tap(&self.command, recorder)?;
-        tap(&self.sun_vector, recorder)?;
-        tap(&self.mag_vector, recorder)?;
-        tap(&self.quaternion, recorder)?;
-        tap(&self.attitude_checkpoint, recorder)?;
-        tap(&self.orbit_checkpoint, recorder)?;
-        tap(&self.markers, recorder)
+        tap(&self.sun, 0, recorder)?;
+        tap(&self.mag, 1, recorder)?;
+        tap(&self.star_tracker, 2, recorder)?;
+        tap(&self.gps, 3, recorder)?;
+        tap(&self.rail, 4, recorder)?;
+        tap(&self.frame, 5, recorder)?;
+        tap(&self.fix, 6, recorder)?;
+        tap(&self.command, 7, recorder)?;
+        tap(&self.sun_vector, 8, recorder)?;
+        tap(&self.mag_vector, 9, recorder)?;
+        tap(&self.quaternion, 10, recorder)?;
+        tap(&self.attitude_checkpoint, 11, recorder)?;
+        tap(&self.orbit_checkpoint, 12, recorder)?;
+        tap(&self.markers, 13, recorder)
     }
 }
 
-/// Records every sample queued on `subscriber`.
+/// Recorded-only topics ([`Taps`]); the evaluated ones follow, the truth first.
+const TAPS: usize = 14;
+const TRUTH_TAP: usize = TAPS;
+
+/// Records every sample queued on `subscriber`, the topic's `index`-th.
 fn tap<T: ipc_types::TopicPayload + ipc_types::record::LeBytes>(
     subscriber: &Subscriber<T>,
+    index: usize,
     recorder: &mut Recorder,
 ) -> anyhow::Result<()> {
     let mut failed = None;
     subscriber.drain(|r| {
         if failed.is_none() {
-            failed = recorder.record(&r.header, &r.payload).err();
+            failed = recorder.record(index, &r.header, &r.payload).err();
         }
     })?;
     failed.map_or(Ok(()), Err)
@@ -503,13 +529,12 @@ impl Inputs {
         })
     }
 
-    /// Hands everything received since the last call to `recorder`: with `--record`, the
-    /// recorded-only topics first, so that a step whose truth is in the recording has its raw
-    /// samples there too.
+    /// Hands everything received since the last call to `recorder`: the truth first, then
+    /// (with `--record`) the recorded-only topics, so that the raw samples of a step, which the
+    /// simulator published before its truth, are recorded in the same chunk as that truth or
+    /// an earlier one: a recording cut short never holds a step's truth without its raw
+    /// samples.
     fn drain_into(&self, recorder: &mut Recorder) -> anyhow::Result<()> {
-        if let Some(taps) = &self.taps {
-            taps.drain_into(recorder)?;
-        }
         let mut failed: Option<anyhow::Error> = None;
         let mut keep = |result: anyhow::Result<()>| {
             if let Err(e) = result
@@ -519,11 +544,14 @@ impl Inputs {
             }
         };
         self.truth.drain(|r| {
-            keep(recorder.record(&r.header, &r.payload));
+            keep(recorder.record(TRUTH_TAP, &r.header, &r.payload));
             recorder.truth(r.header.t_valid_ns, r.header.t_published_ns, r.payload);
         })?;
+        if let Some(taps) = &self.taps {
+            taps.drain_into(recorder)?;
+        }
         self.attitude.drain(|r| {
-            keep(recorder.record(&r.header, &r.payload));
+            keep(recorder.record(TAPS + 1, &r.header, &r.payload));
             let h = r.header;
             recorder.attitude(
                 h.t_valid_ns,
@@ -533,11 +561,11 @@ impl Inputs {
             );
         })?;
         self.orbit.drain(|r| {
-            keep(recorder.record(&r.header, &r.payload));
+            keep(recorder.record(TAPS + 2, &r.header, &r.payload));
             recorder.orbit(r.header.t_valid_ns, r.header.t_published_ns, &r.payload);
         })?;
         self.health.drain(|r| {
-            keep(recorder.record(&r.header, &r.payload));
+            keep(recorder.record(TAPS + 3, &r.header, &r.payload));
             recorder.health.insert(r.payload.stage, r.payload);
         })?;
         failed.map_or(Ok(()), Err)
@@ -1149,6 +1177,9 @@ struct Recorder {
     recording: Option<recording::RecordingWriter>,
     /// Samples recorded.
     recorded_samples: u64,
+    /// Per recorded topic, the gaps in its producers' sequence numbers: samples a queue
+    /// overwrote before the recorder read them, which the recording lacks.
+    recording_gaps: Vec<bus::InputGuard>,
     /// `aods replay`: the recorded estimates, and how the replayed ones compare.
     reference: Option<Reference>,
     comparison: Comparison,
@@ -1199,22 +1230,34 @@ impl Recorder {
                 .transpose()
                 .context("--record")?,
             recorded_samples: 0,
+            recording_gaps: vec![bus::InputGuard::new(); TAPS + 4],
             reference: plan.replay.as_ref().map(|r| r.reference.clone()),
             comparison: Comparison::default(),
         })
     }
 
-    /// With `--record`, appends one sample to the recording.
+    /// With `--record`, appends one sample of the `index`-th recorded topic to the
+    /// recording, and counts the samples of the topic it missed.
     fn record<T: ipc_types::TopicPayload + ipc_types::record::LeBytes>(
         &mut self,
+        index: usize,
         header: &ipc_types::SampleHeader,
         payload: &T,
     ) -> anyhow::Result<()> {
         if let Some(recording) = self.recording.as_mut() {
             recording.write(header, payload).context("--record")?;
             self.recorded_samples += 1;
+            if let Some(gaps) = self.recording_gaps.get_mut(index) {
+                // Only the gap count is used: every sample is recorded, whatever it holds.
+                let _ = gaps.check(header, payload, i64::MAX);
+            }
         }
         Ok(())
+    }
+
+    /// Samples the recording lacks (overwritten in a queue before the recorder read them).
+    fn recording_lost(&self) -> u64 {
+        self.recording_gaps.iter().map(|g| g.counts().lost).sum()
     }
 
     /// The latency of an estimate valid at `t_ns` and published at `published_ns`, us, if the
@@ -1486,9 +1529,10 @@ fn human_summary(plan: &Plan, recorded: &Recorded) -> HumanSummary {
         extra.push((
             "recorded",
             format!(
-                "{} samples to {}",
+                "{} samples to {} ({} missed)",
                 recorder.recorded_samples,
-                path.display()
+                path.display(),
+                recorder.recording_lost()
             ),
         ));
     }
@@ -1609,8 +1653,9 @@ fn bus_json(plan: &Plan, recorded: &Recorded) -> Value {
         "recording": plan.args.record.as_ref().map(|path| json!({
             "file": path.display().to_string(),
             "samples": recorder.recorded_samples,
+            "lost": recorder.recording_lost(),
         })),
-        "replay": plan.replay.as_ref().map(|r| replay_json(r, &recorder.comparison)),
+        "replay": plan.replay.as_ref().map(|r| replay_json(plan, r, &recorder.comparison)),
         "processes": recorded.pids,
         "restarts": recorded.restarts,
         "restarts_by_service": recorded.restarts_by_service,
@@ -1631,20 +1676,26 @@ fn bus_json(plan: &Plan, recorded: &Recorded) -> Value {
     })
 }
 
-/// How a replay compared with its recording.
-fn replay_json(replay: &ReplayOf, c: &Comparison) -> Value {
+/// How a replay compared with its recording: `recorded` estimates of the replayed steps,
+/// `compared` (replayed ones with a recorded one at their time; a replayed filter that stopped
+/// publishing shows as `compared` < `recorded`), `identical` of those, and the differences.
+fn replay_json(plan: &Plan, replay: &ReplayOf, c: &Comparison) -> Value {
     let [p50, max] = c.attitude_difference_deg.quantiles([0.5, 1.0]);
     let [pos_p50, pos_max] = c.position_difference_m.quantiles([0.5, 1.0]);
+    let last_t_ns = plan.epoch_ns + replay.recorded_steps.saturating_sub(1) as i64 * 1_000_000_000;
+    let reference = &replay.reference;
     json!({
         "file": replay.file.display().to_string(),
         "recorded_steps": replay.recorded_steps,
         "damage": replay.damage,
         "attitude": {
+            "recorded": reference.attitude.range(..=last_t_ns).count(),
             "compared": c.attitude_compared,
             "identical": c.attitude_identical,
             "difference_deg": { "p50": p50, "max": max },
         },
         "orbit": {
+            "recorded": reference.orbit.range(..=last_t_ns).count(),
             "compared": c.orbit_compared,
             "identical": c.orbit_identical,
             "position_difference_m": { "p50": pos_p50, "max": pos_max },

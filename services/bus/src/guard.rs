@@ -19,8 +19,9 @@ pub enum Rejection {
     /// The sample came from a second live producer: another node than the one whose samples
     /// the input accepts (its *owner*), while the owner's process is alive. Every AODS data
     /// topic has one producer; a second one (a stray test tool, a mis-started duplicate
-    /// service) is refused whatever it sends. When the owner's process is dead, the new node
-    /// takes the input over: that is a restart.
+    /// service) is refused whatever it sends, and never becomes the owner. When the owner's
+    /// process is dead, a node not refused before (a restarted producer is a new node) takes
+    /// the input over: that is a restart.
     SecondProducer,
 }
 
@@ -99,11 +100,11 @@ pub struct Source {
 ///    restart) may start again from an earlier time, so the time reference restarts with its
 ///    first accepted sample.
 ///
-/// A rejected sample leaves the guard's state unchanged (its time, the producer's sequence
-/// number and the input's owner), so one bad sample cannot poison the next: not a time tag
-/// far ahead, not a corrupted sequence number, not a stray producer. A sample that is not a
-/// duplicate and whose sequence number skips some counts the skipped ones as
-/// [`GuardCounts::lost`].
+/// A rejected sample leaves the guard's time, the producer's accepted sequence number and the
+/// input's owner as they were, so one bad sample cannot poison the next: not a time tag far
+/// ahead, not a corrupted sequence number, not a stray producer. A sample that is not a
+/// duplicate and whose sequence number skips some (by at most [`InputGuard::MAX_GAP`]) counts
+/// the skipped ones as [`GuardCounts::lost`], whoever sent it, strays included.
 #[derive(Debug, Clone, Default)]
 pub struct InputGuard {
     /// The producers seen, most recently seen first.
@@ -111,10 +112,11 @@ pub struct InputGuard {
     last_t_valid_ns: Option<i64>,
     /// The node whose samples the input accepts ([`InputGuard::check_from`]).
     owner: Option<u128>,
-    /// The last node refused as a second producer and the receiver time of the liveness check
-    /// that refused it: its next samples within [`InputGuard::RECHECK_NS`] are refused without
-    /// asking again (a flooding stray producer costs one liveness query per interval).
-    refused: Option<(u128, i64)>,
+    /// Nodes refused as second producers while the owner lived, most recent first: their
+    /// samples are refused without asking again (a flooding stray costs one liveness query in
+    /// all), and none of them ever becomes the owner, so that a stray cannot take the input
+    /// over when the genuine producer restarts.
+    refused: [Option<u128>; TRACKED_PRODUCERS],
     counts: GuardCounts,
 }
 
@@ -124,9 +126,10 @@ impl InputGuard {
     /// in real time. Samples of a step are never valid after it.
     pub const MAX_AHEAD_NS: i64 = 1_000_000_000;
 
-    /// How long, in receiver time, the verdict "the owner lives" stands for a node refused as
-    /// a second producer: one step.
-    pub const RECHECK_NS: i64 = 1_000_000_000;
+    /// A jump of a producer's sequence number larger than this is taken for a corrupted
+    /// number, not for lost samples: it is neither counted as lost nor remembered (a million
+    /// samples is a day of a 10 Hz topic).
+    pub const MAX_GAP: u64 = 1 << 20;
 
     /// A guard that has seen nothing yet.
     pub fn new() -> Self {
@@ -201,20 +204,21 @@ impl InputGuard {
             self.counts.duplicate += 1;
             return Err(Rejection::DuplicateSequence);
         }
-        if let Some(seen) = producer.last_seen
-            && header.sequence > seen
-        {
-            let skipped = header.sequence - seen - 1;
-            self.counts.lost = self.counts.lost.saturating_add(skipped);
-        }
-        let seen = producer
-            .last_seen
-            .map_or(header.sequence, |s| s.max(header.sequence));
+        let seen = match producer.last_seen {
+            None => Some(header.sequence),
+            Some(seen) if header.sequence <= seen => Some(seen),
+            Some(seen) if header.sequence - seen - 1 <= Self::MAX_GAP => {
+                self.counts.lost += header.sequence - seen - 1;
+                Some(header.sequence)
+            }
+            // A corrupted sequence number: the gap is not believed.
+            Some(seen) => Some(seen),
+        };
         let verdict = self.judge(header, payload, now_ns, producer, source);
         let entry = self.producers[0]
             .as_mut()
             .expect("producer_entry put it in front");
-        entry.last_seen = Some(seen);
+        entry.last_seen = seen;
         let node = verdict?;
         entry.last_accepted = Some(header.sequence);
         if node.is_some() {
@@ -271,7 +275,7 @@ impl InputGuard {
     fn second_live_producer(
         &mut self,
         node: u128,
-        now_ns: i64,
+        _now_ns: i64,
         alive: impl FnOnce(u128) -> bool,
     ) -> bool {
         let Some(owner) = self.owner else {
@@ -280,18 +284,14 @@ impl InputGuard {
         if owner == node {
             return false;
         }
-        if let Some((refused, checked_ns)) = self.refused
-            && refused == node
-            && now_ns >= checked_ns
-            && now_ns - checked_ns < Self::RECHECK_NS
-        {
+        if self.refused.contains(&Some(node)) {
             return true;
         }
         if alive(owner) {
-            self.refused = Some((node, now_ns));
+            self.refused.rotate_right(1);
+            self.refused[0] = Some(node);
             true
         } else {
-            self.refused = None;
             false
         }
     }
@@ -448,6 +448,7 @@ mod tests {
 
     const LEGIT: Source = Source { node: 0xa };
     const STRAY: Source = Source { node: 0xb };
+    const RESTARTED: Source = Source { node: 0xc };
 
     #[test]
     fn a_second_live_producer_is_refused_until_the_owner_dies() {
@@ -475,23 +476,26 @@ mod tests {
             Ok(()),
             "the owner goes on"
         );
-        // The owner's liveness was asked once: the refusal stands for RECHECK_NS.
+        // The owner's liveness was asked once: the stray stays refused.
         assert_eq!(*asked.borrow(), vec![LEGIT.node]);
-        // The owner died: one RECHECK_NS after the last verdict the stray node takes over (a
-        // restarted producer's new node, never refused, takes over at once) and the dead
+        // The owner died (its process was restarted): the stray, refused before, does not
+        // take the input over; the restarted producer's new node does, at once, and the dead
         // one's late samples are now the second producer's.
-        let later = 300 + InputGuard::RECHECK_NS;
-        assert_eq!(check(&mut guard, STRAY, 2, later, false), Ok(()));
         assert_eq!(
-            check(&mut guard, LEGIT, 2, later + 100, true),
+            check(&mut guard, STRAY, 2, 400, false),
             Err(Rejection::SecondProducer)
         );
-        assert_eq!(guard.counts().second_producer, 3);
+        assert_eq!(check(&mut guard, RESTARTED, 0, 400, false), Ok(()));
+        assert_eq!(
+            check(&mut guard, LEGIT, 2, 500, true),
+            Err(Rejection::SecondProducer)
+        );
+        assert_eq!(guard.counts().second_producer, 4);
         assert_eq!(guard.counts().accepted, 3);
     }
 
     #[test]
-    fn the_verdict_on_a_stray_producer_is_asked_again_after_recheck_ns() {
+    fn a_flooding_stray_costs_one_liveness_query() {
         let mut guard = InputGuard::new();
         assert!(
             guard
@@ -504,11 +508,11 @@ mod tests {
             true
         };
         for k in 0..100 {
-            let now = k * 20_000_000; // 50 samples per RECHECK_NS
+            let now = k * 20_000_000;
             let r = guard.check_from(&header(2, k as u64, now), &GOOD, STRAY, now, &mut alive);
             assert_eq!(r, Err(Rejection::SecondProducer));
         }
-        assert_eq!(asked, 2, "once per RECHECK_NS of receiver time");
+        assert_eq!(asked, 1, "once, whatever the rate");
     }
 
     #[test]
@@ -530,6 +534,11 @@ mod tests {
         assert!(guard.check(&header(2, 1_000, 500), &GOOD, NOW).is_ok());
         assert!(guard.check(&header(1, 8, 600), &GOOD, NOW).is_ok());
         assert_eq!(guard.counts().lost, 4);
+        // A refused sample with a corrupted sequence number is not taken for lost samples,
+        // and the next genuine one counts from the last believable number.
+        assert!(guard.check(&header(1, u64::MAX, 700), &nan, NOW).is_err());
+        assert!(guard.check(&header(1, 10, 700), &GOOD, NOW).is_ok());
+        assert_eq!(guard.counts().lost, 5, "only sequence 9");
     }
 
     #[test]

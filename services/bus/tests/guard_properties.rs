@@ -15,7 +15,7 @@
 //! - the counters add up: every sample is counted exactly once, as accepted or under its
 //!   rejection, `restarts` is the number of producers after the first, and `lost` is the sum,
 //!   over each producer's samples other than duplicates, of the sequence numbers skipped since
-//!   the highest one before;
+//!   the highest one before, a skip of more than `InputGuard::MAX_GAP` being no loss;
 //! - every decision is the one of a reference model with unbounded memory (last sequence per
 //!   producer, moved on by every sample that is not a duplicate; last accepted time; the new
 //!   producer none of whose samples was accepted yet).
@@ -152,8 +152,10 @@ impl Model {
             return Err(Rejection::DuplicateSequence);
         }
         match self.last_seen.get(&producer).copied() {
-            Some(seen) if header.sequence > seen => {
-                self.lost = self.lost.saturating_add(header.sequence - seen - 1);
+            Some(seen)
+                if header.sequence > seen && header.sequence - seen - 1 <= InputGuard::MAX_GAP =>
+            {
+                self.lost += header.sequence - seen - 1;
                 self.last_seen.insert(producer, header.sequence);
             }
             Some(_) => {}

@@ -32,7 +32,7 @@ fn drain(
 }
 
 #[test]
-fn a_second_live_producer_is_refused_and_takes_over_once_the_first_is_gone() {
+fn a_second_live_producer_is_refused_and_a_restarted_first_one_takes_over() {
     let domain = unique_domain("second");
     {
         let consumer = Bus::open("consumer", &domain).expect("consumer node");
@@ -72,7 +72,8 @@ fn a_second_live_producer_is_refused_and_takes_over_once_the_first_is_gone() {
         got.sort_by_key(|(producer, _)| *producer != a);
         assert_eq!(got, vec![(a, Ok(())), (b, Err(Rejection::SecondProducer))]);
 
-        // The first producer's node is gone (its process ended): the other one takes over.
+        // The first producer's node is gone (its process ended) and a new one starts (its
+        // restart): the stray, refused before, does not take the input over; the new node does.
         drop(first_out);
         drop(first);
         stray_out
@@ -80,12 +81,24 @@ fn a_second_live_producer_is_refused_and_takes_over_once_the_first_is_gone() {
             .expect("send");
         assert_eq!(
             drain(&subscriber, &mut guard, 2 * STEP_NS),
-            vec![(b, Ok(()))]
+            vec![(b, Err(Rejection::SecondProducer))]
         );
+        let restarted = Bus::open("first", &domain).expect("restarted producer node");
+        let mut restarted_out = restarted.publisher::<MagVector>().expect("publisher");
+        let c = restarted.instance_id();
+        restarted_out
+            .send(2 * STEP_NS, 2 * STEP_NS, &FIELD)
+            .expect("send");
+        stray_out
+            .send(3 * STEP_NS, 3 * STEP_NS, &FIELD)
+            .expect("send");
+        let mut got = drain(&subscriber, &mut guard, 3 * STEP_NS);
+        got.sort_by_key(|(producer, _)| *producer != c);
+        assert_eq!(got, vec![(c, Ok(())), (b, Err(Rejection::SecondProducer))]);
         let counts = guard.counts();
         assert_eq!(counts.accepted, 3);
-        assert_eq!(counts.second_producer, 3);
-        assert_eq!(counts.restarts, 1, "one new instance after the first");
+        assert_eq!(counts.second_producer, 5);
+        assert_eq!(counts.restarts, 2, "two new instances after the first");
         assert_eq!(counts.lost, 0);
     }
     domain.retire().expect("retire");

@@ -35,8 +35,11 @@ pub struct RunInfo {
     pub format_version: u32,
     /// The `--scenario` argument (a compiled-in name or a file).
     pub scenario: String,
-    /// The scenario file's text, when `scenario` named a file.
+    /// The scenario's text as the run read it (the compiled-in text of a name), so that a
+    /// replay flies the recorded parameters even after the built-in scenario changed.
     pub scenario_toml: Option<String>,
+    /// The version of `aods` that recorded.
+    pub aods_version: String,
     /// The noise seed.
     pub seed: u64,
     /// The scenario's epoch, TAI ns since J2000.0.
@@ -250,32 +253,38 @@ pub struct Recording {
 impl Recording {
     /// Reads `path`: every message up to the end, or up to the damage (then named in
     /// [`Recording::damage`]). Refuses a file that is not an AODS recording.
+    ///
+    /// Each chunk's CRC is checked before any of its messages is taken (mcap's sans-io reader,
+    /// `prevalidate_chunk_crcs`), so a corrupted chunk gives no sample at all; and the MCAP
+    /// parser runs under `catch_unwind`, so a crafted file (a chunk without a CRC and a record
+    /// length past its end) is damage, not a crash.
     pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
             path: path.to_path_buf(),
             source,
         })?;
+        let read = std::panic::catch_unwind(|| read_messages(&bytes));
+        let (messages, damage) = read.unwrap_or_else(|_| {
+            (
+                Vec::new(),
+                Some("the MCAP reader failed on malformed records".to_string()),
+            )
+        });
         let not_a_recording = |reason: String| RecordingError::NotARecording {
             path: path.to_path_buf(),
             reason,
         };
-        // Chunk CRCs checked: a corrupted byte ends the reading there, not in a wrong sample.
-        let mut stream = mcap::MessageStream::new_with_options(
-            &bytes,
-            mcap::read::Options::ValidateChunkCrcs.into(),
-        )
-        .map_err(|e| not_a_recording(e.to_string()))?;
-        let info: RunInfo = match stream.next() {
-            Some(Ok(m)) if m.channel.topic == INFO_TOPIC => serde_json::from_slice(&m.data)
+        let mut messages = messages.into_iter();
+        let info: RunInfo = match messages.next() {
+            Some(m) if m.topic == INFO_TOPIC => serde_json::from_slice(&m.data)
                 .map_err(|e| not_a_recording(format!("its run description: {e}")))?,
-            Some(Ok(m)) => {
+            Some(m) => {
                 return Err(not_a_recording(format!(
                     "its first message is on {}, not {INFO_TOPIC}",
-                    m.channel.topic
+                    m.topic
                 )));
             }
-            Some(Err(e)) => return Err(not_a_recording(e.to_string())),
-            None => return Err(not_a_recording("no message".to_string())),
+            None => return Err(not_a_recording(damage.unwrap_or("no message".to_string()))),
         };
         if info.format_version != FORMAT_VERSION {
             return Err(not_a_recording(format!(
@@ -283,31 +292,20 @@ impl Recording {
                 info.format_version
             )));
         }
-        let mut messages = Vec::new();
-        let mut damage = None;
-        for message in stream {
-            match message {
-                Ok(m) => messages.push(Recorded {
-                    topic: m.channel.topic.clone(),
-                    data: m.data.into_owned(),
-                }),
-                Err(e) => {
-                    damage = Some(format!(
-                        "{}: read up to message {}, then: {e}",
-                        path.display(),
-                        messages.len() + 1
-                    ));
-                    break;
-                }
-            }
-        }
+        let messages: Vec<Recorded> = messages.collect();
+        let damage = damage.map(|d| {
+            format!(
+                "{}: read up to message {}, then: {d}",
+                path.display(),
+                messages.len() + 1
+            )
+        });
         Ok(Recording {
             info,
             messages,
             damage,
         })
     }
-
     /// The samples of `T`'s topic, in recorded order; a message that does not decode as one
     /// (a wrong length) is left out and counted in the second value.
     pub fn samples<T: TopicPayload + LeBytes>(&self) -> (Vec<(SampleHeader, T)>, usize) {
@@ -326,6 +324,55 @@ impl Recording {
     }
 }
 
+/// Every message of `bytes` in file order, and why the reading stopped early, if it did.
+fn read_messages(bytes: &[u8]) -> (Vec<Recorded>, Option<String>) {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let options = LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(bytes.len());
+    let mut reader = LinearReader::new_with_options(options);
+    let mut channels: BTreeMap<u16, String> = BTreeMap::new();
+    let mut messages = Vec::new();
+    let mut rest = bytes;
+    // The messages of the chunk being read: kept only once the chunk ended well.
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(n)) => {
+                let n = n.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            Ok(LinearReadEvent::Record { data, opcode }) => {
+                match mcap::parse_record(opcode, data) {
+                    Ok(mcap::records::Record::Channel(c)) => {
+                        channels.insert(c.id, c.topic);
+                    }
+                    Ok(mcap::records::Record::Message { header, data }) => {
+                        let Some(topic) = channels.get(&header.channel_id) else {
+                            return (
+                                messages,
+                                Some(format!(
+                                    "a message on unknown channel {}",
+                                    header.channel_id
+                                )),
+                            );
+                        };
+                        messages.push(Recorded {
+                            topic: topic.clone(),
+                            data: data.into_owned(),
+                        });
+                    }
+                    Ok(_) => {}
+                    Err(e) => return (messages, Some(e.to_string())),
+                }
+            }
+            Err(e) => return (messages, Some(e.to_string())),
+        }
+    }
+    (messages, None)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -342,6 +389,7 @@ mod tests {
             convergence_s: 0.0,
             timing: "lockstep".to_string(),
             speed: None,
+            aods_version: "test".to_string(),
         }
     }
 

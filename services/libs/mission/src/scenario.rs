@@ -412,6 +412,16 @@ impl Scenario {
         Self::from_toml_str(&text)
     }
 
+    /// The TOML text [`Self::load`] reads for `name_or_path`: the compiled-in text of a name, or
+    /// the file's; `None` if it is neither.
+    pub fn text(name_or_path: &str) -> Option<String> {
+        BUILTIN_SCENARIOS
+            .iter()
+            .find(|(n, _)| *n == name_or_path)
+            .map(|(_, text)| (*text).to_string())
+            .or_else(|| std::fs::read_to_string(name_or_path).ok())
+    }
+
     /// [`Self::load`] of a service's `--scenario` (a name or a TOML file), or of
     /// [`DEFAULT_SCENARIO`] when it was given none.
     ///

@@ -99,7 +99,7 @@ impl Replay {
     }
 
     /// The last step of the recording with its truth (the recorder writes a step's raw
-    /// samples before its truth, so such a step is whole).
+    /// samples in the chunk of its truth or an earlier one, so such a step is whole).
     pub fn last_step(&self) -> Option<u64> {
         self.steps
             .iter()
