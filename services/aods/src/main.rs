@@ -9,6 +9,7 @@ mod model;
 mod run;
 mod sim_cmd;
 mod summary;
+mod top;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -38,6 +39,8 @@ enum Command {
     Campaign(campaign::CampaignArgs),
     /// Fault-injection campaign against `aods run`: kills, stops, crash loops, the supervisor.
     Chaos(chaos::ChaosArgs),
+    /// Live view of a running domain: topic rates, service health, restarts, latency.
+    Top(top::TopArgs),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +55,7 @@ fn main() -> ExitCode {
         Command::Replay(args) => run::replay_main(args),
         Command::Campaign(args) => campaign::main(args),
         Command::Chaos(args) => chaos::main(args),
+        Command::Top(args) => top::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
