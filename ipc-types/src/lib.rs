@@ -921,7 +921,9 @@ pub struct Topic {
 }
 
 /// Binds a payload type to its one topic, so typed ports cannot open the wrong service.
-pub trait TopicPayload: Transport + AllFinite + Copy + core::fmt::Debug + 'static {
+pub trait TopicPayload:
+    Transport + AllFinite + record::LeBytes + Copy + core::fmt::Debug + 'static
+{
     /// The topic this payload travels on.
     const TOPIC: Topic;
 }

@@ -111,7 +111,7 @@ le_struct! {
 }
 
 /// The checkpoints are `bytemuck::Pod` (8-byte fields only, no padding): their bytes are
-/// their little-endian fields on every target AODS builds for.
+/// their fields, little-endian on every target AODS builds for (x86_64, aarch64).
 macro_rules! le_pod {
     ($($ty:ty),*) => {$(
         impl LeBytes for $ty {
@@ -128,7 +128,6 @@ macro_rules! le_pod {
     )*};
 }
 
-#[cfg(target_endian = "little")]
 le_pod!(AttitudeCheckpoint, OrbitCheckpoint);
 
 /// The recorded bytes of one sample: its header, then its payload.

@@ -271,3 +271,83 @@ fn a_real_time_recording_replays_at_its_original_timing() {
     assert_domain_clean(&domain);
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+/// Each service's own recording (`--record FILE`), as on a bench under systemd without
+/// `aods run`: the five services started by hand in real time, each recording what it
+/// publishes. The simulator's recording replays through `aods replay` (it holds the raw
+/// samples and the truth); the attitude filter's holds its estimates and checkpoints.
+#[test]
+fn each_service_records_what_it_publishes_and_the_simulators_recording_replays() {
+    let _serial = serial();
+    let dir = dir("services");
+    let domain = unique_domain("svcrec");
+    let services = [
+        "aods-sensor-acquisition",
+        "aods-prefilter",
+        "aods-orbit-ukf",
+        "aods-attitude-ukf",
+        "aods-sim",
+    ];
+    let mut children: Vec<(String, std::process::Child)> = services
+        .iter()
+        .map(|name| {
+            let child = Command::new(bin_dir().join(name))
+                .args(["--domain", &domain, "--realtime", "--speed", "50"])
+                .args(["--duration-s", "60", "--record"])
+                .arg(dir.join(format!("{name}.mcap")))
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .expect("service starts");
+            (name.to_string(), child)
+        })
+        .collect();
+    // 61 steps at x50 take 1.2 s after the services' start-up (well under a second here);
+    // 8 s leaves a loaded machine room. Then SIGTERM, as systemd stops them.
+    std::thread::sleep(std::time::Duration::from_secs(8));
+    for (name, child) in &mut children {
+        if child.try_wait().expect("wait").is_none() {
+            bus::process::send_terminate(child.id()).expect("SIGTERM");
+        }
+        let status = child.wait().expect("reaped");
+        assert!(status.success(), "{name}: {status}");
+    }
+    let attitude = recording::Recording::read(&dir.join("aods-attitude-ukf.mcap"))
+        .expect("the attitude filter's recording");
+    assert_eq!(attitude.damage, None, "finished at the service's end");
+    let estimates = attitude.samples::<ipc_types::AttitudeEstimate>().0.len();
+    let checkpoints = attitude.samples::<ipc_types::AttitudeCheckpoint>().0.len();
+    println!("attitude filter recorded {estimates} estimates, {checkpoints} checkpoints");
+    assert!(
+        estimates > 5 && checkpoints > 5,
+        "{estimates} / {checkpoints}"
+    );
+    let replay_domain = unique_domain("svcrep");
+    let (code, stdout, stderr) = aods(&[
+        "replay",
+        &s(&dir.join("aods-sim.mcap")),
+        "--json",
+        "--domain",
+        &replay_domain,
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let summary = json(&stdout);
+    assert_eq!(
+        summary["replay"]["recorded_steps"].as_u64(),
+        Some(61),
+        "{}",
+        summary["replay"]
+    );
+    assert_eq!(summary["steps"].as_u64(), Some(61));
+    assert!(
+        summary["attitude_estimates"].as_u64() > Some(5),
+        "{summary}"
+    );
+    assert_domain_clean(&replay_domain);
+    // Services started by hand leave their domain to whoever retires it (the supervisor, or
+    // systemd's stop of the target): retired here.
+    let bench = bus::Domain::new(&domain).expect("domain");
+    bench.retire().expect("retired");
+    assert_domain_clean(&domain);
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}

@@ -44,6 +44,9 @@ pub struct ServiceArgs {
     /// A bus recording the simulator replays instead of simulating its world
     /// (`--recording FILE`; `aods replay`).
     pub recording: Option<PathBuf>,
+    /// Record every sample this service publishes into this MCAP file (`--record FILE`;
+    /// [`crate::StageShell::record`]).
+    pub record: Option<PathBuf>,
     /// The supervisor's pid (`--supervisor-pid PID`): the service leaves its run loop when
     /// that process is no longer its parent ([`crate::supervision`]).
     pub supervisor_pid: Option<u32>,
@@ -80,6 +83,7 @@ impl ServiceArgs {
             duration_s: None,
             replay: None,
             recording: None,
+            record: None,
             supervisor_pid: None,
             rt: false,
             state_dir: None,
@@ -107,6 +111,7 @@ impl ServiceArgs {
                 "--duration-s" => parsed.duration_s = Some(number(flag, &value()?)?),
                 "--replay" => parsed.replay = Some(PathBuf::from(value()?)),
                 "--recording" => parsed.recording = Some(PathBuf::from(value()?)),
+                "--record" => parsed.record = Some(PathBuf::from(value()?)),
                 "--supervisor-pid" => parsed.supervisor_pid = Some(number(flag, &value()?)?),
                 "--rt" => parsed.rt = true,
                 "--state-dir" => parsed.state_dir = Some(PathBuf::from(value()?)),
@@ -173,6 +178,10 @@ impl ServiceArgs {
         }
         if let Some(r) = &self.recording {
             out.push("--recording".to_string());
+            out.push(r.display().to_string());
+        }
+        if let Some(r) = &self.record {
+            out.push("--record".to_string());
             out.push(r.display().to_string());
         }
         if let Some(pid) = self.supervisor_pid {

@@ -23,6 +23,9 @@ use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunEr
 /// `source`), so a caller can tell a full queue from a dead peer.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum BusError {
+    /// The service's own recording (`--record FILE`) could not be created.
+    #[error("--record: {0}")]
+    Recording(String),
     /// A command-line argument or environment variable is invalid.
     #[error("invalid argument {argument}: {reason}")]
     InvalidArgument {

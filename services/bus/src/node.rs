@@ -216,6 +216,7 @@ pub struct Bus {
     node: Node<ipc::Service>,
     domain: Domain,
     instance_id: u64,
+    recording: SharedRecording,
 }
 
 /// Calls `attempt` until it succeeds, its error is not transient ([`Transient`]: a race with a
@@ -310,7 +311,33 @@ impl Bus {
             node,
             domain: domain.clone(),
             instance_id,
+            recording: SharedRecording::default(),
         })
+    }
+
+    /// Records, from now on, every sample any publisher of this node sends into `writer`.
+    pub fn record_into(&self, writer: recording::RecordingWriter) {
+        *self.recording.borrow_mut() = Some(writer);
+    }
+
+    /// Ends the recorded step (an MCAP chunk), if this process records.
+    pub fn end_recorded_step(&self) {
+        let mut slot = self.recording.borrow_mut();
+        if let Some(writer) = slot.as_mut()
+            && let Err(e) = writer.end_step()
+        {
+            tracing::warn!(error = %e, "--record: the recording failed and stops here");
+            *slot = None;
+        }
+    }
+
+    /// Ends the recording (its MCAP summary written), if this process records.
+    pub fn finish_recording(&self) {
+        if let Some(writer) = self.recording.borrow_mut().take()
+            && let Err(e) = writer.finish()
+        {
+            tracing::warn!(error = %e, "--record: the recording could not be finished");
+        }
     }
 
     /// The producer instance id stamped into every sample this process sends.
@@ -436,6 +463,7 @@ impl Bus {
             notifier,
             instance_id: self.instance_id,
             sequence: 0,
+            recording: self.recording.clone(),
         })
     }
 
@@ -481,13 +509,32 @@ fn new_instance_id() -> u64 {
     hasher.finish()
 }
 
-/// A typed publisher: stamps the [`SampleHeader`], sends zero-copy, wakes the subscribers.
+/// A typed publisher: stamps the [`SampleHeader`], sends zero-copy, wakes the subscribers,
+/// and, when its process records (`--record`), appends what it sent to the recording.
 #[derive(Debug)]
 pub struct Publisher<T: TopicPayload> {
     port: IoxPublisher<ipc::Service, T, SampleHeader>,
     notifier: Notifier<ipc::Service>,
     instance_id: u64,
     sequence: u64,
+    recording: SharedRecording,
+}
+
+/// The process's own recording, shared by its node and every publisher of it: `None` unless
+/// it records. Single-threaded, as a service is.
+pub(crate) type SharedRecording =
+    std::rc::Rc<std::cell::RefCell<Option<recording::RecordingWriter>>>;
+
+/// Appends a sent sample to the recording; a failed write ends the recording (logged), never
+/// the service.
+fn record_sent<T: TopicPayload>(recording: &SharedRecording, header: &SampleHeader, payload: &T) {
+    let mut slot = recording.borrow_mut();
+    if let Some(writer) = slot.as_mut()
+        && let Err(e) = writer.write(header, payload)
+    {
+        tracing::warn!(error = %e, "--record: the recording failed and stops here");
+        *slot = None;
+    }
 }
 
 impl<T: TopicPayload> Publisher<T> {
@@ -523,6 +570,7 @@ impl<T: TopicPayload> Publisher<T> {
             .write_payload(*payload)
             .send()
             .map_err(|source| BusError::Send { service, source })?;
+        record_sent(&self.recording, &header, payload);
         self.notifier
             .notify()
             .map(|_| ())

@@ -55,6 +55,15 @@ pub struct StageShell {
     wall_clock: crate::WallClockWatch,
 }
 
+/// The shell's end is its recording's end: the MCAP summary is written when the run loop that
+/// consumed the shell returns (a SIGKILLed service leaves its recording readable up to its last
+/// whole step).
+impl Drop for StageShell {
+    fn drop(&mut self) {
+        self.bus.finish_recording();
+    }
+}
+
 impl StageShell {
     /// Opens the stage's node in the domain of `args` and its marker and health ports.
     pub fn open(stage: Stage, args: &ServiceArgs) -> Result<StageShell, BusError> {
@@ -85,6 +94,42 @@ impl StageShell {
             rt: args.rt,
             wall_clock: crate::WallClockWatch::new(),
         })
+    }
+
+    /// With `--record FILE`: records every sample this service publishes from now on (its
+    /// ports, markers and health), one MCAP chunk per step, described by `scenario` and the
+    /// service's arguments (docs/bus-contract.md "Recordings"). A recording of the simulator is
+    /// what `aods replay` replays. Without `--record`, nothing.
+    pub fn record(&self, args: &ServiceArgs, scenario: &mission::Scenario) -> Result<(), BusError> {
+        let Some(path) = &args.record else {
+            return Ok(());
+        };
+        let argument = args.scenario.as_ref().map_or_else(
+            || mission::DEFAULT_SCENARIO.to_string(),
+            |p| p.display().to_string(),
+        );
+        let epoch_ns = scenario.epoch().map_or(0, |e| e.tai_ns());
+        let (timing, speed) = match self.timing {
+            Timing::Lockstep { .. } => ("lockstep".to_string(), None),
+            Timing::Realtime { speed } => (format!("realtime x{speed}"), Some(speed)),
+        };
+        let info = recording::RunInfo {
+            format_version: recording::FORMAT_VERSION,
+            scenario_toml: mission::Scenario::text(&argument),
+            scenario: argument,
+            seed: args.seed.unwrap_or(scenario.seed),
+            epoch_ns,
+            duration_s: args.duration_s.unwrap_or(scenario.duration_s),
+            convergence_s: 1800.0,
+            timing,
+            speed,
+            aods_version: env!("CARGO_PKG_VERSION").to_string(),
+        };
+        let writer = recording::RecordingWriter::create(path, &info)
+            .map_err(|e| BusError::Recording(e.to_string()))?;
+        self.bus.record_into(writer);
+        tracing::info!(file = %path.display(), "recording what this service publishes");
+        Ok(())
     }
 
     /// The node, to open the service's own ports.
@@ -172,6 +217,7 @@ impl StageShell {
         };
         let published = self.publication_time(marker.t_ns);
         self.markers_out.send(marker.t_ns, published, &marker)?;
+        self.bus.end_recorded_step();
         self.last_step = Some(marker);
         Ok(())
     }

@@ -41,6 +41,7 @@ fn run() -> Result<(), Error> {
     let mut stage = AttitudeStage::new(&scenario)?;
 
     let shell = StageShell::open(Stage::AttitudeUkf, &args)?;
+    shell.record(&args, &scenario)?;
     let bus = shell.bus();
     let sun: Subscriber<SunVector> = bus.subscriber()?;
     let mag: Subscriber<MagVector> = bus.subscriber()?;

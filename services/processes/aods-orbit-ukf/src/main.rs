@@ -43,6 +43,7 @@ fn run() -> Result<(), Error> {
     let mut stage = OrbitStage::new(&scenario, epoch)?;
 
     let shell = StageShell::open(Stage::OrbitUkf, &args)?;
+    shell.record(&args, &scenario)?;
     let fixes: Subscriber<GpsFix> = shell.bus().subscriber()?;
     let mut estimate_out: Publisher<OrbitEstimate> = shell.bus().publisher()?;
     let mut power_out: Publisher<GpsPowerCommand> = shell.bus().publisher()?;

@@ -33,6 +33,7 @@ fn run() -> Result<(), Error> {
     let mut stage = PrefilterStage::new(&scenario)?;
 
     let shell = StageShell::open(Stage::Prefilter, &args)?;
+    shell.record(&args, &scenario)?;
     let frames: Subscriber<SensorFrame> = shell.bus().subscriber()?;
     let mut out = Outputs {
         sun: shell.bus().publisher()?,

@@ -26,6 +26,7 @@ fn run() -> Result<(), Error> {
     let mut acquisition = Acquisition::new(mission::range_limits(&scenario))?;
 
     let shell = StageShell::open(Stage::Acquisition, &args)?;
+    shell.record(&args, &scenario)?;
     let power_commands: Subscriber<GpsPowerCommand> = shell.bus().subscriber()?;
     let mut frames_out: Publisher<SensorFrame> = shell.bus().publisher()?;
     let mut gps_out: Publisher<GpsFix> = shell.bus().publisher()?;

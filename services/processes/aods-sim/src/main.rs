@@ -113,6 +113,7 @@ fn run() -> Result<(), Error> {
         bus::Timing::Realtime { .. } => &FLIGHT_CONSUMERS,
     };
     let shell = StageShell::open(Stage::Sim, &args)?;
+    shell.record(&args, &scenario)?;
     let bus = shell.bus();
     let mut ports = Ports {
         sun: bus.publisher()?,
