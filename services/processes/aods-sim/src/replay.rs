@@ -37,8 +37,8 @@ pub struct Replay {
 
 /// The step a sample valid at `t_ns` is published in: the first step at or after it.
 fn step_of(epoch_ns: i64, t_ns: i64) -> Option<u64> {
-    let after = t_ns.checked_sub(epoch_ns)?;
-    u64::try_from(after.div_euclid(STEP_NS) + i64::from(after.rem_euclid(STEP_NS) != 0)).ok()
+    let after = t_ns.checked_sub(epoch_ns).filter(|d| *d >= 0)?;
+    u64::try_from(after / STEP_NS + i64::from(after % STEP_NS != 0)).ok()
 }
 
 impl Replay {
