@@ -1029,6 +1029,28 @@ topic!(
 );
 topic!(OrbitCheckpoint, "checkpoint/orbit", qos(DATA_QUEUE, 2, 0));
 
+/// Every topic of the contract, in the order of docs/bus-contract.md.
+pub const ALL_TOPICS: [Topic; 18] = [
+    RawSunSensors::TOPIC,
+    RawMagnetometer::TOPIC,
+    RawStarTracker::TOPIC,
+    RawGpsFix::TOPIC,
+    GpsPowerRail::TOPIC,
+    SensorFrame::TOPIC,
+    GpsFix::TOPIC,
+    GpsPowerCommand::TOPIC,
+    SunVector::TOPIC,
+    MagVector::TOPIC,
+    StarTrackerQuat::TOPIC,
+    OrbitEstimate::TOPIC,
+    AttitudeEstimate::TOPIC,
+    Truth::TOPIC,
+    StepDone::TOPIC,
+    Health::TOPIC,
+    AttitudeCheckpoint::TOPIC,
+    OrbitCheckpoint::TOPIC,
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1038,29 +1060,6 @@ mod tests {
         // SAFETY: `ZeroCopySend::type_name` has no precondition for the caller; it is `unsafe`
         // because implementors must keep the name unique for the layout.
         unsafe { <T as ZeroCopySend>::type_name() }
-    }
-
-    fn all_topics() -> [Topic; 18] {
-        [
-            RawSunSensors::TOPIC,
-            RawMagnetometer::TOPIC,
-            RawStarTracker::TOPIC,
-            RawGpsFix::TOPIC,
-            GpsPowerRail::TOPIC,
-            SensorFrame::TOPIC,
-            GpsFix::TOPIC,
-            GpsPowerCommand::TOPIC,
-            SunVector::TOPIC,
-            MagVector::TOPIC,
-            StarTrackerQuat::TOPIC,
-            OrbitEstimate::TOPIC,
-            AttitudeEstimate::TOPIC,
-            Truth::TOPIC,
-            StepDone::TOPIC,
-            Health::TOPIC,
-            AttitudeCheckpoint::TOPIC,
-            OrbitCheckpoint::TOPIC,
-        ]
     }
 
     #[test]
@@ -1103,7 +1102,7 @@ mod tests {
 
     #[test]
     fn topics_are_unique_and_restart_safe() {
-        let topics = all_topics();
+        let topics = ALL_TOPICS;
         for (i, a) in topics.iter().enumerate() {
             assert!(
                 a.qos.safe_overflow,

@@ -1712,7 +1712,8 @@ fn latency_json(s: &ErrorSeries) -> Value {
     json!({ "count": s.len(), "p50": p50, "p99": p99, "max": max })
 }
 
-fn health_json(h: &Health) -> Value {
+/// A health report's counters as the summaries show them (`aods run --json`, `aods top`).
+pub(crate) fn health_json(h: &Health) -> Value {
     json!({
         "accepted": h.accepted,
         "rejected_non_finite": h.rejected_non_finite,

@@ -59,26 +59,7 @@ pub struct TopArgs {
 }
 
 /// Every topic of the bus contract, in the order of the view (docs/bus-contract.md).
-const TOPICS: [Topic; 18] = [
-    RawSunSensors::TOPIC,
-    RawMagnetometer::TOPIC,
-    RawStarTracker::TOPIC,
-    RawGpsFix::TOPIC,
-    GpsPowerRail::TOPIC,
-    SensorFrame::TOPIC,
-    GpsFix::TOPIC,
-    GpsPowerCommand::TOPIC,
-    SunVector::TOPIC,
-    MagVector::TOPIC,
-    StarTrackerQuat::TOPIC,
-    OrbitEstimate::TOPIC,
-    AttitudeEstimate::TOPIC,
-    Truth::TOPIC,
-    StepDone::TOPIC,
-    Health::TOPIC,
-    AttitudeCheckpoint::TOPIC,
-    OrbitCheckpoint::TOPIC,
-];
+const TOPICS: [Topic; 18] = ipc_types::ALL_TOPICS;
 
 /// The index of `T`'s topic in [`TOPICS`].
 fn index_of<T: TopicPayload>() -> usize {

@@ -251,7 +251,7 @@ impl InputGuard {
         let node = match source {
             None => None,
             Some((source, alive)) => {
-                if self.second_live_producer(source.node, now_ns, alive) {
+                if self.second_live_producer(source.node, alive) {
                     self.counts.second_producer += 1;
                     return Err(Rejection::SecondProducer);
                 }
@@ -272,12 +272,7 @@ impl InputGuard {
     }
 
     /// Whether a sample from `node` comes from a second live producer.
-    fn second_live_producer(
-        &mut self,
-        node: u128,
-        _now_ns: i64,
-        alive: impl FnOnce(u128) -> bool,
-    ) -> bool {
+    fn second_live_producer(&mut self, node: u128, alive: impl FnOnce(u128) -> bool) -> bool {
         let Some(owner) = self.owner else {
             return false;
         };

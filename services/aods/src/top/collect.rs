@@ -4,7 +4,7 @@
 //! in (`now_ns`, `CLOCK_MONOTONIC` in the process part), so everything here is unit-tested.
 
 use engine::stats::ErrorSeries;
-use ipc_types::{Health, SampleHeader, Stage, StartKind, StepDone};
+use ipc_types::{Health, SampleHeader, Stage, StepDone};
 use std::collections::BTreeMap;
 
 /// The prefix every topic name carries (docs/bus-contract.md "Naming conventions").
@@ -129,11 +129,6 @@ pub fn service_name(code: u8) -> String {
         || format!("stage {code}"),
         |stage| stage.binary_name().to_string(),
     )
-}
-
-/// The name of a `Health::start` code.
-pub fn start_name(code: u8) -> &'static str {
-    StartKind::from_code(code).map_or("unknown", StartKind::name)
 }
 
 /// The estimates of one kind received in a window.
@@ -650,8 +645,6 @@ mod tests {
             "aods-sensor-acquisition"
         );
         assert_eq!(service_name(42), "stage 42");
-        assert_eq!(start_name(3), "warm");
-        assert_eq!(start_name(9), "unknown");
     }
 
     #[test]

@@ -261,28 +261,16 @@ pub fn json(header: &Header<'_>, s: &Snapshot, ended: Option<EndReason>) -> Valu
         .iter()
         .map(|row| {
             let h = &row.health;
-            (
-                row.name.clone(),
-                json!({
-                    "stage": h.stage,
-                    "accepted": h.accepted,
-                    "rejected_non_finite": h.rejected_non_finite,
-                    "rejected_duplicate": h.rejected_duplicate,
-                    "rejected_time_backwards": h.rejected_time_backwards,
-                    "rejected_time_ahead": h.rejected_time_ahead,
-                    "rejected_second_producer": h.rejected_second_producer,
-                    "input_lost": h.input_lost,
-                    "upstream_restarts": h.upstream_restarts,
-                    "stale_steps": h.stale_steps,
-                    "swept_notifications": h.swept_notifications,
-                    "start": super::collect::start_name(h.start),
-                    "checkpoints_saved": h.checkpoints_saved,
-                    "checkpoint_failures": h.checkpoint_failures,
-                    "restarts": row.restarts,
-                    "producer_instance_id": row.instance,
-                    "last_s": row.age_s,
-                }),
-            )
+            let mut counters = crate::run::health_json(h);
+            if let Value::Object(keys) = &mut counters {
+                keys.extend([
+                    ("stage".to_string(), json!(h.stage)),
+                    ("restarts".to_string(), json!(row.restarts)),
+                    ("producer_instance_id".to_string(), json!(row.instance)),
+                    ("last_s".to_string(), json!(row.age_s)),
+                ]);
+            }
+            (row.name.clone(), counters)
         })
         .collect();
     json!({
