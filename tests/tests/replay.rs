@@ -197,10 +197,23 @@ fn a_changed_filter_and_a_damaged_recording_replay_and_say_so() {
     );
     assert_domain_clean(&domain);
 
-    // One byte flipped in the middle: the chunk's CRC stops the reading there, and nothing of
-    // the damaged chunk is replayed (every estimate compared is identical).
+    // One byte flipped in the records of the middle chunk: the chunk's CRC stops the reading
+    // there, and nothing of the damaged chunk is replayed (every estimate compared is
+    // identical). The byte is found from the file's chunk index: the middle of the file may
+    // fall in a message index, which MCAP does not checksum, and where it falls depends on the
+    // length of the run's names.
+    let summary = mcap::Summary::read(&whole)
+        .expect("a readable summary")
+        .expect("a summary section");
+    let chunk = &summary.chunk_indexes[summary.chunk_indexes.len() / 2];
+    // Opcode, record length, start and end time, uncompressed size and CRC, the compression
+    // string (empty: the recordings are not compressed) and the records' length.
+    let records_start = chunk.chunk_start_offset + 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8;
+    assert!(chunk.compression.is_empty(), "{}", chunk.compression);
+    let at = chunk.chunk_start_offset + chunk.chunk_length / 2;
+    assert!(at > records_start, "{chunk:?}");
     let mut flipped = whole.clone();
-    flipped[whole.len() / 2] ^= 0x10;
+    flipped[usize::try_from(at).expect("an offset")] ^= 0x10;
     let corrupt = dir.join("corrupt.mcap");
     std::fs::write(&corrupt, &flipped).expect("corrupt");
     let domain = unique_domain("crc");
