@@ -492,7 +492,7 @@ pub struct StepDone {
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("aods::HealthV6")
+    type_name("aods::HealthV7")
 )]
 #[repr(C)]
 pub struct Health {
@@ -531,6 +531,21 @@ pub struct Health {
     /// Steps of the wall clock (`CLOCK_REALTIME` against `CLOCK_MONOTONIC`) the service saw:
     /// an NTP or GPS time-set. Nothing of the system runs on the wall clock; this reports it.
     pub wall_clock_steps: u64,
+    /// Cycle deadlines missed since start: acquisition's flight schedule (a cycle served after
+    /// its successor's deadline, or skipped), the device emulator's step grid.
+    pub deadline_overruns: u64,
+    /// Device data refused by acquisition's device layer: a garbled, truncated or
+    /// checksum-failed sentence or frame, an out-of-range raw count.
+    pub device_rejected: u64,
+    /// Device readings refused because the device repeated the same value for too long.
+    pub device_frozen: u64,
+    /// Device I/O faults: a line that ended (EOF, EIO: unplugged), a read that failed.
+    pub device_errors: u64,
+    /// Corrections of the OBC's TAI clock from GPS time (acquisition; docs/design.md
+    /// "Time on the OBC").
+    pub obc_time_corrections: u64,
+    /// The last GPS time minus the OBC's TAI clock, ns, when a fix was heard (0 before).
+    pub obc_time_offset_ns: i64,
 }
 
 /// How a service with state started: what its health reports and its log says.

@@ -106,7 +106,8 @@ le_struct! {
         stage, accepted, rejected_non_finite, rejected_duplicate, rejected_time_backwards,
         rejected_time_ahead, rejected_second_producer, input_lost, upstream_restarts,
         stale_steps, swept_notifications, start, checkpoints_saved, checkpoint_failures,
-        wall_clock_steps,
+        wall_clock_steps, deadline_overruns, device_rejected, device_frozen, device_errors,
+        obc_time_corrections, obc_time_offset_ns,
     }
 }
 

@@ -1729,6 +1729,12 @@ pub(crate) fn health_json(h: &Health) -> Value {
         "checkpoints_saved": h.checkpoints_saved,
         "checkpoint_failures": h.checkpoint_failures,
         "wall_clock_steps": h.wall_clock_steps,
+        "deadline_overruns": h.deadline_overruns,
+        "device_rejected": h.device_rejected,
+        "device_frozen": h.device_frozen,
+        "device_errors": h.device_errors,
+        "obc_time_corrections": h.obc_time_corrections,
+        "obc_time_offset_ns": h.obc_time_offset_ns,
     })
 }
 

@@ -22,6 +22,26 @@ pub enum Timing {
     },
 }
 
+/// Where sensor acquisition reads its devices (`--devices`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Devices {
+    /// The device emulator's raw topics (`aods-sim`; hardware in the loop over shared memory).
+    #[default]
+    Emulated,
+    /// Real Linux interfaces: serial lines, IIO, GPIO (paths from the scenario).
+    Linux,
+}
+
+impl Devices {
+    /// The name `--devices` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Devices::Emulated => "emulated",
+            Devices::Linux => "linux",
+        }
+    }
+}
+
 /// Default wall time before a lagging lockstep stage is declared absent. Generous compared with
 /// one step's processing (milliseconds), so a loaded machine does not break determinism.
 pub const DEFAULT_STAGE_TIMEOUT: Duration = Duration::from_secs(2);
@@ -56,6 +76,14 @@ pub struct ServiceArgs {
     /// Directory of the filters' checkpoint store (`--state-dir DIR`; default:
     /// [`crate::checkpoint::store_dir`]).
     pub state_dir: Option<PathBuf>,
+    /// Acquisition's device backend (`--devices emulated|linux`; `--replay FILE` overrides).
+    pub devices: Devices,
+    /// The `CLOCK_MONOTONIC` instant, ns, at which the scenario's epoch is
+    /// (`--time-anchor-ns N`): the OBC clock as set by ground before the run, shared by
+    /// acquisition's cycles and the device emulator's world on one machine (`aods run` gives
+    /// it in real time; docs/design.md "Flight timing"). Without it acquisition reads the
+    /// system clock and anchors its cycles at its own start.
+    pub time_anchor_ns: Option<i64>,
 }
 
 impl ServiceArgs {
@@ -87,6 +115,8 @@ impl ServiceArgs {
             supervisor_pid: None,
             rt: false,
             state_dir: None,
+            devices: Devices::default(),
+            time_anchor_ns: None,
         };
         let mut realtime = false;
         let mut speed: f64 = 1.0;
@@ -115,6 +145,19 @@ impl ServiceArgs {
                 "--supervisor-pid" => parsed.supervisor_pid = Some(number(flag, &value()?)?),
                 "--rt" => parsed.rt = true,
                 "--state-dir" => parsed.state_dir = Some(PathBuf::from(value()?)),
+                "--devices" => {
+                    parsed.devices = match value()?.as_str() {
+                        "emulated" => Devices::Emulated,
+                        "linux" => Devices::Linux,
+                        other => {
+                            return Err(BusError::InvalidArgument {
+                                argument: flag.clone(),
+                                reason: format!("{other:?} is not emulated or linux"),
+                            });
+                        }
+                    }
+                }
+                "--time-anchor-ns" => parsed.time_anchor_ns = Some(number(flag, &value()?)?),
                 other => {
                     return Err(BusError::InvalidArgument {
                         argument: other.to_string(),
@@ -195,6 +238,14 @@ impl ServiceArgs {
             out.push("--state-dir".to_string());
             out.push(dir.display().to_string());
         }
+        if self.devices != Devices::default() {
+            out.push("--devices".to_string());
+            out.push(self.devices.name().to_string());
+        }
+        if let Some(anchor) = self.time_anchor_ns {
+            out.push("--time-anchor-ns".to_string());
+            out.push(anchor.to_string());
+        }
         out
     }
 }
@@ -243,6 +294,10 @@ mod tests {
                 "x.toml",
                 "--state-dir",
                 "/run/aods",
+                "--devices",
+                "linux",
+                "--time-anchor-ns",
+                "123456789",
             ]),
             Some("env".to_string()),
             Some("env.toml".to_string()),
@@ -253,6 +308,8 @@ mod tests {
         assert_eq!(a.seed, Some(3));
         assert_eq!(a.scenario, Some(PathBuf::from("x.toml")));
         assert_eq!(a.state_dir, Some(PathBuf::from("/run/aods")));
+        assert_eq!(a.devices, Devices::Linux);
+        assert_eq!(a.time_anchor_ns, Some(123_456_789));
         let again = ServiceArgs::parse(&a.to_args(), None, None).expect("round trip");
         assert_eq!(again, a);
     }
@@ -265,6 +322,7 @@ mod tests {
             (vec!["--duration-s", "-1"], "--duration-s"),
             (vec!["--domain"], "--domain"),
             (vec!["--frobnicate"], "--frobnicate"),
+            (vec!["--devices", "radio"], "--devices"),
         ] {
             match ServiceArgs::parse(&strings(&args), None, None) {
                 Err(BusError::InvalidArgument { argument, .. }) => assert_eq!(argument, flag),

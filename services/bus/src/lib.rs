@@ -51,14 +51,14 @@ pub mod stage;
 pub mod supervision;
 pub mod systemd;
 
-pub use args::{DEFAULT_STAGE_TIMEOUT, ServiceArgs, Timing};
+pub use args::{DEFAULT_STAGE_TIMEOUT, Devices, ServiceArgs, Timing};
 pub use checkpoint::{Checkpoints, StateReport, StoreError, Stored};
 pub use error::BusError;
 pub use guard::{GuardCounts, InputGuard, Rejection, Source};
 pub use lockstep::{DeclaredAbsent, LockstepGate};
 pub use node::{Bus, Domain, Publisher, Received, SHM_NEEDED_BYTES, Subscriber, WakeSource};
 pub use runloop::{Flow, LoopExit, Wake};
-pub use stage::{Phase, StageShell, StepReport};
+pub use stage::{ClockReport, DeviceCounts, Phase, StageShell, StepReport};
 
 /// Sets up `tracing` for the process: human-readable lines on stderr, filtered by `RUST_LOG`
 /// (default `info`), coloured only when stderr is a terminal (plain text for journald, a log

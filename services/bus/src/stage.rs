@@ -23,9 +23,45 @@ pub struct StepReport {
     pub stale_steps: u64,
     /// A filter's start and checkpoints ([`crate::Checkpoints::report`]).
     pub state: StateReport,
+    /// Acquisition's device layer: data refused, frozen devices, I/O faults, since start.
+    pub devices: DeviceCounts,
+    /// Acquisition's OBC clock against GPS time.
+    pub clock: ClockReport,
     /// Leave the run loop once this step is marked (the recorder after the final step; flight
     /// services never set it and run until SIGTERM).
     pub finished: bool,
+}
+
+/// Counters of acquisition's device layer since start (`Health::device_*`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DeviceCounts {
+    /// Device data refused: a garbled, truncated or checksum-failed sentence or frame, an
+    /// out-of-range raw count.
+    pub rejected: u64,
+    /// Readings refused because a device repeated one value for too long.
+    pub frozen: u64,
+    /// I/O faults: a line that ended (EOF, EIO), a read that failed.
+    pub errors: u64,
+}
+
+impl DeviceCounts {
+    /// Element-wise sum over devices.
+    pub fn plus(self, other: DeviceCounts) -> DeviceCounts {
+        DeviceCounts {
+            rejected: self.rejected + other.rejected,
+            frozen: self.frozen + other.frozen,
+            errors: self.errors + other.errors,
+        }
+    }
+}
+
+/// Acquisition's OBC clock against GPS time (`Health::obc_time_*`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ClockReport {
+    /// Corrections of the OBC clock from GPS time since start.
+    pub corrections: u64,
+    /// GPS time minus the OBC clock at the last fix, ns (0 before the first).
+    pub offset_ns: i64,
 }
 
 /// One lockstep phase of a consumer: when every present stage of `upstream` marked a step,
@@ -190,6 +226,11 @@ impl StageShell {
             );
         }
         self.health.wall_clock_steps = self.wall_clock.steps();
+        self.health.device_rejected = report.devices.rejected;
+        self.health.device_frozen = report.devices.frozen;
+        self.health.device_errors = report.devices.errors;
+        self.health.obc_time_corrections = report.clock.corrections;
+        self.health.obc_time_offset_ns = report.clock.offset_ns;
         let t = self.last_step.map_or(0, |m| m.t_ns);
         let published = self.publication_time(t);
         let health = self.health;

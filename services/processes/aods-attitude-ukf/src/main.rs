@@ -116,6 +116,7 @@ fn run() -> Result<(), Error> {
                 stale_steps: stage.counters().stale_steps,
                 state: checkpoints.report(),
                 finished: false,
+                ..StepReport::default()
             })
         },
     )?;

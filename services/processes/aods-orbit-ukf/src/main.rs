@@ -95,6 +95,7 @@ fn run() -> Result<(), Error> {
             stale_steps: stage.stale_steps(),
             state: checkpoints.report(),
             finished: false,
+            ..StepReport::default()
         })
     })?;
     tracing::info!(

@@ -89,6 +89,7 @@ fn run() -> Result<(), Error> {
             stale_steps,
             state: bus::StateReport::default(),
             finished: false,
+            ..StepReport::default()
         })
     })?;
     tracing::info!(?exit, counters = ?stage.counters(), "prefilter stopped");

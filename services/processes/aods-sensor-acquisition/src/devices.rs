@@ -4,7 +4,7 @@
 //! CSV file. The pure step (`acquisition::Acquisition`) knows neither.
 
 use crate::error::AcquisitionServiceError as Error;
-use bus::{Bus, GuardCounts, InputGuard, Publisher, Subscriber, WakeSource};
+use bus::{Bus, DeviceCounts, GuardCounts, InputGuard, Publisher, Subscriber, WakeSource};
 use ipc_types::{
     GpsPowerRail, RawGpsFix, RawMagnetometer, RawReading, RawStarTracker, RawSunSensors,
 };
@@ -24,6 +24,11 @@ pub trait SensorDriver {
     fn set_gps_power(&mut self, t_ns: i64, on: bool) -> Result<(), Error>;
     /// Counters of the driver's own input checks (bus drivers: duplicates, time, NaN).
     fn input_counts(&self) -> GuardCounts;
+    /// Counters of the device layer's own checks (real devices: garbled or frozen data, I/O
+    /// faults); none for a bus or replay driver.
+    fn device_counts(&self) -> DeviceCounts {
+        DeviceCounts::default()
+    }
 }
 
 /// The simulator's raw hardware topics (the hardware stand-in), subscribed once at start-up.

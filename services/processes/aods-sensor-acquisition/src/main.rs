@@ -90,6 +90,8 @@ fn run() -> Result<(), Error> {
             Ok(StepReport {
                 inputs: driver.input_counts().plus(command_guard.counts()),
                 stale_steps,
+                devices: driver.device_counts(),
+                clock: bus::ClockReport::default(),
                 state: bus::StateReport::default(),
                 finished: false,
             })
