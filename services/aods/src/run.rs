@@ -379,6 +379,13 @@ impl Plan {
         service_args.duration_s = Some(duration_s);
         // The services die with this process, even when it is SIGKILLed.
         service_args.supervisor_pid = Some(std::process::id());
+        if args.pacing.realtime {
+            // The OBC clock as set by ground, and the device emulator's world, on one grid:
+            // the scenario's epoch a start-up allowance from now (docs/design.md "Flight
+            // timing").
+            let allowance = i64::try_from(START_ALLOWANCE.as_nanos()).unwrap_or(i64::MAX);
+            service_args.time_anchor_ns = Some(bus::monotonic_ns() + allowance);
+        }
         if let Some(dir) = &args.run.out {
             prepare_out_dir(dir)?;
         }
@@ -622,6 +629,11 @@ fn launch(plan: &Plan) -> anyhow::Result<Launched> {
         pids,
     })
 }
+
+/// Real time: how long after the services are spawned the run's first step is due (the
+/// time anchor). Start-up (process, node and ports) takes 0.1-0.3 s per service here; a
+/// service still starting at the anchor joins at the cycle then due.
+const START_ALLOWANCE: Duration = Duration::from_millis(1500);
 
 /// Starts every child in order; if one cannot be started, kills those already started.
 fn start_services(binaries: &[(Stage, PathBuf)], args: &[String]) -> anyhow::Result<Vec<Service>> {
@@ -1151,9 +1163,12 @@ struct Recorder {
     attitude: BTreeMap<i64, (attitude_ukf::AttitudeEstimate, AcceptedUpdates)>,
     /// Orbit estimates, with what each reports of the fix used in the step that made it.
     orbit: BTreeMap<i64, OrbitReport>,
-    /// When the simulator published the sensor samples of each recent step (its truth
-    /// sample's header, TAI ns), by valid time; kept for [`LATENCY_HORIZON_NS`].
+    /// When each recent step's sensor samples were read, by valid time, kept for
+    /// [`LATENCY_HORIZON_NS`]: in real time the flight cycle's deadline (acquisition reads its
+    /// devices then), in lockstep the simulator's publication (its truth sample's header).
     samples_published_ns: BTreeMap<i64, i64>,
+    /// Real time: the flight cycles' grid, (time anchor, speed).
+    flight_grid: Option<(i64, f64)>,
     last_orbit: Option<OrbitOutput>,
     extrapolation_gravity: Geopotential,
     collector: Collector,
@@ -1167,9 +1182,9 @@ struct Recorder {
     attitude_first_t_ns: Option<i64>,
     health: BTreeMap<u8, Health>,
     /// Wall-clock latency of each attitude estimate received, us, whether or not its step is
-    /// evaluated: its publication minus the simulator's publication of the step's sensor
-    /// samples (both header `t_published_ns`, `CLOCK_MONOTONIC` in real time; zero in
-    /// lockstep, where they are the step time).
+    /// evaluated: its publication (header `t_published_ns`, `CLOCK_MONOTONIC` in real time)
+    /// minus the step's flight-cycle deadline (real time; zero in lockstep, where both are
+    /// the step time).
     attitude_latency_us: ErrorSeries,
     /// The same for each orbit estimate.
     orbit_latency_us: ErrorSeries,
@@ -1208,6 +1223,10 @@ impl Recorder {
             attitude: BTreeMap::new(),
             orbit: BTreeMap::new(),
             samples_published_ns: BTreeMap::new(),
+            flight_grid: plan
+                .service_args
+                .time_anchor_ns
+                .map(|anchor| (anchor, plan.args.pacing.speed)),
             last_orbit: None,
             extrapolation_gravity: Geopotential::j2_only(),
             collector: Collector::new(steps),
@@ -1268,7 +1287,11 @@ impl Recorder {
     }
 
     fn truth(&mut self, t_ns: i64, published_ns: i64, truth: Truth) {
-        self.samples_published_ns.insert(t_ns, published_ns);
+        let read_ns = match self.flight_grid {
+            Some((anchor, speed)) => anchor + ((t_ns - self.epoch_ns) as f64 / speed) as i64,
+            None => published_ns,
+        };
+        self.samples_published_ns.insert(t_ns, read_ns);
         self.truth.insert(t_ns, truth);
     }
 
@@ -1641,8 +1664,22 @@ fn bus_json(plan: &Plan, recorded: &Recorded) -> Value {
             Stage::from_code(*code).map(|s| (s.binary_name().to_string(), health_json(h)))
         })
         .collect();
+    let overruns = |stage: Stage| {
+        recorder
+            .health
+            .get(&stage.code())
+            .map_or(0, |h| h.deadline_overruns)
+    };
     json!({
         "timing": plan.timing_label(),
+        // Who owns the steps: the simulator's markers in lockstep, acquisition's flight
+        // schedule in real time (docs/design.md "Flight timing").
+        "paced_by": if plan.args.pacing.realtime { "acquisition" } else { "simulator" },
+        "devices": plan.service_args.devices.name(),
+        // Flight-cycle deadlines acquisition missed; world steps the device emulator produced
+        // after their deadline.
+        "deadline_overruns": overruns(Stage::Acquisition),
+        "emulator_late_steps": overruns(Stage::Sim),
         "wall_s": recorded.wall_s,
         // Real time only: in lockstep every stamp is the step's simulated time.
         "latency_us": plan.args.pacing.realtime.then(|| json!({

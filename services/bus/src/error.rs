@@ -23,6 +23,9 @@ use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunEr
 /// `source`), so a caller can tell a full queue from a dead peer.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum BusError {
+    /// The flight schedule's timer could not be created or armed.
+    #[error("cycle timer: {0}")]
+    Clock(String),
     /// The service's own recording (`--record FILE`) could not be created.
     #[error("--record: {0}")]
     Recording(String),

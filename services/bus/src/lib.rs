@@ -41,6 +41,7 @@
 mod args;
 pub mod checkpoint;
 mod error;
+pub mod flight;
 mod guard;
 mod lockstep;
 mod node;
@@ -58,7 +59,7 @@ pub use guard::{GuardCounts, InputGuard, Rejection, Source};
 pub use lockstep::{DeclaredAbsent, LockstepGate};
 pub use node::{Bus, Domain, Publisher, Received, SHM_NEEDED_BYTES, Subscriber, WakeSource};
 pub use runloop::{Flow, LoopExit, Wake};
-pub use stage::{ClockReport, DeviceCounts, Phase, StageShell, StepReport};
+pub use stage::{DeviceCounts, FlightSchedule, Phase, StageShell, StepReport};
 
 /// Sets up `tracing` for the process: human-readable lines on stderr, filtered by `RUST_LOG`
 /// (default `info`), coloured only when stderr is a terminal (plain text for journald, a log

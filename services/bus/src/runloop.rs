@@ -37,6 +37,12 @@ pub enum Wake {
         /// Service name of the topic.
         service: &'static str,
     },
+    /// The cycle timer ([`crate::flight::CycleTimer`]) fired `expirations` times since the
+    /// last call (more than once: deadlines passed while the process was busy or stopped).
+    Cycle {
+        /// Timer expirations read.
+        expirations: u64,
+    },
 }
 
 /// What the handler wants next.
@@ -143,6 +149,19 @@ pub fn run<E: From<BusError>>(
     tick_period: Option<Duration>,
     deadline_speed: Option<f64>,
     stats: &LoopStats,
+    handler: impl FnMut(Wake) -> Result<Flow, E>,
+) -> Result<LoopExit, E> {
+    run_timed(inputs, None, tick_period, deadline_speed, stats, handler)
+}
+
+/// As [`run`], with a cycle timer attached to the WaitSet: the handler is called with
+/// [`Wake::Cycle`] when it fires (after the inputs of the same wake-up were handled).
+pub fn run_timed<E: From<BusError>>(
+    inputs: &[&dyn WakeSource],
+    timer: Option<&crate::flight::CycleTimer>,
+    tick_period: Option<Duration>,
+    deadline_speed: Option<f64>,
+    stats: &LoopStats,
     mut handler: impl FnMut(Wake) -> Result<Flow, E>,
 ) -> Result<LoopExit, E> {
     let waitset = WaitSetBuilder::new()
@@ -169,9 +188,22 @@ pub fn run<E: From<BusError>>(
             )
         })
         .collect();
+    let _timer_guard = match timer {
+        Some(t) => {
+            Some(
+                waitset
+                    .attach_notification(t)
+                    .map_err(|source| BusError::WaitSetAttach {
+                        what: "cycle timer",
+                        source,
+                    })?,
+            )
+        }
+        None => None,
+    };
     // A WaitSet needs at least one attachment; a loop with only a tick (e.g. the simulator in
     // real time) gets it from an interval far longer than any run.
-    let _keepalive = if guards.is_empty() {
+    let _keepalive = if guards.is_empty() && timer.is_none() {
         Some(
             waitset
                 .attach_interval(Duration::from_secs(3600))
@@ -254,6 +286,13 @@ pub fn run<E: From<BusError>>(
             }
         }
         if any_notified && handler(Wake::Inputs)? == Flow::Stop {
+            return Ok(LoopExit::Stopped);
+        }
+        // Read every wake-up, not only when the WaitSet reported the timer: a pending
+        // expiration is never left behind (the read is one non-blocking syscall).
+        if let Some(expirations) = timer.map(|t| t.take_expirations()).filter(|n| *n > 0)
+            && handler(Wake::Cycle { expirations })? == Flow::Stop
+        {
             return Ok(LoopExit::Stopped);
         }
         if let Some(skipped) = grid.as_mut().and_then(|g| g.poll(Instant::now()))

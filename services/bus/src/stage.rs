@@ -2,6 +2,7 @@
 //! reports and the run loop, so a service's `main.rs` is only "open ports, then per step:
 //! drain inputs -> step -> publish".
 
+use crate::flight::{CycleGrid, CycleTimer, ObcClock};
 use crate::lockstep::{HUNG_FACTOR, HUNG_FACTOR_AT_THE_ENDS};
 use crate::runloop::{self, Flow, LoopExit, LoopStats, Wake};
 use crate::{
@@ -9,7 +10,13 @@ use crate::{
     StateReport, Subscriber, Timing, WakeSource,
 };
 use ipc_types::{Health, Stage, StepDone};
+use std::cell::Cell;
 use std::time::{Duration, Instant};
+
+/// How far ahead of a flight cycle's deadline the device emulator publishes the world's step
+/// for it, as a fraction of the cycle period: a sensor's conversion is ready before the OBC
+/// reads it (docs/design.md "Flight timing").
+pub const EMULATOR_LEAD: f64 = 0.25;
 
 /// Period of the health report and of the lockstep time-out check, wall clock.
 pub const HEALTH_PERIOD: Duration = Duration::from_millis(200);
@@ -25,8 +32,6 @@ pub struct StepReport {
     pub state: StateReport,
     /// Acquisition's device layer: data refused, frozen devices, I/O faults, since start.
     pub devices: DeviceCounts,
-    /// Acquisition's OBC clock against GPS time.
-    pub clock: ClockReport,
     /// Leave the run loop once this step is marked (the recorder after the final step; flight
     /// services never set it and run until SIGTERM).
     pub finished: bool,
@@ -55,13 +60,19 @@ impl DeviceCounts {
     }
 }
 
-/// Acquisition's OBC clock against GPS time (`Health::obc_time_*`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct ClockReport {
-    /// Corrections of the OBC clock from GPS time since start.
-    pub corrections: u64,
-    /// GPS time minus the OBC clock at the last fix, ns (0 before the first).
-    pub offset_ns: i64,
+/// Acquisition's flight schedule in real time (docs/design.md "Flight timing"): its cycles on
+/// `grid`, each marked as `marks_as` at the OBC time `clock` gives it; the cycle `last` (if
+/// any) is the run's final step.
+#[derive(Debug, Clone, Copy)]
+pub struct FlightSchedule {
+    /// The cycle deadlines on `CLOCK_MONOTONIC`.
+    pub grid: CycleGrid,
+    /// The OBC's TAI clock, one time per cycle.
+    pub clock: ObcClock,
+    /// The final cycle (`--duration-s`); `None`: the service runs until stopped.
+    pub last: Option<u64>,
+    /// The stage code the cycles' markers carry.
+    pub marks_as: Stage,
 }
 
 /// One lockstep phase of a consumer: when every present stage of `upstream` marked a step,
@@ -89,6 +100,10 @@ pub struct StageShell {
     notified_ready: bool,
     rt: bool,
     wall_clock: crate::WallClockWatch,
+    /// The OBC clock of a flight schedule ([`StageShell::run_flight`]).
+    obc_clock: Cell<Option<ObcClock>>,
+    /// `--time-anchor-ns`: the `CLOCK_MONOTONIC` instant of the scenario's epoch.
+    time_anchor_ns: Option<i64>,
 }
 
 /// The shell's end is its recording's end: the MCAP summary is written when the run loop that
@@ -129,6 +144,8 @@ impl StageShell {
             notified_ready: false,
             rt: args.rt,
             wall_clock: crate::WallClockWatch::new(),
+            obc_clock: Cell::new(None),
+            time_anchor_ns: args.time_anchor_ns,
         })
     }
 
@@ -229,8 +246,10 @@ impl StageShell {
         self.health.device_rejected = report.devices.rejected;
         self.health.device_frozen = report.devices.frozen;
         self.health.device_errors = report.devices.errors;
-        self.health.obc_time_corrections = report.clock.corrections;
-        self.health.obc_time_offset_ns = report.clock.offset_ns;
+        if let Some(clock) = self.obc_clock.get() {
+            self.health.obc_time_corrections = clock.corrections();
+            self.health.obc_time_offset_ns = clock.last_offset_ns();
+        }
         let t = self.last_step.map_or(0, |m| m.t_ns);
         let published = self.publication_time(t);
         let health = self.health;
@@ -295,11 +314,81 @@ impl StageShell {
     /// As [`StageShell::run_consumer`] with several phases; `on_step` receives the index of
     /// the phase in `phases`. The health report is the one returned last.
     pub fn run_phases<E: From<BusError>>(
+        self,
+        phases: &[Phase<'_>],
+        inputs: &[&dyn WakeSource],
+        on_step: impl FnMut(&StageShell, usize, &StepDone) -> Result<StepReport, E>,
+    ) -> Result<LoopExit, E> {
+        self.run_loop(None, phases, inputs, on_step)
+    }
+
+    /// The OBC time of the flight schedule's clock (`None` outside [`StageShell::run_flight`]).
+    pub fn obc_clock(&self) -> Option<ObcClock> {
+        self.obc_clock.get()
+    }
+
+    /// Checks the flight schedule's OBC clock against a GPS fix read in cycle `cycle` and
+    /// valid at `gps_tai_ns` ([`ObcClock::observe_gps`]); a correction is logged. Returns the
+    /// correction, ns (0 outside a flight schedule).
+    pub fn observe_gps_time(&self, cycle: u64, gps_tai_ns: i64) -> i64 {
+        let Some(mut clock) = self.obc_clock.get() else {
+            return 0;
+        };
+        let correction = clock.observe_gps(cycle, gps_tai_ns);
+        self.obc_clock.set(Some(clock));
+        if correction != 0 {
+            tracing::warn!(
+                cycle,
+                correction_s = correction as f64 * 1e-9,
+                "OBC clock corrected from GPS time (forward: stepped; backward: held)"
+            );
+        }
+        correction
+    }
+
+    /// Runs acquisition's flight schedule until SIGTERM/SIGINT: at every deadline of
+    /// `schedule.grid` (a `timerfd` with absolute deadlines, [`CycleTimer`]) calls `on_step`
+    /// with phase index 0 and the cycle's marker (step = cycle index, time = the OBC clock's),
+    /// then marks the cycle; deadlines missed since the last cycle served (the process was
+    /// busy, stopped or descheduled) are skipped and counted in `Health::deadline_overruns`,
+    /// never served late in a burst. A cycle the clock holds (a backward correction) is
+    /// skipped, not counted. The `phases` after it (e.g. the GPS power relay) are gated on
+    /// their upstream markers as in [`StageShell::run_phases`], with phase index 1, 2, ...
+    pub fn run_flight<E: From<BusError>>(
+        self,
+        schedule: FlightSchedule,
+        phases: &[Phase<'_>],
+        inputs: &[&dyn WakeSource],
+        on_step: impl FnMut(&StageShell, usize, &StepDone) -> Result<StepReport, E>,
+    ) -> Result<LoopExit, E> {
+        self.obc_clock.set(Some(schedule.clock));
+        self.run_loop(Some(schedule), phases, inputs, on_step)
+    }
+
+    fn run_loop<E: From<BusError>>(
         mut self,
+        flight: Option<FlightSchedule>,
         phases: &[Phase<'_>],
         inputs: &[&dyn WakeSource],
         mut on_step: impl FnMut(&StageShell, usize, &StepDone) -> Result<StepReport, E>,
     ) -> Result<LoopExit, E> {
+        // The cycle's phase comes first when there is a flight schedule.
+        let first_gated = usize::from(flight.is_some());
+        let timer = match flight {
+            Some(f) => {
+                let first = f.grid.first_at_or_after(crate::monotonic_ns());
+                if first > 0 {
+                    tracing::info!(
+                        cycle = first,
+                        "starting after the time anchor: the cycles before it are not served"
+                    );
+                }
+                Some((CycleTimer::arm(f.grid, first)?, first))
+            }
+            None => None,
+        };
+        // The next cycle the schedule expects to serve.
+        let mut next_cycle = timer.as_ref().map_or(0, |(_, first)| *first);
         let markers: Subscriber<StepDone> = self.bus.subscriber()?;
         let timeout = self.stage_timeout();
         let hung_factor = if self.stage == Stage::Recorder {
@@ -323,8 +412,9 @@ impl StageShell {
         };
         // After the final step the inputs fall silent until SIGTERM: that is the run's end.
         let mut final_step_done = false;
-        let exit = runloop::run::<E>(
+        let exit = runloop::run_timed::<E>(
             &wake_sources,
+            timer.as_ref().map(|(t, _)| t),
             Some(HEALTH_PERIOD),
             deadline_speed,
             &loop_stats,
@@ -332,6 +422,42 @@ impl StageShell {
                 markers.drain(|m| gates.iter_mut().for_each(|g| g.observe(m.payload)))?;
                 match wake {
                     Wake::Inputs => {}
+                    Wake::Cycle { .. } if final_step_done => {}
+                    Wake::Cycle { .. } => {
+                        let Some(f) = flight else {
+                            return Ok(Flow::Continue);
+                        };
+                        // The cycle due now, whatever the timer's count says (a stopped
+                        // process reads one count for many deadlines on resume).
+                        let Some(due) = f.grid.due_at(crate::monotonic_ns()) else {
+                            return Ok(Flow::Continue);
+                        };
+                        if due < next_cycle {
+                            return Ok(Flow::Continue);
+                        }
+                        let skipped = due - next_cycle;
+                        if skipped > 0 {
+                            self.health.deadline_overruns += skipped;
+                            tracing::warn!(cycle = due, skipped, "flight cycle deadlines missed");
+                        }
+                        next_cycle = due + 1;
+                        let clock = self.obc_clock.get().unwrap_or(f.clock);
+                        if let Some(t_ns) = clock.time_of(due) {
+                            let last = f.last.is_some_and(|l| due >= l);
+                            let step = StepDone {
+                                stage: f.marks_as.code(),
+                                final_step: u8::from(last),
+                                step: due,
+                                t_ns,
+                            };
+                            report = on_step(&self, 0, &step)?;
+                            if last {
+                                self.publish_health(report, &loop_stats)?;
+                                final_step_done = true;
+                            }
+                            self.publish_marker(f.marks_as, step)?;
+                        }
+                    }
                     Wake::Tick { .. } => self.publish_health(report, &loop_stats)?,
                     Wake::MissedDeadline { service } if !final_step_done => {
                         tracing::warn!(service, "input silent past its deadline");
@@ -353,7 +479,8 @@ impl StageShell {
                         tracing::warn!(service, "an input's producer died");
                     }
                 }
-                for (index, (phase, gate)) in phases.iter().zip(gates.iter_mut()).enumerate() {
+                for (i, (phase, gate)) in phases.iter().zip(gates.iter_mut()).enumerate() {
+                    let index = first_gated + i;
                     loop {
                         let ready = {
                             let alive =
@@ -472,46 +599,75 @@ impl StageShell {
                 None => Ok(true),
             }
         };
-        let mut ticks = 0u64;
         let mut wake_sources: Vec<&dyn WakeSource> = vec![&markers];
         wake_sources.extend_from_slice(inputs);
-        let exit = runloop::run::<E>(&wake_sources, Some(tick), None, &loop_stats, |wake| {
-            markers.drain(|m| gate.observe(m.payload))?;
-            if let Wake::Tick { missed } = wake {
-                ticks += 1;
-                if !lockstep && missed > 0 {
-                    tracing::warn!(missed, "real-time step deadlines missed");
-                }
-                // Health every HEALTH_PERIOD, whatever the tick period.
-                if lockstep
-                    || ticks.is_multiple_of(
-                        (HEALTH_PERIOD.as_nanos() / tick.as_nanos().max(1)).max(1) as u64,
-                    )
-                {
+        // Real time: the world's steps on the flight cycles' grid (the time anchor, or now),
+        // each published `EMULATOR_LEAD` of a period before the cycle that reads it.
+        let timer = match self.timing {
+            Timing::Lockstep { .. } => None,
+            Timing::Realtime { .. } => {
+                let lead = tick.mul_f64(EMULATOR_LEAD);
+                let anchor = self.time_anchor_ns.unwrap_or_else(crate::monotonic_ns);
+                let lead_ns = i64::try_from(lead.as_nanos()).unwrap_or(0);
+                let grid = CycleGrid::new(anchor - lead_ns, tick);
+                let first = grid.first_at_or_after(crate::monotonic_ns()).max(next_step);
+                Some(CycleTimer::arm(grid, first)?)
+            }
+        };
+        let health_tick = if lockstep { tick } else { HEALTH_PERIOD };
+        let mut caught_up = false;
+        let exit = runloop::run_timed::<E>(
+            &wake_sources,
+            timer.as_ref(),
+            Some(health_tick),
+            None,
+            &loop_stats,
+            |wake| {
+                markers.drain(|m| gate.observe(m.payload))?;
+                if let Wake::Tick { .. } = wake {
                     self.publish_health(StepReport::default(), &loop_stats)?;
                 }
-            }
-            if lockstep {
-                // Advance as far as the consumers allow.
-                while !finished {
-                    if next_step > 0 {
-                        let alive = |stage: Stage| self.bus.node_alive(stage.host().binary_name());
-                        let reached =
-                            gate.all_reached(next_step - 1, Instant::now(), &alive, &mut absent);
-                        self.log_absent(&mut absent);
-                        if !reached {
-                            break;
+                if lockstep {
+                    // Advance as far as the consumers allow.
+                    while !finished {
+                        if next_step > 0 {
+                            let alive =
+                                |stage: Stage| self.bus.node_alive(stage.host().binary_name());
+                            let reached = gate.all_reached(
+                                next_step - 1,
+                                Instant::now(),
+                                &alive,
+                                &mut absent,
+                            );
+                            self.log_absent(&mut absent);
+                            if !reached {
+                                break;
+                            }
                         }
+                        finished = produce_step(&mut self, next_step)?;
+                        next_step += 1;
                     }
-                    finished = produce_step(&mut self, next_step)?;
-                    next_step += 1;
+                } else if let (Wake::Cycle { .. }, Some(t)) = (wake, timer.as_ref())
+                    && !finished
+                {
+                    let due = t.grid().due_at(crate::monotonic_ns()).unwrap_or(0);
+                    // The world steps one at a time: steps whose deadline passed are produced
+                    // late, in order, and counted (not at the start: a world joining a run
+                    // after its anchor, or rebuilt after a restart, catches up first).
+                    if caught_up && due > next_step {
+                        let late = due - next_step;
+                        self.health.deadline_overruns += late;
+                        tracing::warn!(late, "device emulator steps produced late");
+                    }
+                    caught_up = true;
+                    while !finished && next_step <= due {
+                        finished = produce_step(&mut self, next_step)?;
+                        next_step += 1;
+                    }
                 }
-            } else if !finished && matches!(wake, Wake::Tick { .. }) {
-                finished = produce_step(&mut self, next_step)?;
-                next_step += 1;
-            }
-            Ok(Flow::Continue)
-        })?;
+                Ok(Flow::Continue)
+            },
+        )?;
         Ok(exit)
     }
 }

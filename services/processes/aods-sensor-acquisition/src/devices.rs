@@ -6,7 +6,8 @@
 use crate::error::AcquisitionServiceError as Error;
 use bus::{Bus, DeviceCounts, GuardCounts, InputGuard, Publisher, Subscriber, WakeSource};
 use ipc_types::{
-    GpsPowerRail, RawGpsFix, RawMagnetometer, RawReading, RawStarTracker, RawSunSensors,
+    GpsPowerRail, RawGpsFix, RawMagnetometer, RawReading, RawStarTracker, RawSunSensors, Stage,
+    StepDone,
 };
 use std::path::Path;
 
@@ -38,6 +39,9 @@ pub struct SimRawPorts {
     mag: Subscriber<RawMagnetometer>,
     star_tracker: Subscriber<RawStarTracker>,
     gps: Subscriber<RawGpsFix>,
+    /// The emulator's step markers: its world time, the time the raw samples' tags are
+    /// checked against under flight timing.
+    emulator_steps: Subscriber<StepDone>,
 }
 
 impl SimRawPorts {
@@ -48,6 +52,7 @@ impl SimRawPorts {
             mag: bus.subscriber()?,
             star_tracker: bus.subscriber()?,
             gps: bus.subscriber()?,
+            emulator_steps: bus.subscriber()?,
         })
     }
 
@@ -58,41 +63,58 @@ impl SimRawPorts {
 }
 
 /// Driver over [`SimRawPorts`]. Every raw sample passes an [`InputGuard`] (duplicate
-/// sequence, time too far ahead or backwards, NaN) before it is handed on; a reading latched
-/// after the cycle's time (a simulator that ran ahead during a stall of acquisition) is left
-/// out of the cycle and logged (docs/limitations.md). The power rail is a raw topic too.
+/// sequence, time too far ahead or backwards, NaN) before it is handed on.
+///
+/// In lockstep a reading latched after the cycle's time (a simulator that ran ahead during a
+/// stall of acquisition) is left out of the cycle and logged (docs/limitations.md). Under
+/// flight timing (`flight`) the emulator's time tags are its world's, not the OBC's: they are
+/// checked against the emulator's own step time (its markers, the device clock), and every
+/// reading that arrived by the cycle's deadline belongs to the cycle and is tagged with the
+/// cycle's OBC time, as a driver reading a real device's register would tag it. The power
+/// rail is a raw topic too.
 #[derive(Debug)]
 pub struct SimBusDriver<'a> {
     ports: &'a SimRawPorts,
     power_rail: Publisher<GpsPowerRail>,
     guards: [InputGuard; 4],
+    flight: bool,
+    emulator_t_ns: i64,
 }
 
 impl<'a> SimBusDriver<'a> {
-    /// A driver reading `ports` and commanding the rail through a publisher on `bus`.
-    pub fn new(bus: &Bus, ports: &'a SimRawPorts) -> Result<SimBusDriver<'a>, Error> {
+    /// A driver reading `ports` and commanding the rail through a publisher on `bus`; `flight`:
+    /// under acquisition's flight schedule.
+    pub fn new(bus: &Bus, ports: &'a SimRawPorts, flight: bool) -> Result<SimBusDriver<'a>, Error> {
         Ok(SimBusDriver {
             ports,
             power_rail: bus.publisher()?,
             guards: Default::default(),
+            flight,
+            emulator_t_ns: i64::MIN,
         })
     }
 }
 
+/// Drains `subscriber` through `guard` (samples checked against `check_ns`) into `out`: in
+/// lockstep (`tag_ns` = `None`) the readings up to `t_ns` with their own time, under flight
+/// timing every reading, tagged `tag_ns`.
 fn drain_guarded<T: ipc_types::TopicPayload>(
     subscriber: &Subscriber<T>,
     guard: &mut InputGuard,
-    t_ns: i64,
+    (t_ns, check_ns, tag_ns): (i64, i64, Option<i64>),
     out: &mut Vec<RawReading>,
     wrap: impl Fn(i64, T) -> RawReading,
 ) -> Result<(), Error> {
-    subscriber.drain_checked(guard, t_ns, |r, verdict| match verdict {
-        Ok(()) if r.header.t_valid_ns <= t_ns => out.push(wrap(r.header.t_valid_ns, r.payload)),
-        Ok(()) => tracing::debug!(
+    subscriber.drain_checked(guard, check_ns, |r, verdict| match (verdict, tag_ns) {
+        (Ok(()), Some(tag)) => out.push(wrap(tag, r.payload)),
+        (Ok(()), None) if r.header.t_valid_ns <= t_ns => {
+            out.push(wrap(r.header.t_valid_ns, r.payload));
+        }
+        (Ok(()), None) => tracing::debug!(
             t = r.header.t_valid_ns,
             "reading from a later cycle left out"
         ),
-        Err(reason) => tracing::warn!(
+        (Err(reason), _) => tracing::warn!(
             service = T::TOPIC.name,
             ?reason,
             sequence = r.header.sequence,
@@ -104,12 +126,30 @@ fn drain_guarded<T: ipc_types::TopicPayload>(
 
 impl SensorDriver for SimBusDriver<'_> {
     fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
-        let [g_sun, g_mag, g_st, g_gps] = &mut self.guards;
         let p = self.ports;
-        drain_guarded(&p.sun, g_sun, t_ns, out, RawReading::Sun)?;
-        drain_guarded(&p.mag, g_mag, t_ns, out, RawReading::Mag)?;
-        drain_guarded(&p.star_tracker, g_st, t_ns, out, RawReading::StarTracker)?;
-        drain_guarded(&p.gps, g_gps, t_ns, out, RawReading::Gps)?;
+        let mut emulator_t = self.emulator_t_ns;
+        p.emulator_steps.drain(|m| {
+            if m.payload.stage == Stage::Sim.code() {
+                emulator_t = emulator_t.max(m.payload.t_ns);
+            }
+        })?;
+        self.emulator_t_ns = emulator_t;
+        let times = if self.flight {
+            // Before the emulator's first marker, the OBC's own time stands in for its clock.
+            let device_t = if emulator_t == i64::MIN {
+                t_ns
+            } else {
+                emulator_t
+            };
+            (t_ns, device_t, Some(t_ns))
+        } else {
+            (t_ns, t_ns, None)
+        };
+        let [g_sun, g_mag, g_st, g_gps] = &mut self.guards;
+        drain_guarded(&p.sun, g_sun, times, out, RawReading::Sun)?;
+        drain_guarded(&p.mag, g_mag, times, out, RawReading::Mag)?;
+        drain_guarded(&p.star_tracker, g_st, times, out, RawReading::StarTracker)?;
+        drain_guarded(&p.gps, g_gps, times, out, RawReading::Gps)?;
         Ok(())
     }
 
