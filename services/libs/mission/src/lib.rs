@@ -5,7 +5,8 @@
 //! because it is the same code. Pure library: no clock, no bus, and no link to the truth
 //! simulator (`sim` depends on this crate, not the other way round).
 //!
-//! - [`scenario`]: the scenario types (`deploy/scenarios/seam.toml` compiled in);
+//! - [`scenario`]: the scenario types (`deploy/scenarios/seam.toml` compiled in), with
+//!   [`devices`], its optional `[devices]` section (acquisition's `linux` backend);
 //! - [`config`]: scenario to [`prefilter::PrefilterConfig`], [`attitude_ukf::AttitudeConfig`]
 //!   (and the boom tracker's covariance), [`orbit_ukf::OrbitUkfConfig`],
 //!   [`orbit_ukf::SchedulerConfig`], [`acquisition::RangeLimits`]; the gravity-gradient and
@@ -33,6 +34,7 @@
 pub mod attitude;
 pub mod checkpoint;
 pub mod config;
+pub mod devices;
 pub mod error;
 pub mod measurements;
 pub mod orbit;
@@ -47,6 +49,7 @@ pub use config::{
     gravity_gradient_torque, inertia_matrix, known_torque_nm, magnetic_torque, orbit_config,
     orbital_period_s, prefilter_config, range_limits, scheduler_config,
 };
+pub use devices::{DeviceFaultsConfig, DevicesConfig};
 pub use error::MissionError;
 pub use measurements::{PrefilterOutputs, PrefilterStage};
 pub use orbit::{OrbitFilterState, OrbitOutput, OrbitStage, OrbitStageState, OrbitStep};

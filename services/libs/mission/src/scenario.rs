@@ -14,6 +14,7 @@ use astro::frames::EarthOrientation;
 use astro::time::Epoch;
 use serde::Deserialize;
 
+use crate::devices::DevicesConfig;
 use crate::error::MissionError;
 
 /// The compiled-in scenario flown when none is named: SEAM (`deploy/scenarios/seam.toml`).
@@ -61,6 +62,10 @@ pub struct Scenario {
     pub filter: FilterConfig,
     /// When the GPS receiver is powered.
     pub gps_policy: GpsPolicyConfig,
+    /// Where acquisition's `linux` backend finds the devices (optional: absent, none is
+    /// configured; docs/devices.md).
+    #[serde(default)]
+    pub devices: Option<DevicesConfig>,
 }
 
 /// Earth orientation parameters (IERS), constant over a run.
@@ -409,7 +414,13 @@ impl Scenario {
         }
         let text = std::fs::read_to_string(name_or_path)
             .map_err(|_| MissionError::UnknownScenario(name_or_path.to_owned()))?;
-        Self::from_toml_str(&text)
+        let mut scenario = Self::from_toml_str(&text)?;
+        // Device paths are relative to the scenario file's directory.
+        if let Some(devices) = scenario.devices.as_mut() {
+            let dir = std::path::Path::new(name_or_path).parent();
+            devices.resolve_relative_to(dir.unwrap_or(std::path::Path::new("")));
+        }
+        Ok(scenario)
     }
 
     /// The TOML text [`Self::load`] reads for `name_or_path`: the compiled-in text of a name, or
@@ -524,7 +535,11 @@ impl Scenario {
         self.validate_truth()?;
         self.validate_sensors()?;
         self.validate_filter()?;
-        self.validate_gps_policy()
+        self.validate_gps_policy()?;
+        match &self.devices {
+            Some(devices) => devices.validate(self),
+            None => Ok(()),
+        }
     }
 
     fn validate_earth_orientation(&self) -> Result<(), MissionError> {
@@ -840,7 +855,7 @@ fn validate_inertia(field: &str, j: &[[f64; 3]; 3]) -> Result<(), MissionError> 
     )
 }
 
-fn check(ok: bool, field: &str, reason: &str) -> Result<(), MissionError> {
+pub(crate) fn check(ok: bool, field: &str, reason: &str) -> Result<(), MissionError> {
     if ok {
         Ok(())
     } else {
@@ -852,7 +867,7 @@ fn check(ok: bool, field: &str, reason: &str) -> Result<(), MissionError> {
 }
 
 /// `x` in the half-open interval (lo, hi].
-fn open_closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), MissionError> {
+pub(crate) fn open_closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), MissionError> {
     check(
         x.is_finite() && x > lo && x <= hi,
         field,
@@ -870,7 +885,7 @@ fn closed_open(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), MissionError
 }
 
 /// `x` in the closed interval [lo, hi].
-fn closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), MissionError> {
+pub(crate) fn closed(field: &str, x: f64, lo: f64, hi: f64) -> Result<(), MissionError> {
     check(
         x.is_finite() && x >= lo && x <= hi,
         field,
