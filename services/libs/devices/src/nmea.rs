@@ -356,10 +356,13 @@ impl NmeaStream {
         }
     }
 
-    /// Forgets a partial sentence (the line was closed and opened again).
-    pub fn reset(&mut self) {
+    /// Forgets a partial sentence (the line ended); `true` if there was one, which the caller
+    /// counts as truncated.
+    pub fn reset(&mut self) -> bool {
+        let partial = self.state == State::Sentence;
         self.len = 0;
         self.state = State::Idle;
+        partial
     }
 
     /// Bytes dropped outside sentences since start (garbage and overlong remainders).
@@ -610,10 +613,11 @@ mod tests {
     }
 
     #[test]
-    fn a_reset_forgets_a_partial_sentence_silently() {
+    fn a_reset_forgets_a_partial_sentence_and_says_so() {
         let mut stream = NmeaStream::new();
         assert!(collect(&mut stream, b"$GPGGA,12").is_empty());
-        stream.reset();
+        assert!(stream.reset());
+        assert!(!stream.reset());
         let out = collect(&mut stream, format!("{GGA_DEPRIEST}\r\n").as_bytes());
         assert_eq!(out.len(), 1);
         assert!(out[0].is_ok());

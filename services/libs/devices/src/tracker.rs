@@ -130,11 +130,14 @@ impl TrackerStream {
         }
     }
 
-    /// Forgets a partial frame (the line was closed and opened again).
-    pub fn reset(&mut self) {
+    /// Forgets a partial frame (the line ended); `true` if there was one, which the caller
+    /// counts as refused.
+    pub fn reset(&mut self) -> bool {
+        let partial = self.len > 0;
         self.len = 0;
         self.in_garbage = false;
         self.quiet = 0;
+        partial
     }
 
     /// Bytes dropped since start (garbage and the bytes of bad frames).
@@ -306,7 +309,8 @@ mod tests {
         let good = encode(&solution(0));
         let mut stream = TrackerStream::new();
         assert!(collect(&mut stream, &good[..10]).is_empty());
-        stream.reset();
+        assert!(stream.reset());
+        assert!(!stream.reset());
         let out = collect(&mut stream, &good);
         assert_eq!(out, vec![Ok(solution(0))]);
     }

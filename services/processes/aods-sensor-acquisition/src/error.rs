@@ -23,4 +23,7 @@ pub enum AcquisitionServiceError {
     /// The replay file could not be read.
     #[error("replay file: {0}")]
     Io(String),
+    /// The `linux` device backend's configuration was refused (no device configured).
+    #[error("devices: {0}")]
+    Devices(String),
 }

@@ -27,6 +27,7 @@ use std::time::Duration;
 
 mod devices;
 mod error;
+mod linux;
 
 fn run() -> Result<(), Error> {
     let args = ServiceArgs::from_env()?;

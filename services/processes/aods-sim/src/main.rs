@@ -9,6 +9,7 @@
 //! A restarted simulator finds the run in progress (the consumers' markers) and rebuilds its
 //! world from the rail journal (`journal`) before it drives on.
 
+mod devices;
 mod journal;
 mod replay;
 
