@@ -344,6 +344,8 @@ impl<const N: usize> IioChannels<N> {
                 self.presence.lost(t_ns, counts, &mut self.log, &why);
             }
             ReadFault::Value(why) => {
+                // The device answered: it is there, its value is not usable.
+                self.presence.found(&self.log);
                 counts.rejected += 1;
                 self.log
                     .warn(t_ns, &format_args!("reading rejected: {why}"));
