@@ -92,19 +92,24 @@ fn run(tag: &str, out: &Path, victim: Option<&str>) -> (Value, Vec<String>) {
     (summary, stderr)
 }
 
-/// The restarted process's warm-start log line: its step time and the checkpoint's age, s.
-fn warm_start(stderr: &[String]) -> (f64, f64) {
+/// The restarted process's warm-start log line: its step time (TAI ns, exact: as an `f64` a
+/// time of 8e17 ns is rounded to 128 ns, which moved the restart step across a whole step) and
+/// the checkpoint's age, s.
+fn warm_start(stderr: &[String]) -> (i64, f64) {
     let line = stderr
         .iter()
         .find(|l| l.contains("warm start from the checkpoint"))
         .unwrap_or_else(|| panic!("no warm start logged: {stderr:#?}"));
-    let field = |name: &str| -> f64 {
+    let field = |name: &str| -> &str {
         let at = line.find(&format!("{name}=")).expect(name) + name.len() + 1;
         let rest = &line[at..];
         let end = rest.find(' ').unwrap_or(rest.len());
-        rest[..end].parse().expect(name)
+        &rest[..end]
     };
-    (field("t_ns"), field("age_s"))
+    (
+        field("t_ns").parse().expect("t_ns"),
+        field("age_s").parse().expect("age_s"),
+    )
 }
 
 fn start_of(summary: &Value, service: &str) -> String {
@@ -136,7 +141,8 @@ fn a_killed_attitude_filter_restarts_warm_and_carries_on_where_it_was() {
     let epoch = mission::Scenario::default_seam()
         .and_then(|s| s.epoch())
         .expect("the default scenario's epoch");
-    let restart_s = (t_ns - epoch.tai_ns() as f64) * 1e-9;
+    // Whole steps of 1 s: the rows' `t_s` are whole seconds too.
+    let restart_s = ((t_ns - epoch.tai_ns()) / 1_000_000_000) as f64;
     let mut worst: f64 = 0.0;
     for (t, row_a) in &ta {
         let row_b = &tb[t];

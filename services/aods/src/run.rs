@@ -78,10 +78,34 @@ pub struct RunArgs {
     /// Lockstep: wall time after which a silent stage is declared absent, ms.
     #[arg(long, default_value_t = 2000)]
     pub stage_timeout_ms: u64,
+    /// Where acquisition reads its devices: `emulated`, the device emulator's raw topics
+    /// (hardware in the loop over shared memory; the only backend of a lockstep run), or
+    /// `linux`, real Linux interfaces at the scenario's `[devices]` paths (serial lines, IIO,
+    /// GPIO), which the simulator then emulates (needs `--realtime`; docs/devices.md).
+    #[arg(long, value_enum, default_value_t = DevicesArg::Emulated)]
+    pub devices: DevicesArg,
     /// Record every bus sample of the run, with its header, into this MCAP file (what
     /// `aods replay FILE` replays; docs/bus-contract.md "Recordings").
     #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
+}
+
+/// `aods run --devices`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DevicesArg {
+    /// The device emulator's raw topics.
+    Emulated,
+    /// Linux serial lines, IIO and GPIO, emulated by the simulator.
+    Linux,
+}
+
+impl DevicesArg {
+    fn devices(self) -> bus::Devices {
+        match self {
+            DevicesArg::Emulated => bus::Devices::Emulated,
+            DevicesArg::Linux => bus::Devices::Linux,
+        }
+    }
 }
 
 /// Entry point; returns a one-line error message on failure.
@@ -217,6 +241,7 @@ pub fn replay_main(args: ReplayArgs) -> anyhow::Result<()> {
                 .unwrap_or_else(|| format!("replay{}", std::process::id())),
         ),
         stage_timeout_ms: args.stage_timeout_ms,
+        devices: DevicesArg::Emulated,
         record: None,
     };
     let duration_s = info
@@ -347,6 +372,17 @@ impl Plan {
     /// [`Plan::validate`] with the run's length given (`aods replay`: the recording's).
     fn validate_with(args: RunArgs, duration_s: Option<f64>) -> anyhow::Result<Plan> {
         let scenario = sim::Scenario::load(&args.run.scenario).context("--scenario")?;
+        if args.devices == DevicesArg::Linux {
+            if !args.pacing.realtime {
+                bail!(
+                    "--devices linux needs --realtime: real devices are read on acquisition's own \
+                     schedule, and lockstep is led by the simulator"
+                );
+            }
+            if scenario.devices.is_none() {
+                bail!("--devices linux: the scenario has no [devices] section (docs/devices.md)");
+            }
+        }
         let epoch = scenario.epoch().context("--scenario")?;
         let duration_s = duration_s
             .or_else(|| args.run.duration_s(&scenario))
@@ -379,6 +415,7 @@ impl Plan {
         service_args.duration_s = Some(duration_s);
         // The services die with this process, even when it is SIGKILLed.
         service_args.supervisor_pid = Some(std::process::id());
+        service_args.devices = args.devices.devices();
         if args.pacing.realtime {
             // The OBC clock as set by ground, and the device emulator's world, on one grid:
             // the scenario's epoch a start-up allowance from now (docs/design.md "Flight

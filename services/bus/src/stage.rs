@@ -574,22 +574,31 @@ impl StageShell {
 
         let mut gate = LockstepGate::new(consumers, self.stage_timeout(), HUNG_FACTOR_AT_THE_ENDS);
         markers.drain(|m| gate.observe(m.payload))?;
-        // A run in progress (this driver restarted): go on after the step every consumer
-        // has marked; `produce` rebuilds its world up to there.
-        let mut next_step = gate.resume_step();
-        if next_step > 0 {
-            tracing::warn!(
-                step = next_step,
-                "driver restarted: resuming the run in progress"
-            );
-        }
-        let mut absent = Vec::new();
-        let mut finished = false;
         let lockstep = matches!(self.timing, Timing::Lockstep { .. });
         let tick = match self.timing {
             Timing::Lockstep { .. } => HEALTH_PERIOD,
             Timing::Realtime { speed } => step_period.div_f64(speed),
         };
+        // Lockstep: a run in progress (this driver restarted) goes on after the step every
+        // consumer has marked. Real time: the step the clock says (the flight side does not
+        // wait for the world, so its markers say nothing of where the world stood): the one
+        // due at the time anchor's grid now, or 0 without an anchor (the world starts now).
+        // `produce` rebuilds its world up to there.
+        let mut next_step = match (self.timing, self.time_anchor_ns) {
+            (Timing::Lockstep { .. }, _) => gate.resume_step(),
+            (Timing::Realtime { .. }, Some(anchor)) => CycleGrid::new(anchor, tick)
+                .due_at(crate::monotonic_ns())
+                .unwrap_or(0),
+            (Timing::Realtime { .. }, None) => 0,
+        };
+        if next_step > 0 {
+            tracing::warn!(
+                step = next_step,
+                "driver joining the run in progress at this step"
+            );
+        }
+        let mut absent = Vec::new();
+        let mut finished = false;
         let mut produce_step = |shell: &mut StageShell, step: u64| -> Result<bool, E> {
             match produce(shell, step)? {
                 Some(marker) => {

@@ -19,10 +19,6 @@
 //! once in `errors` per loss, then tried again every `retry_interval_s`. Each device logs at
 //! most one warning per second of OBC time, with the count of those it held back.
 
-// Wired into `main.rs` by the flight-timing work (`--devices linux`); until then only the
-// tests use it.
-#![allow(dead_code)]
-
 use crate::devices::SensorDriver;
 use crate::error::AcquisitionServiceError as Error;
 use bus::{DeviceCounts, GuardCounts};

@@ -16,8 +16,8 @@ use acquisition::Acquisition;
 use astro::time::Epoch;
 use bus::flight::{CycleGrid, ObcClock, TimeSource};
 use bus::{
-    FlightSchedule, InputGuard, Phase, Publisher, ServiceArgs, StageShell, StepReport, Subscriber,
-    Timing, WakeSource,
+    Devices, FlightSchedule, InputGuard, Phase, Publisher, ServiceArgs, StageShell, StepReport,
+    Subscriber, Timing, WakeSource,
 };
 use devices::{ReplayDriver, SensorDriver, SimBusDriver, SimRawPorts};
 use error::AcquisitionServiceError as Error;
@@ -40,14 +40,33 @@ fn run() -> Result<(), Error> {
     let mut frames_out: Publisher<SensorFrame> = shell.bus().publisher()?;
     let mut gps_out: Publisher<GpsFix> = shell.bus().publisher()?;
     let flight = flight_schedule(&args, &scenario)?;
-    let raw_ports = match &args.replay {
-        Some(_) => None,
-        None => Some(SimRawPorts::open(shell.bus())?),
+    let emulated = args.replay.is_none() && args.devices == Devices::Emulated;
+    let raw_ports = if emulated {
+        Some(SimRawPorts::open(shell.bus())?)
+    } else {
+        None
     };
-    let mut driver: Box<dyn SensorDriver + '_> = match (&args.replay, &raw_ports) {
-        (Some(path), _) => Box::new(ReplayDriver::from_file(path)?),
-        (None, Some(ports)) => Box::new(SimBusDriver::new(shell.bus(), ports, flight.is_some())?),
-        (None, None) => return Err(Error::Io("no driver configured".to_string())),
+    let mut driver: Box<dyn SensorDriver + '_> = match (&args.replay, &raw_ports, args.devices) {
+        (Some(path), _, _) => Box::new(ReplayDriver::from_file(path)?),
+        (None, Some(ports), _) => {
+            Box::new(SimBusDriver::new(shell.bus(), ports, flight.is_some())?)
+        }
+        (None, None, Devices::Linux) => {
+            if flight.is_none() {
+                return Err(Error::Io(
+                    "--devices linux needs --realtime: real devices are read on acquisition's \
+                     own schedule"
+                        .to_string(),
+                ));
+            }
+            let config = scenario.devices.as_ref().ok_or_else(|| {
+                Error::Io("--devices linux: the scenario has no [devices] section".to_string())
+            })?;
+            Box::new(linux::LinuxDriver::open(config, &scenario)?)
+        }
+        (None, None, Devices::Emulated) => {
+            return Err(Error::Io("no driver configured".to_string()));
+        }
     };
     let mut wake_sources: Vec<&dyn WakeSource> = vec![&power_commands];
     if let Some(ports) = &raw_ports {

@@ -13,10 +13,6 @@
 //!
 //! Only external crates are used here, so acquisition's tests compile this file as it is.
 
-// Wired into `main.rs` by the flight-timing work (`--devices linux`); until then only the
-// tests use it.
-#![allow(dead_code)]
-
 use device_codecs::{AdcRange, iio, nmea, rail, tracker};
 use ipc_types::{RawGpsFix, RawMagnetometer, RawReading, RawStarTracker, RawSunSensors};
 use mission::{DeviceFaultsConfig, DevicesConfig, Scenario};

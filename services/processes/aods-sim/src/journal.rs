@@ -99,28 +99,43 @@ impl Journal {
 
     /// The rail commands of steps `0..step` of this run's journal (seed and epoch checked),
     /// and the journal opened to go on at `step` (later entries, a dead predecessor's step in
-    /// progress, are cut off).
+    /// progress, are cut off). With `fill_gap` (real time, where the flight side went on while
+    /// no simulator ran) the steps after the last journalled one are taken as "no command"
+    /// (the rail as it was) and journalled so, and a missing journal is a new one (a world
+    /// joining a run after its anchor); without it (lockstep, where nothing moves without the
+    /// simulator) a journal shorter than `step` is refused.
     pub fn resume(
         path: &Path,
         seed: u64,
         epoch_ns: i64,
         step: u64,
+        fill_gap: bool,
     ) -> Result<(Vec<Option<bool>>, Journal), JournalError> {
         let unusable = |reason: String| JournalError::Unusable {
             path: path.to_path_buf(),
             reason,
         };
         let mut bytes = Vec::new();
-        File::open(path)
-            .and_then(|mut f| f.read_to_end(&mut bytes))
-            .map_err(Self::io(path))?;
+        match File::open(path).and_then(|mut f| f.read_to_end(&mut bytes)) {
+            // Real time: a world that joins a run after its anchor has no journal yet.
+            Err(e) if fill_gap && e.kind() == std::io::ErrorKind::NotFound => {
+                bytes = Self::header(seed, epoch_ns).to_vec();
+            }
+            other => {
+                other.map_err(Self::io(path))?;
+            }
+        }
         if bytes.len() < HEADER_LEN || bytes[..HEADER_LEN] != Self::header(seed, epoch_ns) {
             return Err(unusable(
                 "not this run's journal (seed or epoch)".to_string(),
             ));
         }
-        let entries = &bytes[HEADER_LEN..];
         let needed = usize::try_from(step).unwrap_or(usize::MAX);
+        if fill_gap && bytes.len() < HEADER_LEN + needed {
+            bytes.resize(HEADER_LEN + needed, code(None));
+            std::fs::write(path, &bytes).map_err(Self::io(path))?;
+        }
+        let entries = &bytes[HEADER_LEN..];
         if entries.len() < needed {
             return Err(unusable(format!(
                 "{} steps journalled, the run stands at step {step}",
@@ -168,14 +183,34 @@ mod tests {
             j.append(r).expect("append");
         }
         drop(j);
-        let (rails, mut j) = Journal::resume(&path, 7, 1_000, 4).expect("resume");
+        let (rails, mut j) = Journal::resume(&path, 7, 1_000, 4, false).expect("resume");
         assert_eq!(rails, vec![None, Some(true), None, Some(false)]);
         j.append(Some(true)).expect("append after the cut");
         drop(j);
-        let (rails, _) = Journal::resume(&path, 7, 1_000, 5).expect("resume");
+        let (rails, _) = Journal::resume(&path, 7, 1_000, 5, false).expect("resume");
         assert_eq!(rails[4], Some(true));
-        assert!(Journal::resume(&path, 8, 1_000, 1).is_err(), "another seed");
-        assert!(Journal::resume(&path, 7, 1_000, 9).is_err(), "too short");
+        assert!(
+            Journal::resume(&path, 8, 1_000, 1, false).is_err(),
+            "another seed"
+        );
+        assert!(
+            Journal::resume(&path, 7, 1_000, 9, false).is_err(),
+            "too short"
+        );
+        // Real time: the flight side went on for steps 5 to 8 without a simulator.
+        let (rails, _) = Journal::resume(&path, 7, 1_000, 9, true).expect("gap filled");
+        assert_eq!(rails.len(), 9);
+        assert_eq!(rails[4..], [Some(true), None, None, None, None]);
+        let (again, _) = Journal::resume(&path, 7, 1_000, 9, false).expect("journalled");
+        assert_eq!(again, rails);
+        // Real time: a world joining a run at step 3 without a journal starts one.
+        let fresh = dir.join("new");
+        assert!(
+            Journal::resume(&fresh, 7, 1_000, 3, false).is_err(),
+            "lockstep: none"
+        );
+        let (rails, _) = Journal::resume(&fresh, 7, 1_000, 3, true).expect("a new journal");
+        assert_eq!(rails, vec![None; 3]);
         std::fs::remove_dir_all(&dir).expect("clean up");
     }
 }

@@ -41,6 +41,9 @@ enum Error {
     /// The recording to replay cannot be read.
     #[error("--recording: {0}")]
     Recording(#[from] recording::RecordingError),
+    /// An emulated Linux device cannot be made or written (`--devices linux`).
+    #[error("device emulator: {0}")]
+    Devices(String),
 }
 
 /// How long the consumers may take to report ready at start-up (process start and node and
@@ -138,6 +141,20 @@ fn run() -> Result<(), Error> {
         tracing::info!(?exit, "replay stopped");
         return Ok(());
     }
+    // `--devices linux`: the world's readings go to emulated Linux devices (ptys, IIO trees,
+    // the rail's stand-in) instead of the raw topics (docs/devices.md).
+    let mut emulator = match args.devices {
+        bus::Devices::Emulated => None,
+        bus::Devices::Linux => {
+            let config = scenario.devices.as_ref().ok_or_else(|| {
+                Error::Devices("--devices linux: the scenario has no [devices] section".to_string())
+            })?;
+            let emulator = devices::DeviceEmulator::create(config, &scenario)
+                .map_err(|e| Error::Devices(e.to_string()))?;
+            tracing::info!("device emulator: writing the Linux devices of the scenario");
+            Some(emulator)
+        }
+    };
     let mut rail_guard = InputGuard::new();
     let mut world = World::new(&scenario)?;
     let journal_path = bus::checkpoint::store_dir(args.state_dir.as_deref(), bus.domain())?
@@ -145,6 +162,8 @@ fn run() -> Result<(), Error> {
     let mut journal: Option<journal::Journal> = None;
     // The step the world is ready for.
     let mut world_step: u64 = 0;
+    // The rail line's last reading (`--devices linux`).
+    let mut world_rail: Option<bool> = None;
     tracing::info!(
         scenario = scenario.name,
         duration_s,
@@ -172,6 +191,7 @@ fn run() -> Result<(), Error> {
                         scenario.seed,
                         epoch.tai_ns(),
                         step,
+                        matches!(args.timing, bus::Timing::Realtime { .. }),
                     )?;
                     for (k, rail) in rails.iter().enumerate().skip(world_step as usize) {
                         if let Some(on) = rail {
@@ -189,6 +209,14 @@ fn run() -> Result<(), Error> {
                 Ok(()) => rail = Some(r.payload.power_on != 0),
                 Err(reason) => tracing::warn!(?reason, "power rail command rejected"),
             })?;
+            if let Some(e) = &emulator {
+                // The rail as the GPIO line (or its stand-in) reads, when it changed.
+                let line = e.gps_power();
+                rail = line.filter(|on| Some(*on) != world_rail);
+                if line.is_some() {
+                    world_rail = line;
+                }
+            }
             if let Some(j) = journal.as_mut() {
                 j.append(rail)?;
             }
@@ -201,7 +229,12 @@ fn run() -> Result<(), Error> {
             // computation: the start of the latency that `aods run --realtime` reports.
             let published = shell.published_ns(t.tai_ns());
             for sample in &samples {
-                publish_sample(&mut ports, sample, published)?;
+                match emulator.as_mut() {
+                    Some(e) => e
+                        .emit(&sample.raw_reading())
+                        .map_err(|err| Error::Devices(err.to_string()))?,
+                    None => publish_sample(&mut ports, sample, published)?,
+                }
             }
             let truth = world.truth_snapshot()?;
             ports.truth.send(t.tai_ns(), published, &truth.payload())?;
@@ -213,6 +246,13 @@ fn run() -> Result<(), Error> {
             }))
         },
     )?;
+    if let Some(e) = &emulator {
+        tracing::info!(
+            injected = ?e.injected(),
+            unheard_writes = e.unheard_writes(),
+            "device emulator: faults injected into what acquisition heard"
+        );
+    }
     tracing::info!(?exit, "simulator stopped");
     Ok(())
 }
