@@ -107,8 +107,9 @@ fn the_bench_run_is_paced_by_acquisition_and_as_accurate_as_lockstep() {
 
 /// The four flight services without any simulator process, in real time: acquisition marks its
 /// cycles on its own clock, and the prefilter and both filters follow them, so nothing of the
-/// flight side waits for a simulator's `StepDone`. With no device data, acquisition's cycles
-/// are stale (counted), and it says its time came from the system clock (no anchor given).
+/// flight side waits for a simulator's `StepDone`. The OBC time is set by ground (the time
+/// anchor): a time from the system clock would not be known before a GPS fix, and no cycle is
+/// marked before it is. With no device data, acquisition's cycles are stale (counted).
 #[test]
 fn the_flight_services_cycle_on_acquisitions_clock_without_a_simulator() {
     let _serial = serial();
@@ -124,11 +125,13 @@ fn the_flight_services_cycle_on_acquisitions_clock_without_a_simulator() {
         "aods-orbit-ukf",
         "aods-attitude-ukf",
     ];
+    let anchor = (bus::monotonic_ns() + 500_000_000).to_string();
     let mut children: Vec<_> = flight
         .iter()
         .map(|binary| {
             Command::new(bin_dir().join(binary))
                 .args(["--domain", &domain_name, "--realtime", "--speed", "50"])
+                .args(["--time-anchor-ns", &anchor])
                 .stdin(Stdio::null())
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())

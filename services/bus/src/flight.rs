@@ -163,7 +163,9 @@ const CONFIRMATIONS: u8 = 2;
 /// A clock behind is stepped forward (the stages behind see a longer step and propagate over
 /// it); a clock ahead is held, its next cycles publishing nothing, until GPS time has caught
 /// up: the OBC's time never runs backwards, so no input guard downstream refuses a sample as
-/// "time backwards" after a correction.
+/// "time backwards" after a correction. A time read from the system clock is not known until
+/// a fix confirms it (within half a step) or sets it (two fixes agreeing, either way: nothing
+/// was time-tagged before).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ObcClock {
     base_tai_ns: i64,
@@ -171,6 +173,7 @@ pub struct ObcClock {
     step_ns: i64,
     held_until: u64,
     source: TimeSource,
+    known: bool,
     corrections: u64,
     last_offset_ns: i64,
     pending: Option<(i64, u8)>,
@@ -185,6 +188,7 @@ impl ObcClock {
             step_ns: step_ns.max(1),
             held_until: 0,
             source,
+            known: source != TimeSource::SystemClock,
             corrections: 0,
             last_offset_ns: 0,
             pending: None,
@@ -204,6 +208,13 @@ impl ObcClock {
     /// Where the time came from.
     pub fn source(&self) -> TimeSource {
         self.source
+    }
+
+    /// Whether the time is known: set by ground, or confirmed by GPS time. A time read from
+    /// the system clock is not (an RTC can be anything after a long power-off) until GPS
+    /// confirms or sets it; until then acquisition time-tags nothing.
+    pub fn is_known(&self) -> bool {
+        self.known
     }
 
     /// Corrections made since start.
@@ -228,6 +239,8 @@ impl ObcClock {
         // resolution it can be checked at.
         let steps = (offset as f64 / self.step_ns as f64).round() as i64;
         if steps == 0 {
+            // An independent clock agreeing with GPS time confirms it.
+            self.known = true;
             self.pending = None;
             return 0;
         }
@@ -243,7 +256,12 @@ impl ObcClock {
         self.corrections += 1;
         self.source = TimeSource::Gps;
         let correction = steps * self.step_ns;
-        if steps > 0 {
+        if !self.known {
+            // The first time-set: nothing was time-tagged before it, so it may go either way.
+            self.known = true;
+            self.base_tai_ns = t + correction;
+            self.base_cycle = k;
+        } else if steps > 0 {
             // Behind: the next cycle is `steps` later than it would have been.
             self.base_tai_ns = t + correction;
             self.base_cycle = k;
@@ -319,7 +337,7 @@ mod tests {
     #[test]
     fn a_clock_behind_gps_steps_forward_once_two_fixes_agree() {
         // The clock is 5 s behind GPS time.
-        let mut c = ObcClock::new(0, 0, S, TimeSource::SystemClock);
+        let mut c = ObcClock::new(0, 0, S, TimeSource::Ground);
         assert_eq!(c.observe_gps(3, 8 * S), 0, "one fix is not enough");
         assert_eq!(c.observe_gps(4, 9 * S), 5 * S);
         assert_eq!(c.time_of(4), Some(9 * S));
@@ -341,12 +359,30 @@ mod tests {
     #[test]
     fn a_clock_ahead_of_gps_holds_and_never_runs_backwards() {
         // The clock is 3 s ahead of GPS time.
-        let mut c = ObcClock::new(3 * S, 0, S, TimeSource::SystemClock);
+        let mut c = ObcClock::new(3 * S, 0, S, TimeSource::Ground);
         assert_eq!(c.observe_gps(0, 0), 0);
         assert_eq!(c.observe_gps(1, S), -3 * S);
         // Cycle 1 was at 4 s; cycles 2, 3, 4 are held; cycle 5 is at 5 s = GPS time.
         let times: Vec<Option<i64>> = (2..=6).map(|k| c.time_of(k)).collect();
         assert_eq!(times, vec![None, None, None, Some(5 * S), Some(6 * S)]);
         assert_eq!(c.observe_gps(5, 5 * S), 0);
+    }
+
+    #[test]
+    fn a_system_clock_time_is_unknown_until_gps_sets_it_either_way() {
+        // An RTC 200 days ahead of GPS time.
+        let mut c = ObcClock::new(200 * 86_400 * S, 0, S, TimeSource::SystemClock);
+        assert!(!c.is_known());
+        assert_eq!(c.observe_gps(4, 4 * S), 0);
+        assert!(!c.is_known(), "one fix is not enough");
+        assert_eq!(c.observe_gps(5, 5 * S), -200 * 86_400 * S);
+        assert!(c.is_known());
+        // Set, not held: nothing was tagged before.
+        assert_eq!(c.time_of(6), Some(6 * S));
+        // A system clock that agrees with GPS time is known at the first fix.
+        let mut right = ObcClock::new(0, 0, S, TimeSource::SystemClock);
+        assert_eq!(right.observe_gps(3, 3 * S + 200_000_000), 0);
+        assert!(right.is_known());
+        assert_eq!(right.corrections(), 0);
     }
 }

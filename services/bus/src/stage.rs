@@ -352,7 +352,8 @@ impl StageShell {
     /// then marks the cycle; deadlines missed since the last cycle served (the process was
     /// busy, stopped or descheduled) are skipped and counted in `Health::deadline_overruns`,
     /// never served late in a burst. A cycle the clock holds (a backward correction) is
-    /// skipped, not counted. The `phases` after it (e.g. the GPS power relay) are gated on
+    /// skipped, not counted; a cycle while the clock's time is not known yet runs but is not
+    /// marked. The `phases` after it (e.g. the GPS power relay) are gated on
     /// their upstream markers as in [`StageShell::run_phases`], with phase index 1, 2, ...
     pub fn run_flight<E: From<BusError>>(
         self,
@@ -442,6 +443,10 @@ impl StageShell {
                         }
                         next_cycle = due + 1;
                         let clock = self.obc_clock.get().unwrap_or(f.clock);
+                        // Until the OBC time is known the cycle runs (its devices are read, a
+                        // GPS fix can set the time) but is not marked: the stages behind would
+                        // take its time for the time (docs/design.md "Time on the OBC").
+                        let known = clock.is_known();
                         if let Some(t_ns) = clock.time_of(due) {
                             let last = f.last.is_some_and(|l| due >= l);
                             let step = StepDone {
@@ -455,7 +460,9 @@ impl StageShell {
                                 self.publish_health(report, &loop_stats)?;
                                 final_step_done = true;
                             }
-                            self.publish_marker(f.marks_as, step)?;
+                            if known {
+                                self.publish_marker(f.marks_as, step)?;
+                            }
                         }
                     }
                     Wake::Tick { .. } => self.publish_health(report, &loop_stats)?,

@@ -157,7 +157,19 @@ impl SensorDriver for SimBusDriver<'_> {
         let rail = GpsPowerRail {
             power_on: u8::from(on),
         };
-        self.power_rail.send(t_ns, t_ns, &rail)?;
+        // Under flight timing the rail is a line of the emulated hardware: its command is
+        // stamped with the device clock (the emulator's step time), which the emulator checks
+        // it against, not with the OBC's time (which may be off until GPS sets it).
+        // Before the emulator's first step there is no device clock, and no device to command.
+        let t = match (self.flight, self.emulator_t_ns) {
+            (false, _) => t_ns,
+            (true, i64::MIN) => {
+                tracing::debug!(on, "no device emulator heard yet: rail command not sent");
+                return Ok(());
+            }
+            (true, device_t) => device_t,
+        };
+        self.power_rail.send(t, t, &rail)?;
         Ok(())
     }
 

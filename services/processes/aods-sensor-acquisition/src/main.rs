@@ -75,6 +75,7 @@ fn run() -> Result<(), Error> {
     let mut command_guard = InputGuard::new();
     let mut readings = Vec::with_capacity(64);
     let mut stale_steps = 0u64;
+    let mut time_unknown_logged = false;
     let acquire = Phase {
         upstream: &[Stage::Sim],
         marks_as: Stage::Acquisition,
@@ -92,6 +93,9 @@ fn run() -> Result<(), Error> {
             if phase == ACQUIRE {
                 readings.clear();
                 driver.read(step.t_ns, &mut readings)?;
+                // Known before this cycle's fixes: a cycle that set the time publishes
+                // nothing (its marker carries the time from before the set).
+                let time_known = shell.obc_clock().is_none_or(|c| c.is_known());
                 // The OBC clock against the receiver's time (flight timing only).
                 for r in &readings {
                     if let RawReading::Gps(_, fix) = r
@@ -102,16 +106,29 @@ fn run() -> Result<(), Error> {
                         shell.observe_gps_time(step.step, gps);
                     }
                 }
-                let cycle = acquisition.assemble(&readings);
-                let published = shell.published_ns(step.t_ns);
-                match cycle.frame {
-                    Some(frame) => {
-                        frames_out.send(step.t_ns, published, &frame)?;
+                // Until the OBC's time is known (docs/design.md "Time on the OBC") nothing is
+                // time-tagged: the cycle is marked, its readings are dropped and it is stale.
+                if !time_known {
+                    if !time_unknown_logged {
+                        time_unknown_logged = true;
+                        tracing::warn!(
+                            "OBC time not known yet (system clock, no GPS fix): publishing no \
+                             frame and no fix until GPS time confirms or sets it"
+                        );
                     }
-                    None => stale_steps += 1,
-                }
-                if let Some((t_latch, fix)) = cycle.gps {
-                    gps_out.send(t_latch, published, &fix)?;
+                    stale_steps += 1;
+                } else {
+                    let cycle = acquisition.assemble(&readings);
+                    let published = shell.published_ns(step.t_ns);
+                    match cycle.frame {
+                        Some(frame) => {
+                            frames_out.send(step.t_ns, published, &frame)?;
+                        }
+                        None => stale_steps += 1,
+                    }
+                    if let Some((t_latch, fix)) = cycle.gps {
+                        gps_out.send(t_latch, published, &fix)?;
+                    }
                 }
             } else {
                 let mut commanded = None;
