@@ -21,7 +21,14 @@ CONVERGENCE_S=${CONVERGENCE_S:-300}
 TARGET=aarch64-unknown-linux-gnu
 CROSS_DIR=target/cross
 OUT=${OUT:-target/cross/compare}
-QEMU="qemu-aarch64-static -L /usr/aarch64-linux-gnu"
+# One glibc: `-L` maps the interpreter to the cross ld.so (libc6-arm64-cross), but not the
+# host's /etc/ld.so.cache, which names the multiarch libc6:arm64 in /lib/aarch64-linux-gnu.
+# Loaded together, two builds of glibc 2.36 (2.36-8 and 2.36-9+deb12u15 here) disagree on the
+# private `_rtld_global` (4512 and 4520 bytes): the newer libc's pthread_create walks a wrong
+# stack-cache list head forever, and the emulated `aods run` spun there before its watcher
+# thread started. LD_LIBRARY_PATH (searched before the cache) keeps ld.so, libc, libm and
+# libgcc_s the cross packages', those the binaries were linked against; the services inherit it.
+QEMU="qemu-aarch64-static -L /usr/aarch64-linux-gnu -E LD_LIBRARY_PATH=/usr/aarch64-linux-gnu/lib"
 
 if ! [ -x /usr/bin/cargo ] || ! [ -d /usr/lib/rustlib/$TARGET ] || ! command -v qemu-aarch64-static > /dev/null; then
     dpkg --add-architecture arm64
