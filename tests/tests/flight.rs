@@ -72,6 +72,14 @@ fn the_bench_run_is_paced_by_acquisition_and_as_accurate_as_lockstep() {
         Some(overruns),
         "the summary's figure is acquisition's health"
     );
+    if overruns == 0 {
+        let h = &bench["health"]["aods-sensor-acquisition"];
+        assert_eq!(
+            h["obc_time_corrections"].as_u64(),
+            Some(0),
+            "set by ground: {h}"
+        );
+    }
     let (attitude, position) = (
         rms(&bench, "attitude_error_deg"),
         rms(&bench, "position_error_m"),
@@ -291,6 +299,17 @@ fn run_with_obc_clock_shifted(
     (seen, reports)
 }
 
+/// After the corrections GPS time and the OBC clock agree at the check's resolution: the last
+/// fix in its own cycle (offset 0) or read a cycle late (-1 s).
+fn assert_agrees_with_gps(h: &Health) {
+    assert!(h.obc_time_corrections >= 1, "{h:?}");
+    assert!(
+        [0, -1_000_000_000].contains(&h.obc_time_offset_ns),
+        "offset {} ns after the corrections",
+        h.obc_time_offset_ns
+    );
+}
+
 /// The last health report of `stage`.
 fn last_health(reports: &[Health], stage: Stage) -> Health {
     *reports
@@ -319,18 +338,20 @@ fn an_obc_clock_behind_gps_time_is_stepped_forward_at_the_first_fixes() {
     let (markers, reports) = run_with_obc_clock_shifted("clkbehind", 50.0, 120.0, 5);
     let h = last_health(&reports, Stage::Acquisition);
     println!("acquisition, clock 5 s behind: {h:?}");
-    assert_eq!(h.obc_time_corrections, 1, "{h:?}");
-    assert_eq!(
-        h.obc_time_offset_ns, 0,
-        "GPS and the OBC clock agree after it"
-    );
+    assert_agrees_with_gps(&h);
     let cycles = acquisition_cycles(&markers);
     let jumps: Vec<i64> = cycles
         .windows(2)
         .map(|w| (w[1].1 - w[0].1) / 1_000_000_000 - (w[1].0 - w[0].0) as i64)
         .filter(|j| *j != 0)
         .collect();
-    assert_eq!(jumps, vec![5], "one step forward of 5 s: {cycles:?}");
+    // One step forward of 5 s; or, when the fixes that decided it were read a cycle late
+    // (their sentence after the deadline: the check's resolution), 4 s and later 1 s.
+    assert!(
+        jumps.iter().all(|j| *j > 0) && jumps.iter().sum::<i64>() == 5,
+        "forward by 5 s in all: {jumps:?}"
+    );
+    assert_eq!(h.obc_time_corrections, jumps.len() as u64, "{h:?}");
     let orbit = last_health(&reports, Stage::OrbitUkf);
     assert!(orbit.accepted > 0, "the orbit filter took fixes: {orbit:?}");
     for stage in [Stage::Prefilter, Stage::OrbitUkf, Stage::AttitudeUkf] {
@@ -348,24 +369,25 @@ fn an_obc_clock_ahead_of_gps_time_holds_until_gps_time_catches_up() {
     let (markers, reports) = run_with_obc_clock_shifted("clkahead", 50.0, 120.0, -3);
     let h = last_health(&reports, Stage::Acquisition);
     println!("acquisition, clock 3 s ahead: {h:?}");
-    assert_eq!(h.obc_time_corrections, 1, "{h:?}");
-    assert_eq!(h.obc_time_offset_ns, 0);
+    assert_agrees_with_gps(&h);
     let cycles = acquisition_cycles(&markers);
     assert!(
         cycles.windows(2).all(|w| w[1].1 > w[0].1),
         "time never runs backwards"
     );
-    // The held cycles: 3 indices with no marker, the time going on by one step after them.
-    let holds: Vec<(u64, i64)> = cycles
-        .windows(2)
-        .filter(|w| w[1].0 - w[0].0 != 1)
-        .map(|w| (w[1].0 - w[0].0, (w[1].1 - w[0].1) / 1_000_000_000))
-        .collect();
+    // Cycles held (indices with no marker) less steps taken forward: 3. One hold of 3 cycles;
+    // or, when the deciding fixes were read a cycle late, a hold of 4 and a step of 1 s later.
+    let (held, forward): (i64, i64) = cycles.windows(2).fold((0, 0), |(held, fwd), w| {
+        let cycles = (w[1].0 - w[0].0) as i64;
+        let seconds = (w[1].1 - w[0].1) / 1_000_000_000;
+        (held + cycles - 1, fwd + (seconds - 1).max(0))
+    });
     assert_eq!(
-        holds,
-        vec![(4, 1)],
-        "3 cycles held, then one step: {cycles:?}"
+        held - forward,
+        3,
+        "{held} held, {forward} s forward: {cycles:?}"
     );
+    assert!(held >= 3, "{cycles:?}");
     for stage in [Stage::Prefilter, Stage::OrbitUkf, Stage::AttitudeUkf] {
         let s = last_health(&reports, stage);
         assert_eq!(s.rejected_time_backwards, 0, "{stage:?}: {s:?}");
@@ -499,6 +521,11 @@ gps_unplug_for_s = 10.0
             Some(0),
             "{service}"
         );
+    }
+    // The OBC clock was set by ground and the fixes only come late, never early: no
+    // correction, unless a skipped cycle (an overrun) delayed a fix by more than one.
+    if h["deadline_overruns"].as_u64() == Some(0) {
+        assert_eq!(h["obc_time_corrections"].as_u64(), Some(0), "{h}");
     }
     let (attitude, position) = (rms(&s, "attitude_error_deg"), rms(&s, "position_error_m"));
     println!("linux devices x20: attitude RMS {attitude} deg, position RMS {position} m");

@@ -157,14 +157,15 @@ const CONFIRMATIONS: u8 = 2;
 /// The OBC's TAI clock, one time per flight cycle: cycle `k` is at
 /// `base_tai_ns + (k - base_cycle) * step_ns`, so every cycle time lies on the step grid.
 ///
-/// GPS time checks it at cycle resolution (a fix is attributed to the cycle it is read in;
-/// there is no PPS line): a fix whose time differs from its cycle's by half a step or more,
-/// confirmed by the next fix, corrects the clock by the whole number of steps between them.
+/// GPS time checks it at cycle resolution (a fix is attributed to the cycle it is read in, its
+/// own or, arriving late, the next; there is no PPS line): a fix whose time is half a step or
+/// more after its cycle's, or a step and a half or more before it, confirmed by the next fix,
+/// corrects the clock by the whole number of steps between them.
 /// A clock behind is stepped forward (the stages behind see a longer step and propagate over
 /// it); a clock ahead is held, its next cycles publishing nothing, until GPS time has caught
 /// up: the OBC's time never runs backwards, so no input guard downstream refuses a sample as
 /// "time backwards" after a correction. A time read from the system clock is not known until
-/// a fix confirms it (within half a step) or sets it (two fixes agreeing, either way: nothing
+/// a fix confirms it (within that resolution) or sets it (two fixes agreeing, either way: nothing
 /// was time-tagged before).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ObcClock {
@@ -235,10 +236,12 @@ impl ObcClock {
         };
         let offset = gps_tai_ns - t;
         self.last_offset_ns = offset;
-        // Whole steps, rounded to nearest: within half a step the clock is right at the
-        // resolution it can be checked at.
+        // Whole steps, rounded to nearest: the resolution the clock can be checked at.
         let steps = (offset as f64 / self.step_ns as f64).round() as i64;
-        if steps == 0 {
+        // A fix is read in its own cycle or, when its sentence or sample arrives after the
+        // cycle's deadline (a loaded machine, a slow line), in the next one: its time may then
+        // be a step behind the cycle's. Within that resolution the clock is right.
+        if steps == 0 || steps == -1 {
             // An independent clock agreeing with GPS time confirms it.
             self.known = true;
             self.pending = None;
@@ -345,6 +348,20 @@ mod tests {
         assert_eq!(c.corrections(), 1);
         assert_eq!(c.source(), TimeSource::Gps);
         assert_eq!(c.observe_gps(5, 10 * S), 0);
+    }
+
+    #[test]
+    fn fixes_read_a_cycle_late_leave_the_clock_alone() {
+        let mut c = ObcClock::new(0, 0, S, TimeSource::Ground);
+        // Each fix of cycle k read in cycle k + 1 (its sentence came after the deadline).
+        for k in 1..6 {
+            assert_eq!(c.observe_gps(k, (k as i64 - 1) * S), 0);
+        }
+        assert_eq!(c.corrections(), 0);
+        assert_eq!(c.last_offset_ns(), -S);
+        // Two steps ahead is beyond that: corrected.
+        assert_eq!(c.observe_gps(6, 4 * S), 0);
+        assert_eq!(c.observe_gps(7, 5 * S), -2 * S);
     }
 
     #[test]
