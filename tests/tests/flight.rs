@@ -310,6 +310,15 @@ fn assert_agrees_with_gps(h: &Health) {
     );
 }
 
+/// No stage behind acquisition refused a sample as "time backwards": the OBC time never ran
+/// backwards.
+fn assert_no_stage_refused_time_backwards(reports: &[Health]) {
+    for stage in [Stage::Prefilter, Stage::OrbitUkf, Stage::AttitudeUkf] {
+        let s = last_health(reports, stage);
+        assert_eq!(s.rejected_time_backwards, 0, "{stage:?}: {s:?}");
+    }
+}
+
 /// The last health report of `stage`.
 fn last_health(reports: &[Health], stage: Stage) -> Health {
     *reports
@@ -329,9 +338,10 @@ fn acquisition_cycles(markers: &[StepDone]) -> Vec<(u64, i64)> {
 }
 
 /// Issue 12 item 6: an OBC clock set 5 s behind the world by ground is corrected from GPS time
-/// at the first fixes: stepped forward once, by 5 s, after two fixes agreed; from then on GPS
-/// time and the OBC clock agree at the cycle, the orbit filter estimates, and no input of any
-/// service was refused as "time backwards" or "time ahead" after the correction.
+/// at the first fixes: stepped forward by 5 s after two fixes agreed (in one step, or 4 + 1 when
+/// the deciding fixes were read a cycle late); from then on GPS time and the OBC clock agree at
+/// the check's resolution, the orbit filter takes fixes, and no stage refused a sample as "time
+/// backwards".
 #[test]
 fn an_obc_clock_behind_gps_time_is_stepped_forward_at_the_first_fixes() {
     let _serial = serial();
@@ -354,10 +364,7 @@ fn an_obc_clock_behind_gps_time_is_stepped_forward_at_the_first_fixes() {
     assert_eq!(h.obc_time_corrections, jumps.len() as u64, "{h:?}");
     let orbit = last_health(&reports, Stage::OrbitUkf);
     assert!(orbit.accepted > 0, "the orbit filter took fixes: {orbit:?}");
-    for stage in [Stage::Prefilter, Stage::OrbitUkf, Stage::AttitudeUkf] {
-        let s = last_health(&reports, stage);
-        assert_eq!(s.rejected_time_backwards, 0, "{stage:?}: {s:?}");
-    }
+    assert_no_stage_refused_time_backwards(&reports);
 }
 
 /// The same with the clock 3 s ahead: the correction holds acquisition's next 3 cycles (they
@@ -388,10 +395,7 @@ fn an_obc_clock_ahead_of_gps_time_holds_until_gps_time_catches_up() {
         "{held} held, {forward} s forward: {cycles:?}"
     );
     assert!(held >= 3, "{cycles:?}");
-    for stage in [Stage::Prefilter, Stage::OrbitUkf, Stage::AttitudeUkf] {
-        let s = last_health(&reports, stage);
-        assert_eq!(s.rejected_time_backwards, 0, "{stage:?}: {s:?}");
-    }
+    assert_no_stage_refused_time_backwards(&reports);
 }
 
 /// Issue 12 item 2: acquisition's `linux` backend reads the GPS receiver (NMEA) and the star
