@@ -1,15 +1,28 @@
-//! The device backends of sensor acquisition, behind one trait ([`SensorDriver`]):
-//! [`SimBusDriver`] reads the raw frames the simulator publishes as the hardware would (and
-//! switches the simulated receiver's power rail); [`ReplayDriver`] replays raw readings from a
-//! CSV file. The pure step (`acquisition::Acquisition`) knows neither.
+//! The `emulated` and `replay` backends of sensor acquisition's device layer
+//! (`device_layer.rs`), and [`SensorDriver`], the hardware interface the acquisition step's
+//! shell reads (implemented by [`DeviceSet`]).
+//!
+//! - `emulated` ([`DeviceSet::emulated`]): one device per raw topic the simulator publishes as
+//!   the hardware would ([`EmulatedSun`], [`EmulatedMag`], [`EmulatedStarTrackers`],
+//!   [`EmulatedGps`], which also switches the simulated receiver's power rail), sharing the
+//!   device clock of the emulator's step markers ([`EmulatorClock`]);
+//! - `replay` ([`DeviceSet::replay`]): raw readings from a CSV file ([`ReplayFile`]), one
+//!   [`ReplayDevice`] per kind on the file's shared cursor.
+//!
+//! The pure step (`acquisition::Acquisition`) knows neither.
 
+use crate::device_layer::{
+    DeviceKind, DeviceSet, EMULATED_ORDER, GpsReceiver, Magnetometer, StarTrackers, SunSensors,
+};
 use crate::error::AcquisitionServiceError as Error;
 use bus::{Bus, DeviceCounts, GuardCounts, InputGuard, Publisher, Subscriber, WakeSource};
 use ipc_types::{
     GpsPowerRail, RawGpsFix, RawMagnetometer, RawReading, RawStarTracker, RawSunSensors, Stage,
     StepDone,
 };
+use std::cell::{Cell, RefCell};
 use std::path::Path;
+use std::rc::Rc;
 
 /// The hardware interface of acquisition.
 pub trait SensorDriver {
@@ -62,39 +75,6 @@ impl SimRawPorts {
     }
 }
 
-/// Driver over [`SimRawPorts`]. Every raw sample passes an [`InputGuard`] (duplicate
-/// sequence, time too far ahead or backwards, NaN) before it is handed on.
-///
-/// In lockstep a reading latched after the cycle's time (a simulator that ran ahead during a
-/// stall of acquisition) is left out of the cycle and logged (docs/limitations.md). Under
-/// flight timing (`flight`) the emulator's time tags are its world's, not the OBC's: they are
-/// checked against the emulator's own step time (its markers, the device clock), and every
-/// reading that arrived by the cycle's deadline belongs to the cycle and is tagged with the
-/// cycle's OBC time, as a driver reading a real device's register would tag it. The power
-/// rail is a raw topic too.
-#[derive(Debug)]
-pub struct SimBusDriver<'a> {
-    ports: &'a SimRawPorts,
-    power_rail: Publisher<GpsPowerRail>,
-    guards: [InputGuard; 4],
-    flight: bool,
-    emulator_t_ns: i64,
-}
-
-impl<'a> SimBusDriver<'a> {
-    /// A driver reading `ports` and commanding the rail through a publisher on `bus`; `flight`:
-    /// under acquisition's flight schedule.
-    pub fn new(bus: &Bus, ports: &'a SimRawPorts, flight: bool) -> Result<SimBusDriver<'a>, Error> {
-        Ok(SimBusDriver {
-            ports,
-            power_rail: bus.publisher()?,
-            guards: Default::default(),
-            flight,
-            emulator_t_ns: i64::MIN,
-        })
-    }
-}
-
 /// Drains `subscriber` through `guard` (samples checked against `check_ns`) into `out`: in
 /// lockstep (`tag_ns` = `None`) the readings up to `t_ns` with their own time, under flight
 /// timing every reading, tagged `tag_ns`.
@@ -124,36 +104,141 @@ fn drain_guarded<T: ipc_types::TopicPayload>(
     Ok(())
 }
 
-impl SensorDriver for SimBusDriver<'_> {
-    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
-        let p = self.ports;
-        let mut emulator_t = self.emulator_t_ns;
-        p.emulator_steps.drain(|m| {
-            if m.payload.stage == Stage::Sim.code() {
-                emulator_t = emulator_t.max(m.payload.t_ns);
-            }
-        })?;
-        self.emulator_t_ns = emulator_t;
-        let times = if self.flight {
+/// The device clock of the emulated devices: the emulator's latest step time (`i64::MIN`
+/// before its first marker), shared by the devices of one set; `flight`: under acquisition's
+/// flight schedule.
+#[derive(Debug, Clone)]
+pub struct EmulatedTiming {
+    flight: bool,
+    emulator_t_ns: Rc<Cell<i64>>,
+}
+
+impl EmulatedTiming {
+    /// The times a raw sample of the cycle at `t_ns` is read with: the cycle's time, the time
+    /// its tag is checked against, the tag it is given (`None`: its own).
+    fn times(&self, t_ns: i64) -> (i64, i64, Option<i64>) {
+        if self.flight {
             // Before the emulator's first marker, the OBC's own time stands in for its clock.
-            let device_t = if emulator_t == i64::MIN {
-                t_ns
-            } else {
-                emulator_t
+            let device_t = match self.emulator_t_ns.get() {
+                i64::MIN => t_ns,
+                emulator_t => emulator_t,
             };
             (t_ns, device_t, Some(t_ns))
         } else {
             (t_ns, t_ns, None)
-        };
-        let [g_sun, g_mag, g_st, g_gps] = &mut self.guards;
-        drain_guarded(&p.sun, g_sun, times, out, RawReading::Sun)?;
-        drain_guarded(&p.mag, g_mag, times, out, RawReading::Mag)?;
-        drain_guarded(&p.star_tracker, g_st, times, out, RawReading::StarTracker)?;
-        drain_guarded(&p.gps, g_gps, times, out, RawReading::Gps)?;
+        }
+    }
+}
+
+/// The emulator's step markers, drained once per cycle (by [`DeviceSet`], before its devices
+/// are read) into the device clock of the emulated devices.
+#[derive(Debug)]
+pub struct EmulatorClock<'a> {
+    steps: &'a Subscriber<StepDone>,
+    emulator_t_ns: Rc<Cell<i64>>,
+}
+
+impl EmulatorClock<'_> {
+    /// Takes the markers that arrived since the last cycle.
+    ///
+    /// # Errors
+    /// The bus failed.
+    pub fn update(&self) -> Result<(), Error> {
+        let mut emulator_t = self.emulator_t_ns.get();
+        self.steps.drain(|m| {
+            if m.payload.stage == Stage::Sim.code() {
+                emulator_t = emulator_t.max(m.payload.t_ns);
+            }
+        })?;
+        self.emulator_t_ns.set(emulator_t);
         Ok(())
     }
+}
 
-    fn set_gps_power(&mut self, t_ns: i64, on: bool) -> Result<(), Error> {
+/// One emulated device: a raw topic of [`SimRawPorts`] and its [`InputGuard`]. Every raw
+/// sample passes the guard (duplicate sequence, time too far ahead or backwards, NaN) before
+/// it is handed on.
+///
+/// In lockstep a reading latched after the cycle's time (a simulator that ran ahead during a
+/// stall of acquisition) is left out of the cycle and logged (docs/limitations.md). Under
+/// flight timing the emulator's time tags are its world's, not the OBC's: they are checked
+/// against the emulator's own step time (its markers, the device clock), and every reading
+/// that arrived by the cycle's deadline belongs to the cycle and is tagged with the cycle's
+/// OBC time, as a driver reading a real device's register would tag it.
+#[derive(Debug)]
+pub struct EmulatedTopic<'a, T: ipc_types::TopicPayload> {
+    subscriber: &'a Subscriber<T>,
+    guard: InputGuard,
+    timing: EmulatedTiming,
+}
+
+impl<'a, T: ipc_types::TopicPayload> EmulatedTopic<'a, T> {
+    fn new(subscriber: &'a Subscriber<T>, timing: &EmulatedTiming) -> EmulatedTopic<'a, T> {
+        EmulatedTopic {
+            subscriber,
+            guard: InputGuard::new(),
+            timing: timing.clone(),
+        }
+    }
+
+    fn drain(
+        &mut self,
+        t_ns: i64,
+        out: &mut Vec<RawReading>,
+        wrap: impl Fn(i64, T) -> RawReading,
+    ) -> Result<(), Error> {
+        let times = self.timing.times(t_ns);
+        drain_guarded(self.subscriber, &mut self.guard, times, out, wrap)
+    }
+}
+
+/// The emulated sun sensors.
+pub type EmulatedSun<'a> = EmulatedTopic<'a, RawSunSensors>;
+/// The emulated magnetometer.
+pub type EmulatedMag<'a> = EmulatedTopic<'a, RawMagnetometer>;
+/// The emulated star trackers.
+pub type EmulatedStarTrackers<'a> = EmulatedTopic<'a, RawStarTracker>;
+
+impl SunSensors for EmulatedSun<'_> {
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        self.drain(t_ns, out, RawReading::Sun)
+    }
+    fn input_counts(&self) -> GuardCounts {
+        self.guard.counts()
+    }
+}
+
+impl Magnetometer for EmulatedMag<'_> {
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        self.drain(t_ns, out, RawReading::Mag)
+    }
+    fn input_counts(&self) -> GuardCounts {
+        self.guard.counts()
+    }
+}
+
+impl StarTrackers for EmulatedStarTrackers<'_> {
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        self.drain(t_ns, out, RawReading::StarTracker)
+    }
+    fn input_counts(&self) -> GuardCounts {
+        self.guard.counts()
+    }
+}
+
+/// The emulated GPS receiver: its raw fixes, and its power rail (a raw topic too).
+#[derive(Debug)]
+pub struct EmulatedGps<'a> {
+    fixes: EmulatedTopic<'a, RawGpsFix>,
+    power_rail: Publisher<GpsPowerRail>,
+}
+
+impl GpsReceiver for EmulatedGps<'_> {
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        self.fixes.drain(t_ns, out, RawReading::Gps)
+    }
+
+    fn set_power(&mut self, t_ns: i64, on: bool) -> Result<(), Error> {
         let rail = GpsPowerRail {
             power_on: u8::from(on),
         };
@@ -161,7 +246,8 @@ impl SensorDriver for SimBusDriver<'_> {
         // stamped with the device clock (the emulator's step time), which the emulator checks
         // it against, not with the OBC's time (which may be off until GPS sets it).
         // Before the emulator's first step there is no device clock, and no device to command.
-        let t = match (self.flight, self.emulator_t_ns) {
+        let timing = &self.fixes.timing;
+        let t = match (timing.flight, timing.emulator_t_ns.get()) {
             (false, _) => t_ns,
             (true, i64::MIN) => {
                 tracing::debug!(on, "no device emulator heard yet: rail command not sent");
@@ -174,13 +260,45 @@ impl SensorDriver for SimBusDriver<'_> {
     }
 
     fn input_counts(&self) -> GuardCounts {
-        self.guards
-            .iter()
-            .fold(GuardCounts::default(), |acc, g| acc.plus(g.counts()))
+        self.fixes.guard.counts()
     }
 }
 
-/// Driver replaying raw readings from a CSV file, one reading per line:
+impl<'a> DeviceSet<'a> {
+    /// The `emulated` backend: the devices over `ports`, the rail commanded through a
+    /// publisher on `bus`; `flight`: under acquisition's flight schedule. Read in
+    /// [`EMULATED_ORDER`].
+    ///
+    /// # Errors
+    /// The bus failed.
+    pub fn emulated(
+        bus: &Bus,
+        ports: &'a SimRawPorts,
+        flight: bool,
+    ) -> Result<DeviceSet<'a>, Error> {
+        let emulator_t_ns = Rc::new(Cell::new(i64::MIN));
+        let timing = EmulatedTiming {
+            flight,
+            emulator_t_ns: Rc::clone(&emulator_t_ns),
+        };
+        Ok(DeviceSet {
+            sun: Box::new(EmulatedSun::new(&ports.sun, &timing)),
+            mag: Box::new(EmulatedMag::new(&ports.mag, &timing)),
+            star_trackers: Box::new(EmulatedStarTrackers::new(&ports.star_tracker, &timing)),
+            gps: Box::new(EmulatedGps {
+                fixes: EmulatedTopic::new(&ports.gps, &timing),
+                power_rail: bus.publisher()?,
+            }),
+            order: EMULATED_ORDER,
+            emulator_clock: Some(EmulatorClock {
+                steps: &ports.emulator_steps,
+                emulator_t_ns,
+            }),
+        })
+    }
+}
+
+/// A replay file: raw readings, one per line, parsed whole at start-up:
 ///
 /// ```text
 /// # t_tai_ns,kind,values...
@@ -190,24 +308,47 @@ impl SensorDriver for SimBusDriver<'_> {
 /// 826848069184000000,gps,valid,rx_m,ry_m,rz_m,vx_m_s,vy_m_s,vz_m_s,gps_time_s
 /// ```
 ///
-/// Lines must be in time order; blank lines and lines starting with `#` are skipped. The
-/// power command has no receiver to act on and is only logged.
+/// Lines must be in time order; blank lines and lines starting with `#` are skipped.
+///
+/// Its devices ([`ReplayDevice`], one per kind) share one cursor: the first of them read in a
+/// cycle delivers every reading of the file's devices up to the cycle's time, in the file's
+/// order, and the others find them delivered (so the readings keep the file's order across
+/// kinds). Readings of a kind with no device on the file are passed over.
 #[derive(Debug, Clone)]
-pub struct ReplayDriver {
+pub struct ReplayFile {
     readings: Vec<RawReading>,
     next: usize,
+    /// Per [`DeviceKind`]: whether a device replays it, and its readings delivered.
+    replayed: [bool; 4],
+    delivered: [u64; 4],
 }
 
-impl ReplayDriver {
+/// The kind of device a reading comes from.
+fn kind_of(reading: &RawReading) -> DeviceKind {
+    match reading {
+        RawReading::Sun(..) => DeviceKind::Sun,
+        RawReading::Mag(..) => DeviceKind::Mag,
+        RawReading::StarTracker(..) => DeviceKind::StarTrackers,
+        RawReading::Gps(..) => DeviceKind::Gps,
+    }
+}
+
+impl ReplayFile {
     /// Reads and parses the whole file at start-up.
-    pub fn from_file(path: &Path) -> Result<ReplayDriver, Error> {
+    ///
+    /// # Errors
+    /// The file cannot be read ([`Error::Io`]) or a line is invalid ([`Error::Replay`]).
+    pub fn from_file(path: &Path) -> Result<ReplayFile, Error> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
         Self::parse(&text)
     }
 
     /// Parses replay text.
-    pub fn parse(text: &str) -> Result<ReplayDriver, Error> {
+    ///
+    /// # Errors
+    /// A line is invalid ([`Error::Replay`], naming it).
+    pub fn parse(text: &str) -> Result<ReplayFile, Error> {
         let mut readings = Vec::new();
         let mut last_t = i64::MIN;
         for (n, line) in text.lines().enumerate() {
@@ -288,7 +429,27 @@ impl ReplayDriver {
             };
             readings.push(reading);
         }
-        Ok(ReplayDriver { readings, next: 0 })
+        Ok(ReplayFile {
+            readings,
+            next: 0,
+            replayed: [false; 4],
+            delivered: [0; 4],
+        })
+    }
+
+    /// Delivers into `out` the readings up to `t_ns` not yet delivered, in the file's order.
+    fn deliver(&mut self, t_ns: i64, out: &mut Vec<RawReading>) {
+        while let Some(reading) = self.readings.get(self.next) {
+            if reading.t_valid_ns() > t_ns {
+                break;
+            }
+            let kind = kind_of(reading) as usize;
+            if self.replayed[kind] {
+                out.push(*reading);
+                self.delivered[kind] += 1;
+            }
+            self.next += 1;
+        }
     }
 
     /// Readings not yet delivered.
@@ -302,19 +463,71 @@ fn flag(value: f64) -> Option<u8> {
     ((0.0..=255.0).contains(&value) && value.fract() == 0.0).then_some(value as u8)
 }
 
-impl SensorDriver for ReplayDriver {
-    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
-        while let Some(reading) = self.readings.get(self.next) {
-            if reading.t_valid_ns() > t_ns {
-                break;
-            }
-            out.push(*reading);
-            self.next += 1;
+/// The device of one kind of a [`ReplayFile`]. The GPS power command has no receiver to act
+/// on and is only logged.
+#[derive(Debug, Clone)]
+pub struct ReplayDevice {
+    file: Rc<RefCell<ReplayFile>>,
+    kind: DeviceKind,
+}
+
+impl ReplayDevice {
+    /// The device of `kind` on `file`.
+    pub fn new(file: &Rc<RefCell<ReplayFile>>, kind: DeviceKind) -> ReplayDevice {
+        file.borrow_mut().replayed[kind as usize] = true;
+        ReplayDevice {
+            file: Rc::clone(file),
+            kind,
         }
+    }
+
+    fn deliver(&self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        self.file.borrow_mut().deliver(t_ns, out);
         Ok(())
     }
 
-    fn set_gps_power(&mut self, t_ns: i64, on: bool) -> Result<(), Error> {
+    /// Its readings handed on.
+    fn counts(&self) -> GuardCounts {
+        GuardCounts {
+            accepted: self.file.borrow().delivered[self.kind as usize],
+            ..GuardCounts::default()
+        }
+    }
+}
+
+impl SunSensors for ReplayDevice {
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        self.deliver(t_ns, out)
+    }
+    fn input_counts(&self) -> GuardCounts {
+        self.counts()
+    }
+}
+
+impl Magnetometer for ReplayDevice {
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        self.deliver(t_ns, out)
+    }
+    fn input_counts(&self) -> GuardCounts {
+        self.counts()
+    }
+}
+
+impl StarTrackers for ReplayDevice {
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        self.deliver(t_ns, out)
+    }
+    fn input_counts(&self) -> GuardCounts {
+        self.counts()
+    }
+}
+
+impl GpsReceiver for ReplayDevice {
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        self.deliver(t_ns, out)
+    }
+
+    fn set_power(&mut self, t_ns: i64, on: bool) -> Result<(), Error> {
         tracing::info!(
             t_ns,
             on,
@@ -324,9 +537,29 @@ impl SensorDriver for ReplayDriver {
     }
 
     fn input_counts(&self) -> GuardCounts {
-        GuardCounts {
-            accepted: self.next as u64,
-            ..GuardCounts::default()
+        self.counts()
+    }
+}
+
+impl DeviceSet<'static> {
+    /// The `replay` backend: every device from the file at `path`.
+    ///
+    /// # Errors
+    /// As [`ReplayFile::from_file`].
+    pub fn replay(path: &Path) -> Result<DeviceSet<'static>, Error> {
+        Ok(Self::replay_of(ReplayFile::from_file(path)?))
+    }
+
+    /// Every device from `file`.
+    pub fn replay_of(file: ReplayFile) -> DeviceSet<'static> {
+        let file = Rc::new(RefCell::new(file));
+        DeviceSet {
+            sun: Box::new(ReplayDevice::new(&file, DeviceKind::Sun)),
+            mag: Box::new(ReplayDevice::new(&file, DeviceKind::Mag)),
+            star_trackers: Box::new(ReplayDevice::new(&file, DeviceKind::StarTrackers)),
+            gps: Box::new(ReplayDevice::new(&file, DeviceKind::Gps)),
+            order: EMULATED_ORDER,
+            emulator_clock: None,
         }
     }
 }
@@ -344,15 +577,22 @@ mod tests {
             T0 + 1,
             T0 + 2
         );
-        let mut replay = ReplayDriver::parse(&text).expect("valid replay");
+        let file = ReplayFile::parse(&text).expect("valid replay");
+        assert_eq!(file.remaining(), 3);
+        let mut replay = DeviceSet::replay_of(file);
         let mut out = Vec::new();
         replay.read(T0 + 1, &mut out).expect("read");
+        // In the file's order across kinds (the set reads its sun sensors first).
         assert_eq!(out.len(), 2);
         assert!(matches!(out[0], RawReading::Mag(t, _) if t == T0));
-        assert_eq!(replay.remaining(), 1);
+        assert!(matches!(out[1], RawReading::Sun(t, _) if t == T0 + 1));
+        assert_eq!(replay.input_counts().accepted, 2);
         out.clear();
         replay.read(T0 + 10, &mut out).expect("read");
+        assert_eq!(out.len(), 1);
         assert!(matches!(out[0], RawReading::StarTracker(_, st) if st.valid == 1));
+        assert_eq!(replay.input_counts().accepted, 3);
+        assert_eq!(replay.star_trackers.input_counts().accepted, 1);
     }
 
     #[test]
@@ -364,7 +604,7 @@ mod tests {
             ("1,radar,1\n", 1),
             ("x,mag,1,2,3\n", 1),
         ] {
-            match ReplayDriver::parse(text) {
+            match ReplayFile::parse(text) {
                 Err(Error::Replay { line: l, .. }) => assert_eq!(l, line, "{text:?}"),
                 other => panic!("{text:?}: expected a replay error, got {other:?}"),
             }

@@ -1,4 +1,5 @@
-//! The `linux` device backend ([`LinuxDriver`]): the real Linux interfaces of the devices
+//! The `linux` device backend ([`DeviceSet::linux`]: [`LinuxGps`], [`LinuxStarTrackers`],
+//! [`LinuxMagnetometer`], [`LinuxSunSensors`]): the real Linux interfaces of the devices
 //! (docs/devices.md), with the scenario's `[devices]` section for their paths.
 //!
 //! - the GPS receiver and the star trackers on serial lines (termios raw mode through
@@ -19,7 +20,9 @@
 //! once in `errors` per loss, then tried again every `retry_interval_s`. Each device logs at
 //! most one warning per second of OBC time, with the count of those it held back.
 
-use crate::devices::SensorDriver;
+use crate::device_layer::{
+    DeviceSet, GpsReceiver, LINUX_ORDER, Magnetometer, NoDevice, StarTrackers, SunSensors,
+};
 use crate::error::AcquisitionServiceError as Error;
 use bus::{DeviceCounts, GuardCounts};
 use device_codecs::{
@@ -498,7 +501,7 @@ impl<D> SerialDevice<D> {
     }
 }
 
-/// What one cycle of a serial device gave, added to the driver's counts at its end.
+/// What one cycle of a serial device gave, added to the device's counts at its end.
 #[derive(Debug, Clone, Copy, Default)]
 struct Tally {
     rejected: u64,
@@ -521,56 +524,100 @@ fn enabled<'a>(path: &'a Option<PathBuf>, on: bool, name: &str) -> Option<&'a Pa
     path.as_deref().filter(|_| on)
 }
 
-/// Freeze watches of every device.
-#[derive(Debug, Clone, Copy)]
-struct Watches {
-    gps: FreezeWatch<FixValue>,
-    trackers: [FreezeWatch<[u64; 4]>; STAR_TRACKER_COUNT],
-    mag: FreezeWatch<[i64; 3]>,
-    sun: FreezeWatch<[i64; SUN_SENSOR_COUNT]>,
-}
-
-/// Acquisition's `linux` backend (see the module documentation).
-#[derive(Debug)]
-pub struct LinuxDriver {
-    gps: Option<SerialDevice<NmeaStream>>,
-    trackers: Option<SerialDevice<TrackerStream>>,
-    mag: Option<IioChannels<3>>,
-    sun: Option<(IioChannels<SUN_SENSOR_COUNT>, f64)>,
-    rail: Option<PowerRail>,
-    watches: Watches,
+/// What a device handed on and refused since start.
+#[derive(Debug, Clone, Copy, Default)]
+struct Counters {
     counts: DeviceCounts,
     delivered: u64,
 }
 
-impl LinuxDriver {
-    /// The driver of the devices `config` names, for the sensors `scenario` enables (their
-    /// periods from its `sensors` sections). A device that is not there yet counts one error
-    /// and is tried again at the retry rate: this never fails for a missing device.
+impl Counters {
+    fn add(&mut self, tally: Tally) {
+        self.counts.rejected += tally.rejected;
+        self.counts.frozen += tally.frozen;
+        self.delivered += tally.delivered;
+    }
+
+    /// Readings handed on (the device layer's refusals are in `counts`).
+    fn input_counts(&self) -> GuardCounts {
+        GuardCounts {
+            accepted: self.delivered,
+            ..GuardCounts::default()
+        }
+    }
+}
+
+/// The GPS receiver on its serial line (NMEA), and its power rail.
+#[derive(Debug)]
+pub struct LinuxGps {
+    receiver: Option<SerialDevice<NmeaStream>>,
+    rail: Option<PowerRail>,
+    watch: FreezeWatch<FixValue>,
+    counters: Counters,
+}
+
+/// The star trackers on their serial line (binary frames).
+#[derive(Debug)]
+pub struct LinuxStarTrackers {
+    line: SerialDevice<TrackerStream>,
+    watches: [FreezeWatch<[u64; 4]>; STAR_TRACKER_COUNT],
+    counters: Counters,
+}
+
+/// The magnetometer through IIO.
+#[derive(Debug)]
+pub struct LinuxMagnetometer {
+    adc: IioChannels<3>,
+    watch: FreezeWatch<[i64; 3]>,
+    counters: Counters,
+}
+
+/// The sun-sensor ADC through IIO, with the photodiode amplifiers' transimpedance.
+#[derive(Debug)]
+pub struct LinuxSunSensors {
+    adc: IioChannels<SUN_SENSOR_COUNT>,
+    transimpedance_ohm: f64,
+    watch: FreezeWatch<[i64; SUN_SENSOR_COUNT]>,
+    counters: Counters,
+}
+
+impl DeviceSet<'static> {
+    /// The `linux` backend: the devices `config` names, for the sensors `scenario` enables
+    /// (their periods from its `sensors` sections), read in [`LINUX_ORDER`]; a device not
+    /// configured or disabled is a [`NoDevice`]. A device that is not there yet counts one
+    /// error and is tried again at the retry rate: this never fails for a missing device.
     ///
     /// # Errors
     /// [`Error::Scenario`] if `config` or the scenario's epoch is invalid;
     /// [`Error::Devices`] if `config` names no device at all.
-    pub fn open(config: &DevicesConfig, scenario: &Scenario) -> Result<LinuxDriver, Error> {
+    pub fn linux(config: &DevicesConfig, scenario: &Scenario) -> Result<DeviceSet<'static>, Error> {
         config.validate(scenario)?;
         let epoch_ns = scenario.epoch()?.tai_ns();
         let sensors = &scenario.sensors;
         let retry = config.retry_interval_s;
-        let mut counts = DeviceCounts::default();
-        let gps = enabled(&config.gps_serial, sensors.gps.enabled, "gps").map(|p| {
+        let frozen = config.frozen_after_s;
+        let mut gps_counters = Counters::default();
+        let receiver = enabled(&config.gps_serial, sensors.gps.enabled, "gps").map(|p| {
             let line = (p, config.gps_baud);
-            SerialDevice::open("gps", line, NmeaStream::new(), retry, &mut counts)
+            let counts = &mut gps_counters.counts;
+            SerialDevice::open("gps", line, NmeaStream::new(), retry, counts)
         });
         let trackers_on = sensors.star_tracker_frame.enabled || sensors.star_tracker_boom.enabled;
         let trackers = enabled(&config.tracker_serial, trackers_on, "star_trackers").map(|p| {
             let line = (p, config.tracker_baud);
-            SerialDevice::open(
+            let mut counters = Counters::default();
+            let line = SerialDevice::open(
                 "star_trackers",
                 line,
                 TrackerStream::new(),
                 retry,
-                &mut counts,
-            )
+                &mut counters.counts,
+            );
+            LinuxStarTrackers {
+                line,
+                watches: [FreezeWatch::new(frozen); STAR_TRACKER_COUNT],
+                counters,
+            }
         });
         let mag = enabled(
             &config.iio_magnetometer,
@@ -580,19 +627,26 @@ impl LinuxDriver {
         .map(|dir| {
             let schedule = Schedule::new(epoch_ns, sensors.magnetometer.period_s);
             let files = (iio::MAG_RAW_FILES, iio::MAG_SCALE_FILE);
-            IioChannels::new(
+            let mut counters = Counters::default();
+            let adc = IioChannels::new(
                 "magnetometer",
                 dir,
                 files,
                 config.magnetometer_raw_range,
                 schedule,
                 retry,
-                &mut counts,
-            )
+                &mut counters.counts,
+            );
+            LinuxMagnetometer {
+                adc,
+                watch: FreezeWatch::new(frozen),
+                counters,
+            }
         });
         let sun = enabled(&config.iio_sun_adc, sensors.sun.enabled, "sun_adc").map(|dir| {
             let schedule = Schedule::new(epoch_ns, sensors.sun.period_s);
             let files = (iio::SUN_RAW_FILES, iio::SUN_SCALE_FILE);
+            let mut counters = Counters::default();
             let adc = IioChannels::new(
                 "sun_adc",
                 dir,
@@ -600,43 +654,63 @@ impl LinuxDriver {
                 config.sun_adc_raw_range,
                 schedule,
                 retry,
-                &mut counts,
+                &mut counters.counts,
             );
-            (adc, config.sun_transimpedance_ohm)
+            LinuxSunSensors {
+                adc,
+                transimpedance_ohm: config.sun_transimpedance_ohm,
+                watch: FreezeWatch::new(frozen),
+                counters,
+            }
         });
-        let rail = PowerRail::open(config, &mut counts);
-        if gps.is_none() && trackers.is_none() && mag.is_none() && sun.is_none() && rail.is_none() {
+        let rail = PowerRail::open(config, &mut gps_counters.counts);
+        if receiver.is_none()
+            && trackers.is_none()
+            && mag.is_none()
+            && sun.is_none()
+            && rail.is_none()
+        {
             return Err(Error::Devices(
                 "no enabled device configured in [devices]".to_string(),
             ));
         }
-        let frozen = config.frozen_after_s;
-        Ok(LinuxDriver {
-            gps,
-            trackers,
-            mag,
-            sun,
+        let gps = LinuxGps {
+            receiver,
             rail,
-            watches: Watches {
-                gps: FreezeWatch::new(frozen),
-                trackers: [FreezeWatch::new(frozen); STAR_TRACKER_COUNT],
-                mag: FreezeWatch::new(frozen),
-                sun: FreezeWatch::new(frozen),
-            },
-            counts,
-            delivered: 0,
+            watch: FreezeWatch::new(frozen),
+            counters: gps_counters,
+        };
+        Ok(DeviceSet {
+            sun: sun.map_or_else(
+                || Box::new(NoDevice) as Box<dyn SunSensors>,
+                |d| Box::new(d),
+            ),
+            mag: mag.map_or_else(
+                || Box::new(NoDevice) as Box<dyn Magnetometer>,
+                |d| Box::new(d),
+            ),
+            star_trackers: trackers.map_or_else(
+                || Box::new(NoDevice) as Box<dyn StarTrackers>,
+                |d| Box::new(d),
+            ),
+            gps: Box::new(gps),
+            order: LINUX_ORDER,
+            emulator_clock: None,
         })
     }
+}
 
+/// Never blocks and never fails: what the device has at `t_ns`, tagged `t_ns`.
+impl GpsReceiver for LinuxGps {
     /// Sentences of the GPS line up to now; fixes into `out`.
-    fn read_gps(&mut self, t_ns: i64, out: &mut Vec<RawReading>) {
-        let Some(gps) = self.gps.as_mut() else {
-            return;
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        let Some(gps) = self.receiver.as_mut() else {
+            return Ok(());
         };
-        let watch = &mut self.watches.gps;
+        let watch = &mut self.watch;
         let (stream, log) = (&mut gps.decoder, &mut gps.log);
         let mut tally = Tally::default();
-        let ended = gps.line.poll(t_ns, &mut self.counts, |bytes| {
+        let ended = gps.line.poll(t_ns, &mut self.counters.counts, |bytes| {
             stream.push(bytes, |sentence| match sentence {
                 Ok(Sentence::Pv(fix)) => {
                     let value = (fix.r_ecef_m, fix.v_ecef_m_s);
@@ -659,53 +733,75 @@ impl LinuxDriver {
             tally.rejected += 1;
             log.warn(t_ns, &"partial data lost with the line");
         }
-        self.add(tally);
+        self.counters.add(tally);
+        Ok(())
     }
 
+    /// Switches the rail when the command changes (a failure is counted, never returned).
+    fn set_power(&mut self, t_ns: i64, on: bool) -> Result<(), Error> {
+        if let Some(rail) = self.rail.as_mut() {
+            rail.set(t_ns, on, &mut self.counters.counts);
+        }
+        Ok(())
+    }
+
+    fn input_counts(&self) -> GuardCounts {
+        self.counters.input_counts()
+    }
+
+    fn device_counts(&self) -> DeviceCounts {
+        self.counters.counts
+    }
+}
+
+impl StarTrackers for LinuxStarTrackers {
     /// Frames of the tracker line up to now; solutions into `out`.
-    fn read_trackers(&mut self, t_ns: i64, out: &mut Vec<RawReading>) {
-        let Some(trackers) = self.trackers.as_mut() else {
-            return;
-        };
-        let watches = &mut self.watches.trackers;
-        let (stream, log) = (&mut trackers.decoder, &mut trackers.log);
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        let watches = &mut self.watches;
+        let (stream, log) = (&mut self.line.decoder, &mut self.line.log);
         let mut tally = Tally::default();
-        let ended = trackers.line.poll(t_ns, &mut self.counts, |bytes| {
-            stream.push(bytes, |frame| match frame {
-                Ok(st) if frozen_solution(watches, &st, t_ns) => {
-                    tally.frozen += 1;
-                    log.warn(t_ns, &format_args!("tracker {} frozen", st.tracker_index));
-                }
-                Ok(st) => {
-                    out.push(RawReading::StarTracker(t_ns, st));
-                    tally.delivered += 1;
-                }
-                Err(e) => {
-                    tally.rejected += 1;
-                    log.warn(t_ns, &format_args!("frame rejected: {e}"));
-                }
+        let ended = self
+            .line
+            .line
+            .poll(t_ns, &mut self.counters.counts, |bytes| {
+                stream.push(bytes, |frame| match frame {
+                    Ok(st) if frozen_solution(watches, &st, t_ns) => {
+                        tally.frozen += 1;
+                        log.warn(t_ns, &format_args!("tracker {} frozen", st.tracker_index));
+                    }
+                    Ok(st) => {
+                        out.push(RawReading::StarTracker(t_ns, st));
+                        tally.delivered += 1;
+                    }
+                    Err(e) => {
+                        tally.rejected += 1;
+                        log.warn(t_ns, &format_args!("frame rejected: {e}"));
+                    }
+                });
             });
-        });
         if ended && stream.reset() {
             tally.rejected += 1;
             log.warn(t_ns, &"partial data lost with the line");
         }
-        self.add(tally);
+        self.counters.add(tally);
+        Ok(())
     }
 
-    fn add(&mut self, tally: Tally) {
-        self.counts.rejected += tally.rejected;
-        self.counts.frozen += tally.frozen;
-        self.delivered += tally.delivered;
+    fn input_counts(&self) -> GuardCounts {
+        self.counters.input_counts()
     }
 
+    fn device_counts(&self) -> DeviceCounts {
+        self.counters.counts
+    }
+}
+
+impl Magnetometer for LinuxMagnetometer {
     /// The magnetometer, if its read is due: nT, range-checked, freeze-checked.
-    fn read_mag(&mut self, t_ns: i64, out: &mut Vec<RawReading>) {
-        let Some(mag) = self.mag.as_mut() else {
-            return;
-        };
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        let mag = &mut self.adc;
         let Some(sample) = mag.sample(t_ns) else {
-            return;
+            return Ok(());
         };
         let reading = sample.and_then(|(raw, scale)| {
             let m = iio::magnetometer(raw, scale, mag.range)
@@ -715,29 +811,38 @@ impl LinuxDriver {
         match reading {
             Ok((raw, m)) => {
                 mag.presence.found(&mag.log);
-                if self.watches.mag.is_frozen(raw, t_ns) {
-                    self.counts.frozen += 1;
+                if self.watch.is_frozen(raw, t_ns) {
+                    self.counters.counts.frozen += 1;
                     mag.log
                         .warn(t_ns, &"magnetometer frozen: the same counts for too long");
                 } else {
                     out.push(RawReading::Mag(t_ns, m));
-                    self.delivered += 1;
+                    self.counters.delivered += 1;
                 }
             }
-            Err(fault) => mag.refuse(t_ns, fault, &mut self.counts),
+            Err(fault) => mag.refuse(t_ns, fault, &mut self.counters.counts),
         }
+        Ok(())
     }
 
+    fn input_counts(&self) -> GuardCounts {
+        self.counters.input_counts()
+    }
+
+    fn device_counts(&self) -> DeviceCounts {
+        self.counters.counts
+    }
+}
+
+impl SunSensors for LinuxSunSensors {
     /// The sun-sensor ADC, if its read is due: A, range-checked, freeze-checked unless dark.
-    fn read_sun(&mut self, t_ns: i64, out: &mut Vec<RawReading>) {
-        let Some((adc, transimpedance)) = self.sun.as_mut() else {
-            return;
-        };
+    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
+        let adc = &mut self.adc;
         let Some(sample) = adc.sample(t_ns) else {
-            return;
+            return Ok(());
         };
         let reading = sample.and_then(|(raw, scale)| {
-            let s = iio::sun_currents(raw, scale, *transimpedance, adc.range)
+            let s = iio::sun_currents(raw, scale, self.transimpedance_ohm, adc.range)
                 .map_err(|e| ReadFault::Value(e.to_string()))?;
             Ok((raw, s))
         });
@@ -746,17 +851,26 @@ impl LinuxDriver {
                 adc.presence.found(&adc.log);
                 // In eclipse every channel reads zero for half an hour: that is not frozen.
                 let dark = raw.iter().all(|&c| c == 0);
-                if !dark && self.watches.sun.is_frozen(raw, t_ns) {
-                    self.counts.frozen += 1;
+                if !dark && self.watch.is_frozen(raw, t_ns) {
+                    self.counters.counts.frozen += 1;
                     adc.log
                         .warn(t_ns, &"sun-sensor ADC frozen: the same counts for too long");
                 } else {
                     out.push(RawReading::Sun(t_ns, s));
-                    self.delivered += 1;
+                    self.counters.delivered += 1;
                 }
             }
-            Err(fault) => adc.refuse(t_ns, fault, &mut self.counts),
+            Err(fault) => adc.refuse(t_ns, fault, &mut self.counters.counts),
         }
+        Ok(())
+    }
+
+    fn input_counts(&self) -> GuardCounts {
+        self.counters.input_counts()
+    }
+
+    fn device_counts(&self) -> DeviceCounts {
+        self.counters.counts
     }
 }
 
@@ -771,35 +885,4 @@ fn frozen_solution(
         return false;
     };
     st.valid == 1 && watch.is_frozen(st.q_body_from_eci_wxyz.map(f64::to_bits), t_ns)
-}
-
-impl SensorDriver for LinuxDriver {
-    /// Never blocks and never fails: what each device has at `t_ns`, tagged `t_ns`.
-    fn read(&mut self, t_ns: i64, out: &mut Vec<RawReading>) -> Result<(), Error> {
-        self.read_gps(t_ns, out);
-        self.read_trackers(t_ns, out);
-        self.read_mag(t_ns, out);
-        self.read_sun(t_ns, out);
-        Ok(())
-    }
-
-    /// Switches the rail when the command changes (a failure is counted, never returned).
-    fn set_gps_power(&mut self, t_ns: i64, on: bool) -> Result<(), Error> {
-        if let Some(rail) = self.rail.as_mut() {
-            rail.set(t_ns, on, &mut self.counts);
-        }
-        Ok(())
-    }
-
-    /// Readings handed on (the device layer's refusals are in [`Self::device_counts`]).
-    fn input_counts(&self) -> GuardCounts {
-        GuardCounts {
-            accepted: self.delivered,
-            ..GuardCounts::default()
-        }
-    }
-
-    fn device_counts(&self) -> DeviceCounts {
-        self.counts
-    }
 }

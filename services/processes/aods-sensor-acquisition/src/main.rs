@@ -19,12 +19,14 @@ use bus::{
     Devices, FlightSchedule, InputGuard, Phase, Publisher, ServiceArgs, StageShell, StepReport,
     Subscriber, Timing, WakeSource,
 };
-use devices::{ReplayDriver, SensorDriver, SimBusDriver, SimRawPorts};
+use device_layer::DeviceSet;
+use devices::{SensorDriver, SimRawPorts};
 use error::AcquisitionServiceError as Error;
 use ipc_types::{GpsFix, GpsPowerCommand, RawReading, SensorFrame, Stage};
 use std::process::ExitCode;
 use std::time::Duration;
 
+mod device_layer;
 mod devices;
 mod error;
 mod linux;
@@ -47,9 +49,9 @@ fn run() -> Result<(), Error> {
         None
     };
     let mut driver: Box<dyn SensorDriver + '_> = match (&args.replay, &raw_ports, args.devices) {
-        (Some(path), _, _) => Box::new(ReplayDriver::from_file(path)?),
+        (Some(path), _, _) => Box::new(DeviceSet::replay(path)?),
         (None, Some(ports), _) => {
-            Box::new(SimBusDriver::new(shell.bus(), ports, flight.is_some())?)
+            Box::new(DeviceSet::emulated(shell.bus(), ports, flight.is_some())?)
         }
         (None, None, Devices::Linux) => {
             if flight.is_none() {
@@ -62,7 +64,7 @@ fn run() -> Result<(), Error> {
             let config = scenario.devices.as_ref().ok_or_else(|| {
                 Error::Io("--devices linux: the scenario has no [devices] section".to_string())
             })?;
-            Box::new(linux::LinuxDriver::open(config, &scenario)?)
+            Box::new(DeviceSet::linux(config, &scenario)?)
         }
         (None, None, Devices::Emulated) => {
             return Err(Error::Io("no driver configured".to_string()));

@@ -3,6 +3,7 @@
 //! the rail file. No network, no root.
 
 use super::*;
+use crate::devices::SensorDriver;
 use astro::time::Epoch;
 use ipc_types::{RawGpsFix, RawMagnetometer, RawSunSensors};
 use mission::DeviceFaultsConfig;
@@ -119,7 +120,7 @@ fn serial(readings: &[RawReading]) -> usize {
 /// injected, until the lines stay quiet for 100 ms.
 fn cycle(
     emulator: &mut DeviceEmulator,
-    driver: &mut LinuxDriver,
+    driver: &mut DeviceSet<'static>,
     emitted: &[RawReading],
 ) -> Vec<RawReading> {
     let t_ns = emitted[0].t_valid_ns();
@@ -164,7 +165,7 @@ fn readings_round_trip_through_a_pty_and_an_iio_tree() {
     for r in &readings(epoch, 0) {
         emulator.emit(r).expect("emit");
     }
-    let mut driver = LinuxDriver::open(&config, &scenario).expect("driver");
+    let mut driver = DeviceSet::linux(&config, &scenario).expect("driver");
     let (mut worst_sun_ulps, mut worst_mag_ulps) = (0, 0);
     for k in 1..=12 {
         let emitted = readings(epoch, k);
@@ -252,7 +253,7 @@ fn injected_faults_are_rejected_and_counted_exactly_and_the_driver_lives() {
     for r in &readings(epoch, 0) {
         emulator.emit(r).expect("emit");
     }
-    let mut driver = LinuxDriver::open(&config, &scenario).expect("driver");
+    let mut driver = DeviceSet::linux(&config, &scenario).expect("driver");
     let mut delivered = Vec::new();
     // A sentence cut short is known to be cut when the next `$` arrives: step 60 ends with a
     // cut PV sentence (the 168th), found by step 61's first one; step 61 ends clean.
@@ -314,7 +315,7 @@ fn missing_unplugged_and_garbled_devices_are_counted_and_retried() {
     let t = |k: i64| epoch.plus_seconds(k as f64).tai_ns();
     // Nothing exists yet: two lines, two IIO directories and the rail file's directory are
     // missing at start; the driver opens all the same.
-    let mut driver = LinuxDriver::open(&config, &scenario).expect("driver");
+    let mut driver = DeviceSet::linux(&config, &scenario).expect("driver");
     assert_eq!(
         driver.device_counts().errors,
         5,
