@@ -306,7 +306,7 @@ fn each_service_records_what_it_publishes_and_the_simulators_recording_replays()
         .map(|name| {
             let child = Command::new(bin_dir().join(name))
                 .args(["--domain", &domain, "--realtime", "--speed", "50"])
-                .args(["--duration-s", "60", "--record"])
+                .args(["--duration-s", "120", "--record"])
                 .arg(dir.join(format!("{name}.mcap")))
                 .stdout(std::process::Stdio::null())
                 .stderr(std::process::Stdio::null())
@@ -315,8 +315,10 @@ fn each_service_records_what_it_publishes_and_the_simulators_recording_replays()
             (name.to_string(), child)
         })
         .collect();
-    // 61 steps at x50 take 1.2 s after the services' start-up (well under a second here);
-    // 8 s leaves a loaded machine room. Then SIGTERM, as systemd stops them.
+    // 121 steps at x50 take 2.4 s after the services' start-up (well under a second here);
+    // 8 s leaves a loaded machine room. Then SIGTERM, as systemd stops them. Started by hand,
+    // the OBC time comes from the system clock and is known only once GPS sets it (the
+    // receiver's first fixes, some 40 s in): the estimates start after that.
     std::thread::sleep(std::time::Duration::from_secs(8));
     for (name, child) in &mut children {
         if child.try_wait().expect("wait").is_none() {
@@ -347,11 +349,11 @@ fn each_service_records_what_it_publishes_and_the_simulators_recording_replays()
     let summary = json(&stdout);
     assert_eq!(
         summary["replay"]["recorded_steps"].as_u64(),
-        Some(61),
+        Some(121),
         "{}",
         summary["replay"]
     );
-    assert_eq!(summary["steps"].as_u64(), Some(61));
+    assert_eq!(summary["steps"].as_u64(), Some(121));
     assert!(
         summary["attitude_estimates"].as_u64() > Some(5),
         "{summary}"

@@ -1713,8 +1713,8 @@ fn bus_json(plan: &Plan, recorded: &Recorded) -> Value {
         // schedule in real time (docs/design.md "Flight timing").
         "paced_by": if plan.args.pacing.realtime { "acquisition" } else { "simulator" },
         "devices": plan.service_args.devices.name(),
-        // Flight-cycle deadlines acquisition missed; world steps the device emulator produced
-        // after their deadline.
+        // Flight-cycle deadlines acquisition missed; world steps the device emulator put out
+        // after the deadline of the cycle that reads them (that cycle read the step before).
         "deadline_overruns": overruns(Stage::Acquisition),
         "emulator_late_steps": overruns(Stage::Sim),
         "wall_s": recorded.wall_s,

@@ -619,12 +619,11 @@ impl StageShell {
         wake_sources.extend_from_slice(inputs);
         // Real time: the world's steps on the flight cycles' grid (the time anchor, or now),
         // each published `EMULATOR_LEAD` of a period before the cycle that reads it.
+        let lead_ns = i64::try_from(tick.mul_f64(EMULATOR_LEAD).as_nanos()).unwrap_or(0);
         let timer = match self.timing {
             Timing::Lockstep { .. } => None,
             Timing::Realtime { .. } => {
-                let lead = tick.mul_f64(EMULATOR_LEAD);
                 let anchor = self.time_anchor_ns.unwrap_or_else(crate::monotonic_ns);
-                let lead_ns = i64::try_from(lead.as_nanos()).unwrap_or(0);
                 let grid = CycleGrid::new(anchor - lead_ns, tick);
                 let first = grid.first_at_or_after(crate::monotonic_ns()).max(next_step);
                 Some(CycleTimer::arm(grid, first)?)
@@ -632,6 +631,7 @@ impl StageShell {
         };
         let health_tick = if lockstep { tick } else { HEALTH_PERIOD };
         let mut caught_up = false;
+        let mut last_late_log: Option<Instant> = None;
         let exit = runloop::run_timed::<E>(
             &wake_sources,
             timer.as_ref(),
@@ -667,18 +667,32 @@ impl StageShell {
                     && !finished
                 {
                     let due = t.grid().due_at(crate::monotonic_ns()).unwrap_or(0);
-                    // The world steps one at a time: steps whose deadline passed are produced
-                    // late, in order, and counted (not at the start: a world joining a run
-                    // after its anchor, or rebuilt after a restart, catches up first).
-                    if caught_up && due > next_step {
-                        let late = due - next_step;
-                        self.health.deadline_overruns += late;
-                        tracing::warn!(late, "device emulator steps produced late");
-                    }
-                    caught_up = true;
+                    // The world steps one at a time, in order. A step is late when it is out
+                    // after the deadline of the flight cycle that reads it (its own deadline
+                    // plus the lead): that cycle read the step before. Counted, and logged at
+                    // most once a second of wall time (not at the start: a world joining a
+                    // run after its anchor, or rebuilt after a restart, catches up first).
+                    let mut late = 0u64;
                     while !finished && next_step <= due {
                         finished = produce_step(&mut self, next_step)?;
+                        let read_at = t.grid().deadline_ns(next_step) + lead_ns;
+                        if caught_up && crate::monotonic_ns() > read_at {
+                            late += 1;
+                        }
                         next_step += 1;
+                    }
+                    caught_up = true;
+                    if late > 0 {
+                        self.health.deadline_overruns += late;
+                        let now = Instant::now();
+                        if last_late_log.is_none_or(|at| now.duration_since(at).as_secs() >= 1) {
+                            last_late_log = Some(now);
+                            tracing::warn!(
+                                late,
+                                total = self.health.deadline_overruns,
+                                "device emulator steps out after the flight cycle that reads them"
+                            );
+                        }
                     }
                 }
                 Ok(Flow::Continue)

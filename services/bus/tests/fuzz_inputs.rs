@@ -8,8 +8,8 @@
 //!
 //! The paths, in the order of the processes' `main.rs`:
 //! - `aods-sensor-acquisition`: raw sun, magnetometer, star-tracker and GPS topics, each
-//!   through its `InputGuard` and the latch-time cut of `SimBusDriver::read` (devices.rs),
-//!   then `Acquisition::assemble`; the GPS power commands through their guard (relay phase);
+//!   through its `InputGuard` and the latch-time cut of the emulated devices
+//!   (`EmulatedTopic`, devices.rs), then `Acquisition::assemble`; the GPS power commands through their guard (relay phase);
 //! - `aods-prefilter`: sensor frames through the guard, then `PrefilterStage::step` each;
 //! - `aods-orbit-ukf`: GPS fixes through the guard, the latest of a step through
 //!   `wire::gps_measurement` into `OrbitStage::step`;
@@ -197,7 +197,7 @@ fn drive_acquisition(script: &Script) -> Result<Ledger, String> {
     let mut readings = Vec::new();
     for step in &script.steps {
         let t_ns = step.t_ns;
-        // Acquisition phase: SimBusDriver::read, topic by topic (devices.rs `read`).
+        // Acquisition phase: the emulated devices, topic by topic (devices.rs `EmulatedTopic`).
         readings.clear();
         for (i, topic) in RAW_TOPICS.iter().enumerate() {
             for s in step.samples.iter().filter(|s| s.payload.topic() == i) {
