@@ -12,9 +12,9 @@
 //! emulated and replay sets, [`LINUX_ORDER`] for the `linux` set: the orders of the drivers
 //! before the split), and the readings land in `out` in that order (the replay devices share
 //! one cursor and keep the file's order). A device never blocks: it hands on what is latched
-//! for the cycle at OBC time `t_ns` and returns. Its counts are its own input checks ([`GuardCounts`]: bus checks, and the readings
-//! handed on) and device checks ([`DeviceCounts`]: garbled or frozen data, I/O faults); the
-//! set reports their sums.
+//! for the cycle at OBC time `t_ns` and returns. Its counts are its own input checks
+//! ([`GuardCounts`]: bus checks, and the readings handed on) and device checks
+//! ([`DeviceCounts`]: garbled or frozen data, I/O faults); the set reports their sums.
 
 use crate::devices::{EmulatorClock, SensorDriver};
 use crate::error::AcquisitionServiceError as Error;

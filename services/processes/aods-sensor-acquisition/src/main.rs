@@ -160,10 +160,11 @@ fn run() -> Result<(), Error> {
 }
 
 /// The flight schedule of a real-time run (`None` in lockstep, where the simulator's markers
-/// lead; with `--replay` and no simulator, a lockstep run has no one to lead it): a cycle every `mission::STEP_S` of OBC time, i.e.
-/// `STEP_S / speed` of `CLOCK_MONOTONIC`, from the time anchor (`--time-anchor-ns`: the OBC
-/// clock as set by ground, shared with the device emulator) or from now (the OBC clock from
-/// the system clock, `CLOCK_REALTIME` as TAI through the leap-second table).
+/// lead; with `--replay` and no simulator, a lockstep run has no one to lead it): a cycle
+/// every `mission::STEP_S` of OBC time, i.e. `STEP_S / speed` of `CLOCK_MONOTONIC`, from the
+/// time anchor (`--time-anchor-ns`: the OBC clock as set by ground, shared with the device
+/// emulator) or from now (the OBC clock from the system clock, `CLOCK_REALTIME` as TAI through
+/// the leap-second table, not known until GPS confirms or sets it).
 fn flight_schedule(
     args: &ServiceArgs,
     scenario: &mission::Scenario,
