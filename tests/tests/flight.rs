@@ -4,7 +4,7 @@
 
 use aods_system_tests::{AodsRun, assert_domain_clean, bin_dir, serial, unique_domain};
 use bus::{Bus, Domain, Subscriber};
-use ipc_types::{Health, Stage, StepDone};
+use ipc_types::{AttitudeEstimate, Health, OrbitEstimate, Stage, StepDone};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::process::{Command, Stdio};
@@ -568,4 +568,134 @@ gps_unplug_for_s = 10.0
     println!("linux devices x20: attitude RMS {attitude} deg, position RMS {position} m");
     assert_accuracy(attitude, position, on_time);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 12 item 2's `replay` backend: acquisition replays the raw device readings of a bus
+/// recording (`aods run --record`) on its own flight schedule, with no simulator process at
+/// all, and the prefilter and both filters estimate from them: the attitude estimates at the
+/// recorded times match the recorded ones (real time: compared, not required bit for bit).
+#[test]
+fn acquisition_replays_a_recording_with_no_simulator() {
+    let _serial = serial();
+    let dir = std::env::temp_dir().join(format!("aods-flight-replay-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("directory");
+    let file = dir.join("run.mcap");
+    let file_arg = file.display().to_string();
+    let domain = unique_domain("recsrc");
+    let recorded = run(&[
+        "--duration-orbits",
+        "0.05",
+        "--convergence-s",
+        "0",
+        "--json",
+        "--record",
+        &file_arg,
+        "--domain",
+        &domain,
+    ]);
+    assert_domain_clean(&domain);
+    let reference = recording::Recording::read(&file).expect("the recording");
+    let recorded_attitude: BTreeMap<i64, [f64; 4]> = reference
+        .samples::<AttitudeEstimate>()
+        .0
+        .iter()
+        .map(|(h, e)| (h.t_valid_ns, e.q_body_from_eci_wxyz))
+        .collect();
+    let steps = recorded["steps"].as_u64().expect("steps");
+
+    let domain_name = unique_domain("recrep");
+    let domain = Domain::new(&domain_name).expect("domain");
+    let observer = Bus::open("flight-test-observer", &domain).expect("observer node");
+    let markers: Subscriber<StepDone> = observer.subscriber().expect("markers");
+    let attitude: Subscriber<AttitudeEstimate> = observer.subscriber().expect("attitude");
+    let orbit: Subscriber<OrbitEstimate> = observer.subscriber().expect("orbit");
+    let state = dir.join("state").display().to_string();
+    let anchor = (bus::monotonic_ns() + 1_000_000_000).to_string();
+    let duration = (steps - 1).to_string();
+    let mut children: Vec<_> = [
+        "aods-sensor-acquisition",
+        "aods-prefilter",
+        "aods-orbit-ukf",
+        "aods-attitude-ukf",
+    ]
+    .iter()
+    .map(|binary| {
+        let mut c = Command::new(bin_dir().join(binary));
+        c.args(["--domain", &domain_name, "--realtime", "--speed", "50"])
+            .args(["--time-anchor-ns", &anchor, "--duration-s", &duration])
+            .args(["--state-dir", &state]);
+        if *binary == "aods-sensor-acquisition" {
+            c.args(["--replay", &file_arg]);
+        }
+        c.stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("a flight service starts")
+    })
+    .collect();
+    let mut stages = std::collections::BTreeSet::new();
+    let mut replayed: BTreeMap<i64, [f64; 4]> = BTreeMap::new();
+    let mut orbit_estimates = 0u64;
+    let mut done = false;
+    let started = Instant::now();
+    while !done && started.elapsed() < RUN_TIMEOUT {
+        markers
+            .drain(|m| {
+                stages.insert(m.payload.stage);
+                done |= m.payload.stage == Stage::AttitudeUkf.code() && m.payload.final_step != 0;
+            })
+            .expect("markers");
+        attitude
+            .drain(|e| {
+                replayed.insert(e.header.t_valid_ns, e.payload.q_body_from_eci_wxyz);
+            })
+            .expect("attitude");
+        orbit.drain(|_| orbit_estimates += 1).expect("orbit");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    for child in &children {
+        bus::process::send_terminate(child.id()).expect("SIGTERM");
+    }
+    for child in &mut children {
+        assert!(child.wait().expect("exit").success(), "a service failed");
+    }
+    drop((markers, attitude, orbit, observer));
+    domain.retire().expect("every node of the domain is gone");
+    assert_domain_clean(&domain_name);
+    let _ = std::fs::remove_dir_all(&dir);
+
+    assert!(done, "the attitude filter reached the final step");
+    assert!(!stages.contains(&Stage::Sim.code()), "no simulator ran");
+    // The largest angle between a replayed and the recorded estimate of the same time.
+    let angle_deg = |a: &[f64; 4], b: &[f64; 4]| {
+        let dot: f64 = a.iter().zip(b).map(|(x, y)| x * y).sum();
+        2.0 * dot.abs().min(1.0).acos().to_degrees()
+    };
+    let compared: Vec<f64> = replayed
+        .iter()
+        .filter_map(|(t, q)| recorded_attitude.get(t).map(|r| angle_deg(q, r)))
+        .collect();
+    let identical = compared.iter().filter(|d| **d == 0.0).count();
+    let worst = compared.iter().copied().fold(0.0, f64::max);
+    println!(
+        "replayed with no simulator: {} attitude estimates ({} recorded), {} compared, {identical} \
+         identical, largest difference {worst:.2e} deg; {orbit_estimates} orbit estimates",
+        replayed.len(),
+        recorded_attitude.len(),
+        compared.len()
+    );
+    assert!(
+        compared.len() * 10 >= recorded_attitude.len() * 9,
+        "most estimates replayed"
+    );
+    assert!(orbit_estimates > 10, "{orbit_estimates} orbit estimates");
+    // The same readings give the same estimates up to real time's own differences (measured:
+    // 191 of 252 identical, the largest 3.4e-6 deg); a reading lost or a cycle stale moves an
+    // estimate by 1e-3 deg or more (one magnetometer update), which this bound catches.
+    assert!(
+        worst < 1e-4,
+        "the same readings, the same estimates: {worst} deg"
+    );
 }

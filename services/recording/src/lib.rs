@@ -15,8 +15,11 @@
 //! No bus and no clock: the caller hands over what it received.
 
 use ipc_types::record::{LeBytes, decode_sample, encode_sample};
-use ipc_types::{SampleHeader, TopicPayload};
-use std::collections::BTreeMap;
+use ipc_types::{
+    RawGpsFix, RawMagnetometer, RawReading, RawStarTracker, RawSunSensors, SampleHeader,
+    TopicPayload,
+};
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
@@ -321,6 +324,38 @@ impl Recording {
             })
             .collect();
         (samples, undecodable)
+    }
+
+    /// The recorded raw device readings (the simulator's `raw/*` topics), each once, valid at
+    /// its sample's `t_valid_ns`: the sun sensors', then the magnetometer's, the star trackers'
+    /// and the GPS receiver's, each in recorded order. A reading recorded twice (a restarted
+    /// simulator published its step again: same device, same time) is kept once. The second
+    /// value counts messages of those topics that do not decode.
+    pub fn raw_readings(&self) -> (Vec<RawReading>, usize) {
+        let mut seen: BTreeSet<(u8, i64, u8)> = BTreeSet::new();
+        let mut out = Vec::new();
+        let mut keep = |kind: u8, sub: u8, reading: RawReading| {
+            if seen.insert((kind, reading.t_valid_ns(), sub)) {
+                out.push(reading);
+            }
+        };
+        let (sun, bad_sun) = self.samples::<RawSunSensors>();
+        for (h, p) in sun {
+            keep(0, 0, RawReading::Sun(h.t_valid_ns, p));
+        }
+        let (mag, bad_mag) = self.samples::<RawMagnetometer>();
+        for (h, p) in mag {
+            keep(1, 0, RawReading::Mag(h.t_valid_ns, p));
+        }
+        let (trackers, bad_trackers) = self.samples::<RawStarTracker>();
+        for (h, p) in trackers {
+            keep(2, p.tracker_index, RawReading::StarTracker(h.t_valid_ns, p));
+        }
+        let (gps, bad_gps) = self.samples::<RawGpsFix>();
+        for (h, p) in gps {
+            keep(3, 0, RawReading::Gps(h.t_valid_ns, p));
+        }
+        (out, bad_sun + bad_mag + bad_trackers + bad_gps)
     }
 }
 

@@ -323,6 +323,9 @@ pub struct ReplayFile {
     delivered: [u64; 4],
 }
 
+/// The first bytes of an MCAP file (a bus recording) rather than a CSV replay file.
+const MCAP_MAGIC: &[u8] = b"\x89MCAP";
+
 /// The kind of device a reading comes from.
 fn kind_of(reading: &RawReading) -> DeviceKind {
     match reading {
@@ -339,9 +342,41 @@ impl ReplayFile {
     /// # Errors
     /// The file cannot be read ([`Error::Io`]) or a line is invalid ([`Error::Replay`]).
     pub fn from_file(path: &Path) -> Result<ReplayFile, Error> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
+        let bytes =
+            std::fs::read(path).map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
+        if bytes.starts_with(MCAP_MAGIC) {
+            return Self::from_recording(path);
+        }
+        let text = String::from_utf8(bytes)
+            .map_err(|e| Error::Io(format!("{}: not text: {e}", path.display())))?;
         Self::parse(&text)
+    }
+
+    /// The raw device readings of a bus recording (`aods run --record FILE`, or the
+    /// simulator's own `--record`), in time order: what the devices delivered in that run,
+    /// replayed with no simulator. A damaged recording is replayed up to its damage (logged).
+    ///
+    /// # Errors
+    /// The file is no readable recording ([`Error::Io`]).
+    pub fn from_recording(path: &Path) -> Result<ReplayFile, Error> {
+        let recording = recording::Recording::read(path)
+            .map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
+        if let Some(damage) = &recording.damage {
+            tracing::warn!(%damage, "recording damaged: replaying what precedes the damage");
+        }
+        let (mut readings, undecodable) = recording.raw_readings();
+        if undecodable > 0 {
+            tracing::warn!(undecodable, "recorded readings of a wrong length left out");
+        }
+        // Stable: the readings of one time keep their device order.
+        readings.sort_by_key(RawReading::t_valid_ns);
+        tracing::info!(readings = readings.len(), file = %path.display(), "replaying a recording");
+        Ok(ReplayFile {
+            readings,
+            next: 0,
+            replayed: [false; 4],
+            delivered: [0; 4],
+        })
     }
 
     /// Parses replay text.

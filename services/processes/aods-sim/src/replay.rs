@@ -10,12 +10,9 @@
 
 use crate::{Error, Ports, publish_reading};
 use bus::{InputGuard, StageShell, Subscriber};
-use ipc_types::{
-    GpsPowerRail, RawGpsFix, RawMagnetometer, RawReading, RawStarTracker, RawSunSensors,
-    SampleHeader, Stage, StepDone, Truth,
-};
+use ipc_types::{GpsPowerRail, RawReading, Stage, StepDone, Truth};
 use recording::Recording;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
 
@@ -51,39 +48,11 @@ impl Replay {
             tracing::warn!(%damage, "recording damaged: replaying what precedes the damage");
         }
         let mut steps: BTreeMap<u64, Step> = BTreeMap::new();
-        let mut seen: BTreeSet<(u8, i64, u8)> = BTreeSet::new();
-        let mut undecodable = 0;
-        let mut add = |kind: u8, sub: u8, header: &SampleHeader, reading: RawReading| {
-            if let Some(k) = step_of(epoch_ns, header.t_valid_ns)
-                && seen.insert((kind, header.t_valid_ns, sub))
-            {
+        let (readings, mut undecodable) = recording.raw_readings();
+        for reading in readings {
+            if let Some(k) = step_of(epoch_ns, reading.t_valid_ns()) {
                 steps.entry(k).or_default().readings.push(reading);
             }
-        };
-        let (sun, bad) = recording.samples::<RawSunSensors>();
-        undecodable += bad;
-        for (h, p) in &sun {
-            add(0, 0, h, RawReading::Sun(h.t_valid_ns, *p));
-        }
-        let (mag, bad) = recording.samples::<RawMagnetometer>();
-        undecodable += bad;
-        for (h, p) in &mag {
-            add(1, 0, h, RawReading::Mag(h.t_valid_ns, *p));
-        }
-        let (trackers, bad) = recording.samples::<RawStarTracker>();
-        undecodable += bad;
-        for (h, p) in &trackers {
-            add(
-                2,
-                p.tracker_index,
-                h,
-                RawReading::StarTracker(h.t_valid_ns, *p),
-            );
-        }
-        let (gps, bad) = recording.samples::<RawGpsFix>();
-        undecodable += bad;
-        for (h, p) in &gps {
-            add(3, 0, h, RawReading::Gps(h.t_valid_ns, *p));
         }
         let (truths, bad) = recording.samples::<Truth>();
         undecodable += bad;
