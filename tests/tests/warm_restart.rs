@@ -182,9 +182,19 @@ fn a_killed_orbit_filter_restarts_warm_and_its_scheduler_resumes_its_duty_accoun
     let (a_dir, b_dir) = (out_dir("oa"), out_dir("ob"));
     let (a, _) = run("warmoa", &a_dir, None);
     let (b, stderr) = run("warmob", &b_dir, Some("aods-orbit-ukf"));
-    let (_, age_s) = warm_start(&stderr);
+    let (t_ns, age_s) = warm_start(&stderr);
     assert!((0.0..=1.0).contains(&age_s), "checkpoint age {age_s} s");
     assert_eq!(start_of(&b, "aods-orbit-ukf"), "warm");
+    // The restarted filter steps the step its predecessor died in without that step's inputs
+    // (docs/limitations.md, "Running on the OBC"). When that step used a GPS fix in the
+    // uninterrupted run (its `orbit_nis` is a number), the runs differ from there on.
+    let epoch = mission::Scenario::default_seam()
+        .and_then(|s| s.epoch())
+        .expect("the default scenario's epoch");
+    let restart_s = ((t_ns - epoch.tai_ns()) / 1_000_000_000).to_string();
+    let fix_lost = timeseries(&a_dir)
+        .get(&restart_s)
+        .is_some_and(|row| !number(row, "orbit_nis").is_nan());
     // The scheduler went on with its windows and its credit: the receiver was on exactly as
     // long as in the uninterrupted run (a cold scheduler would open a new window at once).
     assert_eq!(
@@ -196,7 +206,21 @@ fn a_killed_orbit_filter_restarts_warm_and_its_scheduler_resumes_its_duty_accoun
     // none of them a cold start waiting for the next GPS window.
     assert_eq!(a["orbit_estimates"], b["orbit_estimates"]);
     let (pa, pb) = (&a["position_error_m"], &b["position_error_m"]);
-    assert_eq!(pa, pb, "position error statistics: {pa} vs {pb}");
+    if fix_lost {
+        // One fix of a window lost (measured: RMS 16.48 against 15.72 m, max 30.2 against
+        // 32.8 m): the same filter within 10 % of its RMS, not a cold start's metres to km.
+        let (ra, rb) = (
+            pa["rms"].as_f64().expect("rms"),
+            pb["rms"].as_f64().expect("rms"),
+        );
+        println!("restart at {restart_s} s lost that step's GPS fix: RMS {ra} m against {rb} m");
+        assert!(
+            (ra - rb).abs() <= 0.1 * ra,
+            "position error statistics: {pa} vs {pb}"
+        );
+    } else {
+        assert_eq!(pa, pb, "position error statistics: {pa} vs {pb}");
+    }
     for dir in [a_dir, b_dir] {
         let _ = std::fs::remove_dir_all(dir);
     }
