@@ -189,12 +189,7 @@ fn the_flight_services_cycle_on_acquisitions_clock_without_a_simulator() {
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    for child in &children {
-        bus::process::send_terminate(child.id()).expect("SIGTERM");
-    }
-    for child in &mut children {
-        assert!(child.wait().expect("exit").success(), "a service failed");
-    }
+    stop_services(&mut children);
     drop((markers, health, observer));
     // What `aods run` does at a run's end: the domain's node counter and checkpoints go.
     domain.retire().expect("every node of the domain is gone");
@@ -298,12 +293,7 @@ fn run_with_obc_clock_shifted(
     // The final health reports come before the final markers; let the stages behind finish.
     std::thread::sleep(Duration::from_millis(500));
     health.drain(|h| reports.push(h.payload)).expect("health");
-    for child in &children {
-        bus::process::send_terminate(child.id()).expect("SIGTERM");
-    }
-    for child in &mut children {
-        assert!(child.wait().expect("exit").success(), "a service failed");
-    }
+    stop_services(&mut children);
     drop((markers, health, observer));
     domain.retire().expect("every node of the domain is gone");
     let _ = std::fs::remove_dir_all(&state);
@@ -329,6 +319,16 @@ fn assert_no_stage_refused_time_backwards(reports: &[Health]) {
     for stage in [Stage::Prefilter, Stage::OrbitUkf, Stage::AttitudeUkf] {
         let s = last_health(reports, stage);
         assert_eq!(s.rejected_time_backwards, 0, "{stage:?}: {s:?}");
+    }
+}
+
+/// SIGTERM to every service started by hand, as systemd stops them; each must exit cleanly.
+fn stop_services(children: &mut [std::process::Child]) {
+    for child in children.iter() {
+        bus::process::send_terminate(child.id()).expect("SIGTERM");
+    }
+    for child in children.iter_mut() {
+        assert!(child.wait().expect("exit").success(), "a service failed");
     }
 }
 
@@ -655,12 +655,7 @@ fn acquisition_replays_a_recording_with_no_simulator() {
         orbit.drain(|_| orbit_estimates += 1).expect("orbit");
         std::thread::sleep(Duration::from_millis(5));
     }
-    for child in &children {
-        bus::process::send_terminate(child.id()).expect("SIGTERM");
-    }
-    for child in &mut children {
-        assert!(child.wait().expect("exit").success(), "a service failed");
-    }
+    stop_services(&mut children);
     drop((markers, attitude, orbit, observer));
     domain.retire().expect("every node of the domain is gone");
     assert_domain_clean(&domain_name);
